@@ -1,0 +1,1 @@
+"""robocell.pipeline: optimize() chains the stages; verify() re-checks a plan."""
