@@ -1,0 +1,143 @@
+"""Entry points: solve_gtsp, solve_tsp, solve_sop (method= a registered name or a callable).
+
+Methods (``METHODS``):
+  auto       Held-Karp when the DP is small (about < 0.5 s), otherwise lns
+  held_karp  exact dynamic programming (numba); refuses instances with > 2^25 DP states
+  cpsat      exact CP-SAT circuit model (hinted by a short lns run); optimal when proven in time
+  lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
+
+A custom method is a callable ``f(problem, time_limit=..., seed=...) -> list[int]`` (a tour); its
+tour is checked and costed here.
+"""
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from robocell.errors import StationError
+from robocell.result import SolveResult, Status, resolve_method
+from robocell.sequencing.problem import GTSPProblem, check_tour
+
+AUTO_MAX_STATES = 1 << 22
+AUTO_MAX_WORK = 3e8
+
+
+def _result(kind, status, tour, obj, bound, t0, method, limit=None, stats=None):
+    return SolveResult(problem=kind, status=status, objective=obj, bound=bound,
+                       seconds=time.perf_counter() - t0,
+                       solution={"tour": [] if tour is None else [int(v) for v in tour]},
+                       method=method, limit=limit, stats=stats or {})
+
+
+def _trivially_infeasible(problem: GTSPProblem) -> bool:
+    s = problem.start_cluster
+    return s is not None and any(b == s for _, b in problem.precedences)
+
+
+def _m_held_karp(problem, kind, time_limit, seed, t0):
+    from robocell.sequencing.held_karp import held_karp
+    tour, obj = held_karp(problem)
+    if tour is None:
+        return _result(kind, Status.INFEASIBLE, None, None, None, t0, "held_karp")
+    return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "held_karp")
+
+
+def _m_lns(problem, kind, time_limit, seed, t0, **kw):
+    from robocell.sequencing.lns import lns
+    tour, obj, stats = lns(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
+                           seed=seed, **kw)
+    limit = "time" if stats.get("time_limit_hit") else None
+    return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "lns", limit, stats)
+
+
+def _m_cpsat(problem, kind, time_limit, seed, t0):
+    from robocell.sequencing.cpsat import solve_cpsat
+    from robocell.sequencing.lns import lns
+    hint_time = min(2.0, 0.1 * time_limit)
+    hint, hobj, _ = lns(problem, time_limit=hint_time, seed=seed)
+    rest = max(0.1, time_limit - (time.perf_counter() - t0))
+    tour, obj, bound, proven, infeasible = solve_cpsat(problem, time_limit=rest, seed=seed,
+                                                       hint=hint)
+    if infeasible:
+        return _result(kind, Status.INFEASIBLE, None, None, None, t0, "cpsat")
+    if tour is None or obj > hobj:
+        tour, obj = hint, hobj
+    if bound is not None and obj - bound <= 1e-6 * max(1.0, abs(obj)):
+        return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "cpsat")
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "cpsat",
+                   None if proven else "time")
+
+
+def _m_auto(problem, kind, time_limit, seed, t0):
+    from robocell.sequencing.held_karp import held_karp_size
+    states, work = held_karp_size(problem)
+    if states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK:
+        return _m_held_karp(problem, kind, time_limit, seed, t0)
+    return _m_lns(problem, kind, time_limit, seed, t0)
+
+
+METHODS: dict[str, Callable] = {
+    "auto": _m_auto,
+    "held_karp": _m_held_karp,
+    "cpsat": _m_cpsat,
+    "lns": _m_lns,
+}
+
+
+def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_limit: float = 10.0,
+               seed: int = 0, kind: str = "gtsp") -> SolveResult:
+    """Solve a GTSPProblem. solution = {"tour": [node index per cluster, in visiting order]}.
+
+    ``time_limit`` in seconds; ``seed`` makes the heuristic reproducible (up to where the time limit
+    cuts it). Infeasible precedences give status infeasible.
+    """
+    if not isinstance(problem, GTSPProblem):
+        raise TypeError("solve_gtsp expects a GTSPProblem")
+    if time_limit is None or not time_limit > 0:
+        raise StationError("time_limit must be positive", key="time_limit", value=time_limit,
+                           fix="give seconds > 0")
+    t0 = time.perf_counter()
+    name, func = resolve_method(method, METHODS, "sequencing")
+    problem.precedence_closure()          # StationError on a precedence cycle
+    if _trivially_infeasible(problem):
+        return _result(kind, Status.INFEASIBLE, None, None, None, t0, name)
+    if func in METHODS.values():
+        res = func(problem, kind, time_limit, seed, t0)
+    else:
+        tour = func(problem, time_limit=time_limit, seed=seed)
+        errs = check_tour(problem, tour)
+        if errs:
+            raise ValueError(f"method {name} returned an invalid tour: {errs[0]}")
+        res = _result(kind, Status.FEASIBLE, tour, problem.tour_cost(tour), None, t0, name)
+    if res.solution["tour"]:
+        errs = check_tour(problem, res.solution["tour"])
+        assert not errs, errs
+    return res
+
+
+def solve_tsp(cost, *, closed: bool = True, start: int | None = None,
+              method: str | Callable = "auto", time_limit: float = 10.0, seed: int = 0,
+              kind: str | None = None) -> SolveResult:
+    """TSP/ATSP on an (n, n) cost matrix; tour = node indices. ``start`` fixes the first node."""
+    cost = np.asarray(cost, dtype=float)
+    p = GTSPProblem(cost, [[i] for i in range(len(cost))], start_cluster=start, closed=closed)
+    if kind is None:
+        kind = "tsp" if p.is_symmetric() else "atsp"
+    return solve_gtsp(p, method=method, time_limit=time_limit, seed=seed, kind=kind)
+
+
+def solve_sop(cost, precedences, *, start: int = 0, end: int | None = None,
+              method: str | Callable = "auto", time_limit: float = 10.0, seed: int = 0
+              ) -> SolveResult:
+    """Sequential ordering: open Hamiltonian path from ``start`` (and ending at ``end`` if given)
+    with node precedences ``(a, b)`` = a before b. Objective = sum of the arc costs on the path."""
+    cost = np.asarray(cost, dtype=float)
+    n = len(cost)
+    precs = set((int(a), int(b)) for a, b in precedences)
+    if end is not None:
+        precs |= {(v, end) for v in range(n) if v != end}
+    p = GTSPProblem(cost, [[i] for i in range(n)], precedences=sorted(precs), start_cluster=start,
+                    closed=False)
+    return solve_gtsp(p, method=method, time_limit=time_limit, seed=seed, kind="sop")
