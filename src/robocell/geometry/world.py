@@ -1,0 +1,360 @@
+"""CollisionWorld: robot–environment, self and robot–robot distances, and certified continuous checks.
+
+Model/Data split (as in Pinocchio): a `CollisionWorld` is immutable after construction and can be
+shared (or pickled to worker processes); every query takes a `WorldData` from `world.create_data()`
+holding the per-worker buffers (kinematics data, coal request/result, caches). Passing `data=None`
+uses a default data owned by the world (fine for single-threaded use).
+
+Geometry:
+- environment shapes (station.environment) are coal shapes: Box, Cylinder, Sphere, Capsule, and
+  meshes as BVH (OBBRSS) models;
+- robot links (tool included) are the capsules of the robot model (`model.capsules`).
+  Robot-environment distances are coal capsule-vs-shape queries behind an AABB broad phase;
+  robot-robot and self distances are capsule-capsule distances compiled with numba
+  (`robocell.geometry.capsules`, cross-tested against coal).
+- the fixed base (link 0) is not checked against the environment: it stands on its floor/pedestal
+  by design. It is checked against other robots and (non-adjacent) links of its own robot.
+
+Distances are signed lower bounds in metres: exact when positive (up to coal's tolerance), <= 0
+when shapes touch or overlap. Meshes are surfaces: a capsule entirely inside a closed mesh is not
+detected (keep meshes as shells of parts, which is what car bodies are).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+
+from robocell.geometry.capsules import batched_pair_min, capsule_distance_matrix, capsule_pair_distances
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """Result of a certified check of one motion segment q(s) = q0 + s (q1 - q0), s in [0, 1].
+
+    free: True only if the distance is certified >= clearance for every s in [0, 1].
+    witness: if not free, a path parameter s where the distance is < clearance + tol
+             (margin <= 0: an actual clearance violation; 0 < margin < tol: a near contact the
+             check could not resolve at tolerance tol). None if free.
+    margin: distance minus clearance (m) at the witness (min over links), or the smallest margin
+            seen if free.
+    num_queries: configurations at which distances were computed (one query = all links).
+    """
+    free: bool
+    witness: float | None
+    num_queries: int
+    margin: float = np.inf
+
+
+@dataclass(frozen=True)
+class PairCheckResult:
+    """Certified check of two robots' segments for ALL relative timings: the rectangle
+    (s_a, s_b) in [0, 1]^2 of the coordination diagram. Fields as in CheckResult; the witness is a
+    pair (s_a, s_b)."""
+    free: bool
+    witness: tuple[float, float] | None
+    num_queries: int
+    margin: float = np.inf
+
+
+@dataclass(frozen=True, eq=False)
+class _EnvShape:
+    name: str
+    geom: object            # coal geometry
+    T: object               # coal.Transform3s, world pose
+    lo: np.ndarray          # (3,) world AABB
+    hi: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class _RobotGeom:
+    name: str
+    model: object
+    cap_link: np.ndarray        # (k,) link of each capsule
+    cap_radius: np.ndarray      # (k,)
+    cap_half: np.ndarray        # (k,) half length
+    T_link_cap: np.ndarray      # (k, 4, 4) capsule frame (z along p0->p1, origin at centre) in link
+    geoms: tuple                # coal.Capsule per capsule
+    env_caps: np.ndarray        # indices of capsules checked against the environment
+    self_i: np.ndarray          # capsule pairs checked for self collision
+    self_j: np.ndarray
+
+
+@dataclass
+class WorldData:
+    """Per-worker buffers of a CollisionWorld (never shared between threads/processes)."""
+    robot_data: dict
+    request: object = field(default_factory=coal.DistanceRequest)
+    result: object = field(default_factory=coal.DistanceResult)
+    num_coal_calls: int = 0
+
+
+def _frame_z(d: np.ndarray) -> np.ndarray:
+    """A rotation matrix whose z axis is the unit vector d."""
+    z = d / np.linalg.norm(d)
+    helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _shape_geometry(shape):
+    """coal geometry and local AABB corner points of a station Shape."""
+    k = shape.kind
+    if k == "box":
+        sx, sy, sz = shape.size
+        g = coal.Box(sx, sy, sz)
+        h = np.array([sx, sy, sz]) / 2
+    elif k == "cylinder":
+        g = coal.Cylinder(shape.radius, shape.length)
+        h = np.array([shape.radius, shape.radius, shape.length / 2])
+    elif k == "capsule":
+        g = coal.Capsule(shape.radius, shape.length)
+        h = np.array([shape.radius, shape.radius, shape.length / 2 + shape.radius])
+    elif k == "sphere":
+        g = coal.Sphere(shape.radius)
+        h = np.full(3, shape.radius)
+    elif k == "mesh":
+        v = np.ascontiguousarray(shape.vertices, dtype=float)
+        f = np.ascontiguousarray(shape.faces, dtype=np.int64)
+        g = coal.BVHModelOBBRSS()
+        g.beginModel(len(f), len(v))
+        g.addVertices(v)
+        g.addTriangles(f)
+        g.endModel()
+        return g, v
+    else:
+        raise ValueError(f"unknown shape kind {k!r} of shape {shape.name!r}")
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * h
+    return g, corners
+
+
+def _aabb_gaps(lo_a, hi_a, lo_b, hi_b):
+    """Distances between AABBs: (ka, kb) lower bounds on the distance of their contents."""
+    gap = np.maximum(np.maximum(lo_b[None] - hi_a[:, None], lo_a[:, None] - hi_b[None]), 0.0)
+    return np.sqrt((gap * gap).sum(axis=2))
+
+
+class CollisionWorld:
+    """Distances and certified continuous checks for the robots of a station.
+
+    world = CollisionWorld(station, {name: RobotModel}); data = world.create_data().
+    `station` may be None with `environment=` a sequence of Shapes (tests, custom scenes).
+    """
+
+    def __init__(self, station, models: dict, *, environment=None):
+        self.station = station
+        env = station.environment if environment is None else environment
+        self._environment = tuple(env)
+        self.models = dict(models)
+        self.robot_names = tuple(self.models)
+        shapes = []
+        for sh in env:
+            g, pts = _shape_geometry(sh)
+            T = np.asarray(sh.T, float)
+            wp = pts @ T[:3, :3].T + T[:3, 3]
+            shapes.append(_EnvShape(sh.name, g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy()),
+                                    wp.min(axis=0), wp.max(axis=0)))
+        self._env = tuple(shapes)
+        self._env_lo = np.array([s.lo for s in shapes]).reshape(-1, 3)
+        self._env_hi = np.array([s.hi for s in shapes]).reshape(-1, 3)
+        self._robots = {name: self._robot_geom(name, m) for name, m in self.models.items()}
+        self._default_data = None
+        req = station.requirements if station is not None else None
+        self.clearance_env = req.clearance_robot_env if req is not None else 0.01
+        self.clearance_robot = req.clearance_robot_robot if req is not None else 0.02
+
+    # ---- construction ------------------------------------------------------------------------
+    @staticmethod
+    def _robot_geom(name, model) -> _RobotGeom:
+        caps = model.capsules
+        links = np.array([c.link for c in caps], dtype=np.int64)
+        radius = np.array([c.radius for c in caps], float)
+        half = np.empty(len(caps))
+        T_lc = np.empty((len(caps), 4, 4))
+        geoms = []
+        for i, c in enumerate(caps):
+            p0, p1 = np.asarray(c.p0, float), np.asarray(c.p1, float)
+            d = p1 - p0
+            L = float(np.linalg.norm(d))
+            T = np.eye(4)
+            T[:3, :3] = _frame_z(d) if L > 1e-12 else np.eye(3)
+            T[:3, 3] = (p0 + p1) / 2
+            T_lc[i], half[i] = T, L / 2
+            geoms.append(coal.Capsule(float(c.radius), max(L, 1e-9)))
+        env_caps = np.flatnonzero(links != 0)
+        adj = {tuple(sorted(p)) for p in model.adjacent_pairs}
+        si, sj = [], []
+        for i in range(len(caps)):
+            for j in range(i + 1, len(caps)):
+                li, lj = links[i], links[j]
+                if li != lj and (min(li, lj), max(li, lj)) not in adj:
+                    si.append(i)
+                    sj.append(j)
+        return _RobotGeom(name, model, links, radius, half, T_lc, tuple(geoms), env_caps,
+                          np.array(si, dtype=np.int64), np.array(sj, dtype=np.int64))
+
+    def create_data(self) -> WorldData:
+        return WorldData({name: m.create_data() for name, m in self.models.items()})
+
+    def _data(self, data):
+        if data is not None:
+            return data
+        if self._default_data is None:
+            self._default_data = self.create_data()
+        return self._default_data
+
+    def __getstate__(self):  # coal objects do not pickle: rebuild them in the worker
+        return {"station": self.station, "models": self.models, "env": self._environment}
+
+    def __setstate__(self, state):
+        self.__init__(state["station"], state["models"], environment=state["env"])
+
+    @property
+    def num_env_shapes(self) -> int:
+        return len(self._env)
+
+    # ---- robot placement ---------------------------------------------------------------------
+    def _cap_frames(self, rg: _RobotGeom, q, rdata) -> np.ndarray:
+        """World frames of the capsules (k, 4, 4)."""
+        T_links = rg.model.link_poses(np.asarray(q, float), rdata)
+        return np.einsum("kij,kjl->kil", T_links[rg.cap_link], rg.T_link_cap)
+
+    @staticmethod
+    def _cap_ends(rg: _RobotGeom, T_caps, idx=None):
+        half = rg.cap_half if idx is None else rg.cap_half[idx]
+        z = T_caps[:, :3, 2] * half[:, None]
+        c = T_caps[:, :3, 3]
+        return c - z, c + z
+
+    def capsules(self, robot: str, q, data=None):
+        """World capsules of a robot at q: (a (k,3), b (k,3), r (k,), link (k,))."""
+        rg = self._robots[robot]
+        d = self._data(data)
+        a, b = self._cap_ends(rg, self._cap_frames(rg, q, d.robot_data[robot]))
+        return a, b, rg.cap_radius, rg.cap_link
+
+    # ---- static queries ----------------------------------------------------------------------
+    def _env_cap_lb(self, rg, T_caps, data, cap=np.inf, stop_below=-np.inf) -> np.ndarray:
+        """Per-capsule lower bounds (k,) on the distance to the environment.
+
+        Exact where below `cap` (scalar or (k,)); capsules not checked (base) get +inf. Once one
+        capsule is below `stop_below` (a violation is established) the remaining capsules only get
+        their AABB lower bounds.
+        """
+        k = len(rg.cap_link)
+        out = np.full(k, np.inf)
+        if not self._env:
+            return out
+        cap = np.broadcast_to(np.asarray(cap, float), (k,))
+        idx = rg.env_caps
+        a, b = self._cap_ends(rg, T_caps[idx], idx)
+        r = rg.cap_radius[idx, None]
+        lo = np.minimum(a, b) - r
+        hi = np.maximum(a, b) + r
+        gaps = _aabb_gaps(lo, hi, self._env_lo, self._env_hi)
+        req, res = data.request, data.result
+        for row, i in enumerate(idx):
+            g_row = gaps[row]
+            order = np.argsort(g_row)
+            best = np.inf
+            T = None
+            for j in order:
+                gj = g_row[j]
+                if gj >= best or gj >= cap[i]:
+                    best = min(best, gj)
+                    break
+                if T is None:
+                    Tc = T_caps[i]
+                    T = coal.Transform3s(Tc[:3, :3].copy(), Tc[:3, 3].copy())
+                sh = self._env[j]
+                res.clear()  # coal's BVH traversal prunes with the previous min_distance otherwise
+                d = coal.distance(rg.geoms[i], T, sh.geom, sh.T, req, res)
+                data.num_coal_calls += 1
+                if d < best:
+                    best = d
+            out[i] = best
+            if best < stop_below:
+                # a violation is established; remaining capsules keep an AABB lower bound
+                rest = idx[row + 1:]
+                if len(rest):
+                    out[rest] = gaps[row + 1:].min(axis=1)
+                break
+        return out
+
+    def env_link_distances(self, robot: str, q, data=None) -> np.ndarray:
+        """Distance (m) of each capsule of the robot to the environment, (k,); +inf for the base."""
+        rg = self._robots[robot]
+        d = self._data(data)
+        return self._env_cap_lb(rg, self._cap_frames(rg, q, d.robot_data[robot]), d)
+
+    def env_distance(self, robot: str, q, data=None, *, upto: float = np.inf) -> float:
+        """Minimum distance (m) between the robot (links 1.., tool included) and the environment.
+
+        With `upto`, the value is exact only when below `upto` (otherwise some value >= upto): this
+        is much faster for clearance tests (`env_distance(r, q, upto=clearance) >= clearance`).
+        """
+        rg = self._robots[robot]
+        d = self._data(data)
+        T = self._cap_frames(rg, q, d.robot_data[robot])
+        return float(self._env_cap_lb(rg, T, d, cap=upto).min(initial=np.inf))
+
+    def self_distance(self, robot: str, q, data=None) -> float:
+        """Minimum distance (m) between non-adjacent links of one robot (+inf if no pair)."""
+        rg = self._robots[robot]
+        if len(rg.self_i) == 0:
+            return np.inf
+        a, b, r, _ = self.capsules(robot, q, data)
+        return float(capsule_pair_distances(a, b, r, a, b, r, rg.self_i, rg.self_j).min())
+
+    def pair_distance(self, robot_a: str, q_a, robot_b: str, q_b, data=None) -> float:
+        """Minimum distance (m) between two robots (all capsules, bases and tools included)."""
+        a0, a1, ra, _ = self.capsules(robot_a, q_a, data)
+        b0, b1, rb, _ = self.capsules(robot_b, q_b, data)
+        return float(capsule_distance_matrix(a0, a1, ra, b0, b1, rb).min())
+
+    # ---- batched queries (many configurations of one robot) ----------------------------------
+    def env_distances(self, robot: str, Q, data=None, *, upto: float = np.inf) -> np.ndarray:
+        """env_distance for each row of Q (n, 6) -> (n,). `upto` as in env_distance."""
+        return np.array([self.env_distance(robot, q, data, upto=upto) for q in np.atleast_2d(Q)])
+
+    def self_distances(self, robot: str, Q, data=None) -> np.ndarray:
+        """self_distance for each row of Q (n, 6) -> (n,) (one compiled loop over all pairs)."""
+        rg = self._robots[robot]
+        Q = np.atleast_2d(np.asarray(Q, float))
+        if len(rg.self_i) == 0:
+            return np.full(len(Q), np.inf)
+        A = np.empty((len(Q), len(rg.cap_link), 3))
+        B = np.empty_like(A)
+        for n, q in enumerate(Q):
+            A[n], B[n], _, _ = self.capsules(robot, q, data)
+        return batched_pair_min(A, B, rg.cap_radius, A, B, rg.cap_radius, rg.self_i, rg.self_j)
+
+    def is_free(self, robot: str, q, data=None, *, clearance: float | None = None,
+                self_clearance: float = 0.0) -> bool:
+        """True if q keeps `clearance` (default: the station's robot-environment clearance) to the
+        environment and `self_clearance` between non-adjacent links."""
+        c = self.clearance_env if clearance is None else clearance
+        return (self.self_distance(robot, q, data) >= self_clearance
+                and self.env_distance(robot, q, data, upto=c) >= c)
+
+    # ---- certified continuous checks (robocell.geometry.continuous) --------------------------
+    def check_segment_env(self, robot: str, q0, q1, clearance: float | None = None, data=None,
+                          **kw) -> CheckResult:
+        """Certified check of the straight motion q0 -> q1 against the environment (and self);
+        see robocell.geometry.continuous.check_segment_env."""
+        from robocell.geometry.continuous import check_segment_env
+        return check_segment_env(self, robot, q0, q1, clearance, data, **kw)
+
+    def check_segment_pair(self, robot_a: str, qa0, qa1, robot_b: str, qb0, qb1,
+                           clearance: float | None = None, data=None, **kw) -> PairCheckResult:
+        """Certified check of two robots' segments for all relative timings;
+        see robocell.geometry.continuous.check_segment_pair."""
+        from robocell.geometry.continuous import check_segment_pair
+        return check_segment_pair(self, robot_a, qa0, qa1, robot_b, qb0, qb1, clearance, data, **kw)
+
+    def motion_bounds(self, robot: str, q0, q1) -> np.ndarray:
+        """Per-capsule bound (m) on the displacement of any capsule point along q0 -> q1."""
+        rg = self._robots[robot]
+        return np.asarray(rg.model.motion_bound(np.asarray(q0, float), np.asarray(q1, float)))[rg.cap_link]
