@@ -1,0 +1,44 @@
+"""``solve_coordination(problem, method=...)``: one entry point, several backends."""
+from __future__ import annotations
+
+from typing import Callable
+
+from robocell.result import SolveResult, resolve_method
+
+from .problem import CoordinationProblem
+
+
+def _bnb(problem, **kw):
+    from .bnb import solve_bnb
+    return solve_bnb(problem, **kw)
+
+
+def _cpsat(problem, **kw):
+    from .cpsat import solve_cpsat
+    return solve_cpsat(problem, **kw)
+
+
+def _milp(problem, **kw):
+    from .milp import solve_milp
+    return solve_milp(problem, **kw)
+
+
+def _pair(problem, **kw):
+    from .twobot import solve_pair
+    return solve_pair(problem, **kw)
+
+
+METHODS: dict[str, Callable] = {"bnb": _bnb, "cpsat": _cpsat, "milp": _milp, "pair": _pair}
+
+
+def solve_coordination(problem: CoordinationProblem, *, method: str | Callable = "bnb",
+                       time_limit: float = 10.0, seed: int = 0, **options) -> SolveResult:
+    """Minimize the makespan of a coordination problem.
+
+    method: "bnb" (exact branch and bound, default), "cpsat" (OR-Tools CP-SAT, 2 workers),
+    "milp" (big-M MILP on HiGHS), "pair" (exact two-robot DP; problems with two robots only) or a
+    callable ``f(problem, time_limit=, seed=, **options) -> SolveResult``.
+    solution = {"starts": {robot: [start time of each segment, s]}, "orders": [[zone, first robot]]}.
+    """
+    _, fn = resolve_method(method, METHODS, "coordination")
+    return fn(problem, time_limit=time_limit, seed=seed, **options)
