@@ -1,0 +1,322 @@
+"""Fewest synchronization points that enforce every zone order (thesis 3.3.1, model 3.2).
+
+The precedence (event) graph of the programs has two nodes per segment, ``start(r, k)`` and
+``end(r, k)``, and arcs
+
+* ``start(r, k) -> end(r, k)`` (the segment runs) and ``end(r, k) -> start(r, k+1)`` (own
+  sequence; the robot may wait between segments, at a *via-point*);
+* one arc ``end(a, i) -> start(b, j)`` per *synchronization point*: robot ``a`` sets a signal
+  after segment ``i``, robot ``b`` waits for it before segment ``j``.
+
+A zone with order ``p`` before ``q`` is *enforced* when the graph has a path
+``end(p, p_last) -> ... -> start(q, q_first)``: any chain of own-sequence arcs and signals, through
+any robots (transitivity).  A synchronization point is *admissible* when the schedule already
+satisfies it (``end(a, i) <= start(b, j)``): then the schedule, and so every zone order, is kept.
+This is the covering model 3.2 with the "corner" of a zone moved anywhere along the graph.
+
+Only non-dominated candidates are needed: for a pair ``(a, b)`` a point ``(i, j)`` implies every
+``(i', j')`` with ``i' <= i`` and ``j' >= j``; so for each wait position ``j`` the latest admissible
+signal ``i`` is kept, and for equal ``i`` the earliest ``j``.
+
+Two methods: ``greedy`` (construction by largest number of newly enforced zones, then removal of
+redundant points and 2-for-1 replacement) and ``milp`` (exact, HiGHS: one binary per candidate,
+one unit flow per zone that may use a candidate arc only when it is chosen).
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from robocell.sync.problem import TIME_TOL, Precedence, SyncInput
+
+BIG = 1 << 30
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """An admissible synchronization point: ``a`` signals after ``i``, ``b`` waits before ``j``."""
+
+    a: int
+    i: int
+    b: int
+    j: int
+    slack: float   # start(b, j) - end(a, i) in the schedule (>= 0)
+
+
+def candidates(inp: SyncInput) -> list[Candidate]:
+    """The non-dominated admissible synchronization points of every ordered robot pair."""
+    ends = inp.ends()
+    out = []
+    for a in range(inp.num_robots):
+        for b in range(inp.num_robots):
+            if a == b or ends[a].size == 0 or inp.starts[b].size == 0:
+                continue
+            # latest signal i with end(a, i) <= start(b, j), for every j (ends are sorted)
+            i_of_j = np.searchsorted(ends[a], inp.starts[b] + TIME_TOL, side="right") - 1
+            last_i = -1
+            for j, i in enumerate(i_of_j):
+                if i < 0 or i == last_i:
+                    continue
+                last_i = int(i)
+                out.append(Candidate(a, int(i), b, j, float(inp.starts[b][j] - ends[a][i])))
+    return out
+
+
+def reach_table(inp: SyncInput, arcs) -> list[np.ndarray]:
+    """``R[r][k, s]``: the first segment ``j`` of robot ``s`` whose start is reachable from
+    ``end(r, k)`` in the event graph with synchronization ``arcs`` ((a, i, b, j) tuples); BIG when
+    none.  ``R[r][k, r] = k + 1``.  Raises RuntimeError if the arcs make the graph cyclic."""
+    n = inp.num_robots
+    sizes = [d.size for d in inp.durations]
+    out_arcs: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    indeg = [np.zeros(m, dtype=int) for m in sizes]
+    for r in range(n):
+        indeg[r][1:] += 1
+    for (a, i, b, j) in arcs:
+        out_arcs.setdefault((a, i), []).append((b, j))
+        indeg[b][j] += 1          # end(a, i) must be done before end(b, j)
+    order = []
+    stack = [(r, 0) for r in range(n) if sizes[r] and indeg[r][0] == 0]
+    while stack:
+        r, k = stack.pop()
+        order.append((r, k))
+        succ = [(r, k + 1)] if k + 1 < sizes[r] else []
+        succ += out_arcs.get((r, k), [])
+        for (b, j) in succ:
+            indeg[b][j] -= 1
+            if indeg[b][j] == 0:
+                stack.append((b, j))
+    if len(order) != sum(sizes):
+        raise RuntimeError("synchronization arcs form a cycle (deadlock)")
+    R = [np.full((m, n), BIG, dtype=np.int64) for m in sizes]
+    for r, k in reversed(order):
+        row = R[r][k]
+        if k + 1 < sizes[r]:
+            np.minimum(row, R[r][k + 1], out=row)
+        for (b, j) in out_arcs.get((r, k), []):
+            np.minimum(row, R[b][j], out=row)
+            row[b] = min(row[b], j)
+        row[r] = k + 1
+    return R
+
+
+def enforced(R, prec: Precedence) -> bool:
+    """True when the precedence of a zone is implied by the graph behind reach table ``R``."""
+    return bool(R[prec.p][prec.p_last, prec.q] <= prec.q_first)
+
+
+def _gains(R, precs, cands_arr, uncovered):
+    """Boolean matrix (uncovered zones x candidates): adding the candidate enforces the zone."""
+    a, i, b, j = cands_arr
+    # from start(b, j) (through end(b, j)): first reachable segment of every robot
+    Rs = np.stack([R[bb][jj] for bb, jj in zip(b, j)]) if len(b) else np.zeros((0, len(R)), int)
+    Rs[np.arange(len(b)), b] = j
+    rows = []
+    for z in uncovered:
+        pr = precs[z]
+        src = R[pr.p][pr.p_last].copy()
+        src[pr.p] = pr.p_last          # end(p, p_last) reaches end(p, i) for i >= p_last
+        rows.append((src[a] <= i) & (Rs[:, pr.q] <= pr.q_first))
+    return np.array(rows, dtype=bool).reshape(len(uncovered), len(b))
+
+
+def _uncovered(inp, precs, arcs):
+    R = reach_table(inp, arcs)
+    return R, [z for z, pr in enumerate(precs) if not enforced(R, pr)]
+
+
+def cover_greedy(inp: SyncInput, cands: list[Candidate]):
+    """Greedy construction + redundancy removal + 2-for-1 replacement. Returns chosen candidates."""
+    precs = inp.precedences()
+    arr = tuple(np.array([getattr(c, f) for c in cands], dtype=np.int64) for f in "aibj")
+    slack = np.array([c.slack for c in cands])
+    chosen: list[int] = []
+    R, unc = _uncovered(inp, precs, [])
+    while unc:
+        gain = _gains(R, precs, arr, unc).sum(axis=0)
+        best = int(gain.max()) if gain.size else 0
+        if best == 0:
+            raise RuntimeError("a zone cannot be enforced by admissible synchronization points")
+        ties = np.flatnonzero(gain == best)
+        c = int(ties[np.argmax(slack[ties])])   # most slack: least sensitive to timing
+        chosen.append(c)
+        R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in chosen])
+
+    def prune(ch):
+        for c in sorted(ch, key=lambda k: slack[k]):          # drop tight points first
+            rest = [k for k in ch if k != c]
+            if not _uncovered(inp, precs, [_arc(cands[k]) for k in rest])[1]:
+                ch = rest
+        return ch
+
+    chosen = prune(chosen)
+    improved = True
+    while improved and len(chosen) >= 2:
+        improved = False
+        for x in range(len(chosen)):
+            for y in range(x + 1, len(chosen)):
+                rest = [k for t, k in enumerate(chosen) if t not in (x, y)]
+                R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in rest])
+                full = np.flatnonzero(_gains(R, precs, arr, unc).all(axis=0))
+                if full.size:
+                    chosen = prune(rest + [int(full[np.argmax(slack[full])])])
+                    improved = True
+                    break
+            if improved:
+                break
+    return [cands[k] for k in chosen]
+
+
+def _arc(c: Candidate):
+    return (c.a, c.i, c.b, c.j)
+
+
+def cover_milp(inp: SyncInput, cands: list[Candidate], *, time_limit=30.0, seed=0, warm=None):
+    """Exact covering MILP on HiGHS (flow formulation).
+
+    Returns ``(chosen candidates or None, status, objective, bound)``: status "optimal",
+    "feasible" (time limit with a solution) or "no_solution".
+    """
+    import highspy
+
+    precs = inp.precedences()
+    sizes = [d.size for d in inp.durations]
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(int) * 2
+    num_nodes = int(off[-1])
+
+    def s_node(r, k):
+        return int(off[r] + 2 * k)
+
+    def e_node(r, k):
+        return int(off[r] + 2 * k + 1)
+
+    # Edges: (tail, head, candidate index or -1)
+    edges = []
+    for r in range(inp.num_robots):
+        for k in range(sizes[r]):
+            edges.append((s_node(r, k), e_node(r, k), -1))
+            if k + 1 < sizes[r]:
+                edges.append((e_node(r, k), s_node(r, k + 1), -1))
+    for c_idx, c in enumerate(cands):
+        edges.append((e_node(c.a, c.i), s_node(c.b, c.j), c_idx))
+    tails = np.array([e[0] for e in edges], dtype=int)
+    heads = np.array([e[1] for e in edges], dtype=int)
+    succ = [[] for _ in range(num_nodes)]
+    pred = [[] for _ in range(num_nodes)]
+    for k, (t, h, _) in enumerate(edges):
+        succ[t].append(h)
+        pred[h].append(t)
+
+    def reach(start, adj):
+        seen = np.zeros(num_nodes, bool)
+        seen[start] = True
+        stack = [start]
+        while stack:
+            u = stack.pop()
+            for v in adj[u]:
+                if not seen[v]:
+                    seen[v] = True
+                    stack.append(v)
+        return seen
+
+    nc = len(cands)
+    cols_lb, cols_ub, cost, integ = [0.0] * nc, [1.0] * nc, [1.0] * nc, [1] * nc
+    rows = []      # (dict col->coef, lo, hi)
+    for pr in precs:
+        src, dst = e_node(pr.p, pr.p_last), s_node(pr.q, pr.q_first)
+        keep = reach(src, succ) & reach(dst, pred)
+        if not keep[dst]:
+            return None, "infeasible", None, None
+        eidx = np.flatnonzero(keep[tails] & keep[heads])
+        base = len(cols_lb)
+        col_of = {}
+        for t, e in enumerate(eidx):
+            col_of[e] = base + t
+            cols_lb.append(0.0)
+            cols_ub.append(1.0)
+            cost.append(0.0)
+            integ.append(0)
+        balance = {}
+        for e in eidx:
+            balance.setdefault(tails[e], {})[col_of[e]] = 1.0
+            balance.setdefault(heads[e], {}).setdefault(col_of[e], 0.0)
+            balance[heads[e]][col_of[e]] -= 1.0
+        for node, coefs in balance.items():
+            rhs = 1.0 if node == src else (-1.0 if node == dst else 0.0)
+            rows.append((coefs, rhs, rhs))
+        for e in eidx:
+            c_idx = edges[e][2]
+            if c_idx >= 0:
+                rows.append(({col_of[e]: 1.0, c_idx: -1.0}, -highspy.kHighsInf, 0.0))
+
+    with _quiet_stdout():
+        h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("time_limit", float(time_limit))
+    h.setOptionValue("random_seed", int(seed))
+    h.setOptionValue("threads", 1)
+    lp = highspy.HighsLp()
+    ncol = len(cols_lb)
+    lp.num_col_, lp.num_row_ = ncol, len(rows)
+    lp.col_cost_ = np.array(cost)
+    lp.col_lower_ = np.array(cols_lb)
+    lp.col_upper_ = np.array(cols_ub)
+    lp.row_lower_ = np.array([r[1] for r in rows])
+    lp.row_upper_ = np.array([r[2] for r in rows])
+    cols = [[] for _ in range(ncol)]
+    for ri, (coefs, _, _) in enumerate(rows):
+        for ci, v in coefs.items():
+            cols[ci].append((ri, v))
+    start, index, value = [0], [], []
+    for col in cols:
+        for ri, v in col:
+            index.append(ri)
+            value.append(v)
+        start.append(len(index))
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = np.array(start, dtype=np.int32)
+    lp.a_matrix_.index_ = np.array(index, dtype=np.int32)
+    lp.a_matrix_.value_ = np.array(value)
+    lp.integrality_ = [highspy.HighsVarType.kInteger if t else highspy.HighsVarType.kContinuous
+                       for t in integ]
+    h.passModel(lp)
+    h.run()
+    model_status = h.getModelStatus()
+    info = h.getInfo()
+    has_sol = info.primal_solution_status == 2   # kSolutionStatusFeasible
+    bound = float(info.mip_dual_bound) if np.isfinite(info.mip_dual_bound) else None
+    if bound is not None:
+        bound = float(np.ceil(bound - 1e-6))      # integer objective
+    if model_status == highspy.HighsModelStatus.kInfeasible:
+        return None, "infeasible", None, None
+    if not has_sol:
+        return None, "no_solution", None, bound
+    x = np.array(h.getSolution().col_value[:nc])
+    chosen = [cands[k] for k in np.flatnonzero(x > 0.5)]
+    status = "optimal" if model_status == highspy.HighsModelStatus.kOptimal else "feasible"
+    obj = float(len(chosen))
+    if status == "optimal":
+        bound = obj
+    return chosen, status, obj, bound
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """HiGHS prints a banner to the C-level stdout when created; keep stdout clean."""
+    try:
+        sys.stdout.flush()
+        fd = os.dup(1)
+    except (OSError, ValueError):
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(fd, 1)
+        os.close(fd)
