@@ -265,7 +265,7 @@ def example_plan(station=None, seed: int = 0, robustness_runs: int = 200) -> dic
             t_prev = t0 + s["duration"]
         robots.append({"name": r, "model": setup.model, "home": list(map(float, setup.q_home)),
                        "tasks": tasks, "segments": seg_rows,
-                       "trajectory": [[round(float(x), 5) for x in row] for row in traj],
+                       "trajectory": _strictly_increasing([[round(float(x), 5) for x in row] for row in traj]),
                        "waits": waits, "sync": sorted(sync_by_robot[r], key=lambda e: e["segment"])})
 
     policies = {}
@@ -316,3 +316,12 @@ def _serial_baseline(durations, zones) -> float:
     if res is None:
         return busy
     return max(res[0][r][-1] + durations[r][-1] for r in names) - busy
+
+
+def _strictly_increasing(rows: list[list[float]]) -> list[list[float]]:
+    """Drop rows whose time does not increase (duplicates after rounding)."""
+    out = []
+    for row in rows:
+        if not out or row[0] > out[-1][0]:
+            out.append(row)
+    return out

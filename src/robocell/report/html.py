@@ -1,0 +1,402 @@
+"""The self-contained HTML report of a plan: `write_report(plan, out_dir, station=None)`.
+
+One file, `out_dir/report.html`, with every plot inline as SVG and the styles inline: it opens
+offline and makes no request. Sections: summary, Gantt chart, coordination diagrams (pairwise and
+3D for three robots), the station from above and from the side, robustness, the programs with
+their interlocks, the PLC interlock table.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import html
+import io
+import json
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from robocell.report import plots
+
+PROGRAM_SUFFIXES = (".mod", ".modx", ".prg", ".src", ".dat", ".ls", ".jbi", ".script", ".txt", ".csv")
+MAX_PROGRAM_CHARS = 60_000
+
+
+def _svg(fig) -> str:
+    """A figure as inline <svg> markup (no XML header, no external reference)."""
+    import matplotlib
+    buf = io.StringIO()
+    with matplotlib.rc_context({"svg.hashsalt": "robocell", "svg.fonttype": "path"}):
+        fig.savefig(buf, format="svg", metadata={"Date": None})
+    text = buf.getvalue()
+    text = text[text.index("<svg"):]
+    text = re.sub(r"<metadata>.*?</metadata>", "", text, count=1, flags=re.S)
+    return re.sub(r'<svg ([^>]*)width="[^"]*" height="[^"]*"',
+                  lambda m: f'<svg {m.group(1)}style="max-width:100%;height:auto" ', text, count=1)
+
+
+def resolve_station(plan: dict, station=None):
+    """(station or None, note): the given station, the example station, or load_station(plan["station"])."""
+    if station is not None:
+        return station, ""
+    name = str(plan.get("station") or "")
+    from robocell.report.fixture import EXAMPLE_NAME, example_station
+    if name.startswith(EXAMPLE_NAME):
+        seed = int(name.rsplit("-seed", 1)[1]) if "-seed" in name else 0
+        return example_station(num_robots=len(plan["robots"]), seed=seed), ""
+    try:
+        from robocell.station import load_station
+    except ImportError:
+        return None, "robocell.station.load_station is not available"
+    try:
+        return load_station(name), ""
+    except Exception as exc:   # a station file moved or invalid: the report still shows the rest
+        return None, f"station {name!r} could not be loaded: {exc}"
+
+
+def _coordination_figure(plan, a, b):
+    """The coordination package's diagram when present, else this package's own. Returns (fig, source)."""
+    try:
+        from robocell.coordination.plot import plot_coordination_diagram
+    except ImportError:
+        return plots.plot_pair_diagram(plan, a, b), "robocell.report.plots.plot_pair_diagram"
+    try:
+        return plot_coordination_diagram(plan, a, b), "robocell.coordination.plot.plot_coordination_diagram"
+    except Exception:   # a different signature or data it does not handle: use ours
+        return plots.plot_pair_diagram(plan, a, b), "robocell.report.plots.plot_pair_diagram"
+
+
+def _fmt(x, unit=" s", digits=2):
+    if x is None:
+        return "–"
+    if isinstance(x, (int, float)):
+        return f"{x:.{digits}f}{unit}"
+    return html.escape(str(x))
+
+
+def _table(header: list[str], rows: list[list], cls: str = "") -> str:
+    th = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{c}</td>" for c in row) + "</tr>" for row in rows)
+    return f'<table class="{cls}"><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def summary_rows(plan: dict) -> list[tuple[str, str]]:
+    ct, lb = plan.get("cycle_time"), plan.get("lower_bound")
+    base = (plan.get("baseline") or {})
+    rows = [("Cycle time (executed, sync delays included)", _fmt(ct)),
+            ("Makespan of the coordination schedule (no sync delays)", _fmt(plan.get("schedule_makespan"))),
+            ("Lower bound on the optimal cycle time", _fmt(lb))]
+    if ct and lb is not None:
+        rows.append(("Gap to the lower bound", f"{100 * (ct - lb) / ct:.1f} %"))
+    if base.get("cycle_time"):
+        b = base["cycle_time"]
+        rows.append((f"Baseline ({html.escape(base.get('method', ''))})", _fmt(b)))
+        if ct:
+            rows.append(("Improvement over the baseline", f"{100 * (b - ct) / b:.1f} %"))
+    counts = plan.get("counts") or {}
+    rows.append(("Tasks / zones / synchronization points",
+                 f"{counts.get('tasks', sum(len(r.get('tasks', [])) for r in plan['robots']))} / "
+                 f"{counts.get('zones', len(plan.get('zones', [])))} / "
+                 f"{counts.get('sync_points', len(plan.get('sync_points', [])))}"))
+    rows.append(("Robots", html.escape(", ".join(f"{r['name']} ({r.get('model', '?')})" for r in plan["robots"]))))
+    rows.append(("Status of the coordination model", html.escape(str(plan.get("status", "–")))))
+    return rows
+
+
+def _segment_label(robot: dict, k: int) -> str:
+    s = robot["segments"][k]
+    if s["kind"] == "process":
+        return f"process {s.get('task') or ''}".strip()
+    prev = next((robot["segments"][i].get("task") for i in range(k - 1, -1, -1)
+                 if robot["segments"][i]["kind"] == "process"), None)
+    nxt = next((robot["segments"][i].get("task") for i in range(k + 1, len(robot["segments"]))
+                if robot["segments"][i]["kind"] == "process"), None)
+    return f"move {prev or 'home'} → {nxt or 'home'}"
+
+
+def program_listing(plan: dict, robot: dict) -> str:
+    """A robot-neutral listing of one robot's program with its interlocks, one line per instruction."""
+    zones = plan.get("zones", [])
+    sps = {sp["signal"]: sp for sp in plan.get("sync_points", [])}
+    waits = {w["before_segment"]: w for w in robot.get("waits", [])}
+    lines = [f"! program of {robot['name']} ({robot.get('model', '?')}): {len(robot['segments'])} segments, "
+             f"{len(robot.get('tasks', []))} tasks"]
+
+    def why(sig):
+        sp = sps.get(sig)
+        if not sp:
+            return ""
+        zs = ", ".join(f"Z{z + 1}" for z in sp.get("zones", []))
+        return f"zone {zs}: {sp['set_by']} before {sp['waited_by']}"
+    for k, s in enumerate(robot["segments"]):
+        for e in robot.get("sync", []):
+            if e["kind"] == "wait" and e["segment"] == k:
+                w = waits.get(k)
+                planned = f", planned wait {w['duration']:.2f} s" if w else ""
+                lines.append(f"       WAIT_SIGNAL {e['signal']:<8} ! {why(e['signal'])}{planned}")
+        if k in waits and not any(e["kind"] == "wait" and e["segment"] == k for e in robot.get("sync", [])):
+            lines.append(f"       ! planned wait {waits[k]['duration']:.2f} s (no signal)")
+        op = "PROCESS" if s["kind"] == "process" else "MOVE_J "
+        lines.append(f"{k:4d}  {op} {_segment_label(robot, k):<28} ! t = {s['start']:7.2f} s, "
+                     f"{s['duration']:.2f} s")
+        for e in robot.get("sync", []):
+            if e["kind"] == "signal" and e["segment"] == k:
+                lines.append(f"       SET_SIGNAL  {e['signal']:<8} ! {why(e['signal'])}")
+    del zones
+    return "\n".join(lines)
+
+
+def plc_rows(plan: dict) -> list[list[str]]:
+    rows = []
+    for sp in plan.get("sync_points", []):
+        a = next((r for r in plan["robots"] if r["name"] == sp["set_by"]), None)
+        b = next((r for r in plan["robots"] if r["name"] == sp["waited_by"]), None)
+        after = _segment_label(a, sp["after_segment"]) if a else ""
+        before = _segment_label(b, sp["before_segment"]) if b else ""
+        rows.append([f"<b>{html.escape(sp['signal'])}</b>", html.escape(sp["set_by"]),
+                     f"after segment {sp['after_segment']} ({html.escape(after)})",
+                     html.escape(sp["waited_by"]), f"before segment {sp['before_segment']} ({html.escape(before)})",
+                     ", ".join(f"Z{z + 1}" for z in sp.get("zones", []))])
+    return rows
+
+
+def _exported_programs(out_dir: Path) -> list[tuple[str, str]]:
+    """Program and interlock files that an exporter wrote next to plan.json."""
+    found = []
+    for p in sorted(out_dir.rglob("*")):
+        if p.is_file() and p.suffix.lower() in PROGRAM_SUFFIXES and p.name != "report.html":
+            try:
+                text = p.read_text(errors="replace")
+            except OSError:
+                continue
+            if len(text) > MAX_PROGRAM_CHARS:
+                text = text[:MAX_PROGRAM_CHARS] + "\n... (truncated)"
+            found.append((str(p.relative_to(out_dir)), text))
+    return found[:40]
+
+
+CSS = """
+body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:0;color:#222;background:#fafafa}
+header{background:#23395d;color:#fff;padding:14px 28px}
+header h1{margin:0;font-size:22px} header p{margin:4px 0 0;opacity:.85;font-size:13px}
+nav{background:#e8edf5;padding:6px 28px;font-size:13px;position:sticky;top:0;z-index:2}
+nav a{margin-right:14px;color:#23395d;text-decoration:none}
+main{padding:8px 28px 40px;max-width:1400px}
+section{background:#fff;border:1px solid #e2e2e2;border-radius:6px;padding:12px 18px;margin:14px 0}
+h2{font-size:18px;margin:4px 0 8px;color:#23395d}
+p.help{font-size:13px;color:#444;max-width:980px;line-height:1.45}
+table{border-collapse:collapse;font-size:13px;margin:6px 0}
+td,th{border:1px solid #ddd;padding:3px 8px;text-align:left;vertical-align:top}
+th{background:#f0f3f8}
+pre{background:#f6f8fa;border:1px solid #e1e4e8;padding:8px;font-size:12px;overflow:auto;max-height:460px}
+.figure{margin:8px 0}
+.grid{display:flex;flex-wrap:wrap;gap:12px}
+.grid .figure{flex:1 1 520px;max-width:700px}
+.note{font-size:12px;color:#8a5a00}
+details summary{cursor:pointer;font-weight:600;margin:4px 0}
+"""
+
+
+def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
+    """The report as an HTML string (see write_report)."""
+    station, station_note = resolve_station(plan, station)
+    names = [r["name"] for r in plan["robots"]]
+    parts = []
+    notes = []
+
+    def section(sid, title, body):
+        parts.append(f'<section id="{sid}"><h2>{html.escape(title)}</h2>{body}</section>')
+
+    # summary
+    rows = [[f"{k}", v] for k, v in summary_rows(plan)]
+    stages = plan.get("stages") or []
+    st = _table(["stage", "seconds", "status"],
+                [[html.escape(s["name"]), f"{s.get('seconds', 0):.2f}", html.escape(str(s.get("status", "")))]
+                 for s in stages], "stages") if stages else "<p>No stage timings in the plan.</p>"
+    section("summary", "Summary",
+            '<p class="help">The <b>cycle time</b> is the time from the start of the cycle until the last '
+            "robot is back home. The <b>lower bound</b> is a proven value no plan can beat, so the gap says "
+            "how much could at most still be gained. The <b>baseline</b> is a simple plan made without "
+            "optimization, for comparison.</p>"
+            + _table(["", "value"], rows, "summary") + "<h3>Runtime per stage</h3>" + st)
+
+    # gantt
+    section("gantt", "Gantt chart",
+            '<p class="help">One row per robot, time from the cycle start to the right. Light bars are '
+            "motions, solid bars are processes (welds, with the task name), red hatched bars are planned "
+            "waits, black bars are synchronization delays (the robot stops and asks the PLC for a signal). "
+            "The thin coloured lines under a row are the <b>zones</b> the robot holds: from entering the "
+            "first to leaving the last segment in which it could collide with another robot. Arrows go "
+            "from the robot that sets a signal to the robot that waits for it.</p>"
+            f'<div class="figure" id="fig-gantt">{_svg(plots.plot_gantt(plan))}</div>')
+
+    # coordination diagrams
+    pairs = []
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            a, b = names[i], names[j]
+            has_cells = any({p["a"], p["b"]} == {a, b} for p in (plan.get("coordination") or {}).get("pairs", []))
+            has_zone = any({z["a"], z["b"]} == {a, b} for z in plan.get("zones", []))
+            if has_cells or has_zone:
+                pairs.append((a, b))
+    figs, sources = [], set()
+    for a, b in pairs:
+        fig, src = _coordination_figure(plan, a, b)
+        sources.add(src)
+        figs.append(f'<div class="figure coordination" data-pair="{a}-{b}">{_svg(fig)}</div>')
+    coord = (plan.get("coordination") or {})
+    stats = ""
+    if coord:
+        stats = (f"<p>Segment pairs: {coord.get('num_segment_pairs', '–')}, collision-checked: "
+                 f"{coord.get('num_checked', '–')}, lazy iterations: {coord.get('iterations', '–')}.</p>")
+    body = ('<p class="help">A coordination diagram shows two robots at once. The x axis is the first '
+            "robot's program, the y axis the second's, each laid out by the nominal duration of its "
+            "segments (waits excluded); the grid lines are the via-points where a robot may stop. A point "
+            "(x, y) means: robot 1 is at x in its program while robot 2 is at y. Red cells are segment pairs "
+            "in which the two robots would collide if executed at the same time, green cells were checked "
+            "and are free, white cells were not checked (they are far from every schedule tried). A "
+            "<b>zone</b> (outlined) groups colliding cells; one robot must leave it before the other enters. "
+            "The black line is the executed schedule: diagonal when both move, horizontal when the y robot "
+            "waits, vertical when the x robot waits; it never crosses red. Diamonds are the synchronization "
+            "points: the waiting robot may pass its via-point only after the other robot has passed its "
+            "own.</p>" + stats)
+    body += '<div class="grid">' + "".join(figs) + "</div>" if figs else "<p>No zones: the robots never share space.</p>"
+    if len(names) >= 3:
+        trio = _busiest_trio(plan, names)
+        body += ("<h3>Generalized coordination diagram for three robots</h3>"
+                 '<p class="help">With three robots the diagram becomes a box with one axis per robot. A zone '
+                 "between two robots does not depend on the third, so it is a prism through the whole box; "
+                 "the schedule is a 3D path from the near corner (all robots at the start) to the far corner "
+                 "that passes around every prism.</p>"
+                 f'<div class="figure" id="fig-gcd3d">{_svg(plots.plot_gcd_3d(plan, trio))}</div>')
+    if sources:
+        notes.append("coordination diagrams drawn by " + ", ".join(sorted(sources)))
+    section("coordination", "Coordination diagrams", body)
+
+    # station
+    if station is not None:
+        fig = plots.plot_station(plan, station)
+        section("station", "Station",
+                '<p class="help">The cell from above and from the side: the part (blue) on its fixtures, each '
+                "robot at its home configuration, and its tasks as dots in the robot's colour, numbered in "
+                "the order the robot performs them; the line is the robot's sequence from home through its "
+                f"tasks back home.</p><div class=\"figure\" id=\"fig-station\">{_svg(fig)}</div>")
+    else:
+        section("station", "Station", f'<p class="note">Station views not drawn: {html.escape(station_note)}.</p>')
+
+    # robustness
+    if plan.get("robustness"):
+        rob = plan["robustness"]
+        section("robustness", "Robustness",
+                '<p class="help">Real motion times vary. Each run varies every motion time at random by up '
+                f"to ±{100 * rob.get('perturbation', 0):.0f} % and executes the programs with two interlocking "
+                "policies: <b>fixed order</b> keeps the optimized order of the zones, <b>FIFO</b> gives a zone "
+                "to whichever robot asks first (common industrial practice). The histograms show the "
+                "resulting cycle times.</p>"
+                f'<div class="figure" id="fig-robustness">{_svg(plots.plot_robustness(plan))}</div>')
+    else:
+        section("robustness", "Robustness", "<p>No robustness study in this plan.</p>")
+
+    # programs and PLC table
+    prog = ('<p class="help">Each robot runs its program from top to bottom. <code>WAIT_SIGNAL</code> '
+            "stops the robot until the PLC reports that the named signal is set; <code>SET_SIGNAL</code> "
+            "tells the PLC that the robot has left the zone. Times are from the plan.</p>")
+    for r in plan["robots"]:
+        prog += (f'<details open><summary>{html.escape(r["name"])}</summary>'
+                 f'<pre class="program">{html.escape(program_listing(plan, r))}</pre></details>')
+    exported = _exported_programs(out_dir) if out_dir is not None else []
+    if exported:
+        prog += "<h3>Exported files</h3>"
+        for name, text in exported:
+            prog += f'<details><summary>{html.escape(name)}</summary><pre>{html.escape(text)}</pre></details>'
+    section("programs", "Programs with interlocks", prog)
+    plc = plc_rows(plan)
+    section("plc", "PLC interlock table",
+            '<p class="help">One row per synchronization signal: who sets it and when, who waits for it and '
+            "where, and the zones it protects.</p>"
+            + (_table(["signal", "set by", "when", "waited by", "where", "zones"], plc, "plc")
+               if plc else "<p>No synchronization points.</p>")
+            + "<h3>Zones</h3>"
+            + _table(["zone", "robot A", "A segments", "robot B", "B segments", "first"],
+                     [[f"Z{i + 1}", z["a"], f"{z['a_segments'][0]}–{z['a_segments'][1]}", z["b"],
+                       f"{z['b_segments'][0]}–{z['b_segments'][1]}", z.get("first", "")]
+                      for i, z in enumerate(plan.get("zones", []))], "zones"))
+
+    nav = "".join(f'<a href="#{i}">{t}</a>' for i, t in [
+        ("summary", "Summary"), ("gantt", "Gantt"), ("coordination", "Coordination"), ("station", "Station"),
+        ("robustness", "Robustness"), ("programs", "Programs"), ("plc", "PLC table")])
+    ct = plan.get("cycle_time")
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    foot = "".join(f"<li>{html.escape(n)}</li>" for n in notes + ([station_note] if station_note else []))
+    return f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<meta http-equiv="Content-Security-Policy" content="default-src 'none'; style-src 'unsafe-inline'; img-src data:">
+<title>robocell report: {html.escape(str(plan.get('station')))}</title><style>{CSS}</style></head>
+<body><header><h1>robocell report — {html.escape(str(plan.get('station')))}</h1>
+<p>cycle time {_fmt(ct)} · {len(names)} robots · robocell {html.escape(str(plan.get('robocell_version', '')))} · {stamp}</p></header>
+<nav>{nav}</nav><main>{''.join(parts)}
+<section id="notes"><h2>Notes</h2><ul>{foot or '<li>none</li>'}</ul></section></main></body></html>
+"""
+
+
+def _busiest_trio(plan, names):
+    """The three robots sharing the most zones (the first three on a tie)."""
+    from itertools import combinations
+    best, score = names[:3], -1
+    for trio in combinations(names, 3):
+        n = sum(1 for z in plan.get("zones", []) if z["a"] in trio and z["b"] in trio)
+        if n > score:
+            best, score = list(trio), n
+    return best
+
+
+def write_report(plan: dict, out_dir, station=None) -> Path:
+    """Write `out_dir/report.html` (atomically) and return its path.
+
+    `plan`: a dict with the plan.json layout. `station`: the Station the plan was made for; by default
+    it is loaded from plan["station"] (the station views are left out, with a note, if that fails)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    text = render_report(plan, station, out_dir)
+    fd, tmp = tempfile.mkstemp(prefix=".report-", suffix=".html", dir=out_dir)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out_dir / "report.html")
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out_dir / "report.html"
+
+
+def read_plan(path) -> dict:
+    """plan.json from a directory or a file path, with a clear error when missing or invalid."""
+    from robocell.errors import StationError
+    p = Path(path)
+    if p.is_dir():
+        p = p / "plan.json"
+    if not p.exists():
+        raise StationError("no plan.json here", file=str(p),
+                           fix="run `robocell optimize STATION --out DIR` first, or `robocell report DIR --example`")
+    try:
+        plan = json.loads(p.read_text())
+    except json.JSONDecodeError as exc:
+        raise StationError(f"not valid JSON: {exc}", file=str(p)) from None
+    if not isinstance(plan, dict) or not isinstance(plan.get("robots"), list):
+        raise StationError("not a plan (no 'robots' list)", file=str(p), fix="pass the plan.json that optimize wrote")
+    return plan
+
+
+def write_plan(plan: dict, out_dir) -> Path:
+    """Write plan.json atomically (used by `robocell report --example`)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".plan-", suffix=".json", dir=out_dir)
+    with os.fdopen(fd, "w") as f:
+        json.dump(plan, f, default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o))
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, out_dir / "plan.json")
+    return out_dir / "plan.json"
