@@ -13,7 +13,8 @@ Units: m, s, rad (angles written with `_deg` keys are degrees).
   body-in-white-like underbody (floor panel, sills, tunnel, cross members, A/B/C pillars, dash and
   rear panel, on four fixture posts with eight clamps); 57 studs on six kinds of faces, every stud
   reachable by at least two robots; process times 1.2-2.6 s.
-- `inspection-3r`: three robots with a camera (two ABB IRB 2600-12/1.65, one Staubli TX2-90L)
+- `inspection-3r`: three robots with a camera (ABB IRB 2600-12/1.65, FANUC M-20iA,
+  Staubli TX2-90L)
   measuring 18 features of a part on a table: stand-off 0.30 m, view cone half-angle 15 deg.
 """
 from __future__ import annotations
@@ -213,7 +214,7 @@ def inspection_3r() -> dict:
             {"name": "R1", "model": "abb_irb2600_12_165", "tool": "camera",
              "base": {"xyz": [0.0, 1.35, 0.0], "rpy_deg": [0, 0, -90]},
              "home_deg": [0, -20, 20, 0, 60, 0]},
-            {"name": "R2", "model": "abb_irb2600_12_165", "tool": "camera",
+            {"name": "R2", "model": "fanuc_m20ia", "tool": "camera",
              "base": {"xyz": [0.0, -1.35, 0.0], "rpy_deg": [0, 0, 90]},
              "home_deg": [0, -20, 20, 0, 60, 0]},
             {"name": "R3", "model": "staubli_tx2_90l", "tool": "camera",

@@ -1,0 +1,112 @@
+"""CLI: `robocell stations`, `robocell robots`, `robocell check STATION`.
+
+Heavy modules (pydantic, pinocchio, coal) are imported inside the handlers.
+"""
+from __future__ import annotations
+
+import sys
+
+REASON_CODES = {"out_of_reach": "x", "joint_limits": "L", "collision": "C", "not_allowed": "."}
+
+
+def register(commands) -> None:
+    p = commands.add_parser("stations", help="list the built-in stations")
+    p.set_defaults(func=cmd_stations)
+
+    p = commands.add_parser("robots", help="list the robot catalog")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_robots)
+
+    p = commands.add_parser("check", help="validate a station and show which robots reach each task")
+    p.add_argument("station", help="station file (YAML/JSON) or built-in name (see `robocell stations`)")
+    p.add_argument("--max-configs", type=int, default=None, metavar="K",
+                   help="configurations kept per (task, robot) (default 8)")
+    p.add_argument("--no-reach", action="store_true", help="validate only, skip task planning")
+    p.set_defaults(func=cmd_check)
+
+
+def cmd_stations(args) -> int:
+    from robocell.station.builtin import BUILTINS, DEFAULT_STATION
+    width = max(len(n) for n in BUILTINS)
+    for name, (_, line) in BUILTINS.items():
+        mark = " *" if name == DEFAULT_STATION else "  "
+        print(f"{name:<{width}}{mark} {line}")
+    print("(* = default)")
+    return 0
+
+
+def cmd_robots(args) -> int:
+    from robocell.robots import catalog
+    specs = catalog.load_catalog()
+    if args.json:
+        import json
+        print(json.dumps([{"name": s.name, "vendor": s.vendor, "label": s.label,
+                           "reach": round(float(s.reach), 4), "status": s.status,
+                           "source": s.source} for s in specs.values()]))
+        return 0
+    wn = max(len(n) for n in specs)
+    wl = max(len(s.label) for s in specs.values())
+    print(f"{'name':<{wn}}  {'robot':<{wl}}  reach_m  status of the OPW source")
+    for s in specs.values():
+        print(f"{s.name:<{wn}}  {s.label:<{wl}}  {s.reach:7.3f}  {s.status}")
+    return 0
+
+
+def describe(station) -> str:
+    """One paragraph: what the station holds."""
+    n_env = len(station.environment)
+    models = ", ".join(f"{r.name}={r.model}" for r in station.robots)
+    times = [t.time_for(r) for t in station.tasks for r in station.allowed(t)]
+    return (f"station {station.name}: {len(station.robots)} robots ({models}), {n_env} environment "
+            f"shapes, {len(station.tasks)} tasks (process time {min(times):.2f}-{max(times):.2f} s), "
+            f"{len(station.precedences)} precedences; clearance robot-env "
+            f"{station.requirements.clearance_robot_env} m, robot-robot "
+            f"{station.requirements.clearance_robot_robot} m")
+
+
+def reach_table(station, plan) -> str:
+    """Rows: tasks; columns: configurations per robot (codes for misses); last: robots."""
+    robots = plan.robots
+    wt = max(4, max(len(t) for t in plan.tasks))
+    wr = max(3, max(len(r) for r in robots))
+    lines = [f"{'task':<{wt}} " + " ".join(f"{r:>{wr}}" for r in robots) + "  robots"]
+    for i, t in enumerate(plan.tasks):
+        cells = []
+        for r in robots:
+            if (t, r) in plan.configs:
+                cells.append(f"{len(plan.configs[(t, r)]):>{wr}}")
+            else:
+                cells.append(f"{REASON_CODES[plan.misses[(t, r)].reason]:>{wr}}")
+        lines.append(f"{t:<{wt}} " + " ".join(cells) + f"  {int(plan.reachable[i].sum()):>6}")
+    tot = []
+    for j, r in enumerate(robots):
+        n = sum(len(plan.configs[(t, r)]) for t in plan.tasks if (t, r) in plan.configs)
+        tot.append(f"{r} {n} configurations for {int(plan.reachable[:, j].sum())} tasks")
+    lines.append("per robot: " + "; ".join(tot))
+    lines.append("codes: number = configurations kept; x out of reach, L joint limits, "
+                 "C collision, . not allowed")
+    return "\n".join(lines)
+
+
+def cmd_check(args) -> int:
+    from robocell.station.io import load_station
+    station = load_station(args.station)
+    print(f"{args.station}: valid")
+    print(describe(station))
+    if args.no_reach:
+        return 0
+    from robocell.errors import UnreachableError
+    from robocell.taskplan import DEFAULT_MAX_CONFIGS, plan_tasks
+    plan = plan_tasks(station, max_configs=args.max_configs or DEFAULT_MAX_CONFIGS,
+                      raise_unreachable=False)
+    print(reach_table(station, plan))
+    print(plan.summary())
+    none = [i for i in range(len(plan.tasks)) if not plan.reachable[i].any()]
+    if none:
+        from robocell.taskplan.plan import unreachable_message
+        raise UnreachableError(unreachable_message(plan, none))
+    single = [plan.tasks[i] for i in range(len(plan.tasks)) if plan.reachable[i].sum() == 1]
+    if single:
+        print(f"note: {len(single)} task(s) reachable by one robot only: {', '.join(single)}",
+              file=sys.stderr)
+    return 0

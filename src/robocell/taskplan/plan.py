@@ -1,0 +1,385 @@
+"""Task planning (thesis section 1.3): the robot configurations that perform each task.
+
+For every task i and every robot r allowed to do it, `plan_tasks` computes the set F^r(i) of joint
+configurations q (rad) such that
+
+- the TCP frame FK(q) equals a sampled task frame: `T_world_task` rotated about its own z axis by
+  the angles of `rot_range` (step `rot_step`); inspection tasks additionally tilt the view direction
+  inside the cone of half-angle `cone_angle` (step `cone_step`) about the feature point, keeping
+  the camera at the stand-off distance (see `task_frames`);
+- q lies within the robot's joint limits (every analytic IK branch, one per turn for joints with
+  more than 360 deg of range);
+- the robot (links 1.. and tool) keeps the required clearance `clearance_robot_env` to the
+  environment and its non-adjacent links do not touch (distance > 0), with coal distance queries
+  through `robocell.geometry.CollisionWorld`.
+
+Configurations closer than `dedup_tol` (rad, max-norm) are duplicates. Among the remaining ones
+at most `max_configs` are kept, chosen deterministically for diversity: the first is the candidate
+nearest to the robot's home in PTP-time metric (max_j |dq_j| / qd_max_j, s), each next one is the
+candidate farthest from those already chosen in that metric (farthest-point order); candidates are
+collision-checked in that order, so colliding ones are skipped and the check stops when enough
+are kept. The configurations of a (task, robot) pair are stored in that order (nearest home first).
+
+The sampling is a fixed grid, so the result does not depend on `seed`; the argument exists for the
+pipeline's uniform interface (and for future randomized sampling) and is recorded in the plan.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from robocell.errors import UnreachableError
+from robocell.progress import stage
+from robocell.station.frames import rot_z, transform
+from robocell.station.model import Station, Task
+
+DEFAULT_MAX_CONFIGS = 8
+REASONS = ("out_of_reach", "joint_limits", "collision", "not_allowed")
+
+
+@dataclass(frozen=True)
+class Miss:
+    """Why a robot cannot perform a task, with the closest miss.
+
+    reason: "out_of_reach" (no IK solution for any sampled frame even with unlimited joints),
+            "joint_limits" (IK solutions exist but none within the joint limits),
+            "collision" (solutions within limits, none with the required clearance), or
+            "not_allowed" (the task's allowed_robots excludes the robot).
+    value: the closest miss: m of TCP position error (out_of_reach, position-only best effort),
+           rad beyond the nearest joint limit (joint_limits), m of clearance missing (collision).
+    detail: one human-readable sentence.
+    """
+    reason: str
+    value: float
+    detail: str
+
+
+@dataclass(frozen=True, eq=False)
+class TaskPlan:
+    """Configurations per (task, robot): the GTSP clusters of the later stages (frozen).
+
+    tasks, robots: names in station order; reachable[i, r] is True when robot r has at least one
+    configuration for task i. configs[(task, robot)] -> (k, 6) joint vectors, rad (k >= 1, only for
+    reachable pairs, ordered as described in the module docstring); clearance[(task, robot)] -> (k,)
+    their distance to the environment (m; a lower bound >= the required clearance; inf when far).
+    misses[(task, robot)] -> Miss for every pair that is not reachable.
+    num_candidates[(task, robot)]: IK solutions within limits after deduplication (before the
+    collision check and the max_configs limit).
+    """
+    station: str
+    tasks: tuple[str, ...]
+    robots: tuple[str, ...]
+    reachable: np.ndarray
+    configs: dict
+    clearance: dict
+    misses: dict
+    num_candidates: dict
+    max_configs: int
+    seed: int
+    seconds: float
+    num_ik_calls: int = 0
+    num_collision_checks: int = 0
+    stats: dict = field(default_factory=dict)
+
+    def configs_for(self, task: str, robot: str) -> np.ndarray:
+        """(k, 6) configurations, empty (0, 6) if the robot cannot do the task."""
+        return self.configs.get((task, robot), np.empty((0, 6)))
+
+    def robots_for(self, task: str) -> tuple[str, ...]:
+        i = self.tasks.index(task)
+        return tuple(r for j, r in enumerate(self.robots) if self.reachable[i, j])
+
+    def tasks_for(self, robot: str) -> tuple[str, ...]:
+        j = self.robots.index(robot)
+        return tuple(t for i, t in enumerate(self.tasks) if self.reachable[i, j])
+
+    @property
+    def num_configs(self) -> int:
+        return int(sum(len(c) for c in self.configs.values()))
+
+    def summary(self) -> str:
+        per = [len(c) for c in self.configs.values()]
+        robots_per_task = self.reachable.sum(axis=1)
+        return (f"{self.station}: {len(self.tasks)} tasks x {len(self.robots)} robots, "
+                f"{int(self.reachable.sum())} reachable pairs, {self.num_configs} configurations "
+                f"({min(per, default=0)}-{max(per, default=0)} per pair), robots per task "
+                f"{int(robots_per_task.min(initial=0))}-{int(robots_per_task.max(initial=0))}, "
+                f"{self.seconds:.2f} s")
+
+    def to_json(self) -> dict:
+        """JSON-ready dict: configurations (rad) per task and robot, misses with reasons."""
+        tasks = []
+        for i, t in enumerate(self.tasks):
+            entry = {"name": t, "robots": {}}
+            for j, r in enumerate(self.robots):
+                if self.reachable[i, j]:
+                    entry["robots"][r] = {
+                        "configs": [[round(float(v), 9) for v in q] for q in self.configs[(t, r)]],
+                        "clearance": [None if not np.isfinite(c) else round(float(c), 6)
+                                      for c in self.clearance[(t, r)]],
+                        "num_candidates": self.num_candidates.get((t, r), 0)}
+                else:
+                    m = self.misses[(t, r)]
+                    entry["robots"][r] = {"configs": [], "reason": m.reason,
+                                          "closest_miss": round(float(m.value), 6),
+                                          "detail": m.detail}
+            tasks.append(entry)
+        return {"station": self.station, "robots": list(self.robots), "units": "rad",
+                "max_configs": self.max_configs, "seed": self.seed,
+                "seconds": round(self.seconds, 3),
+                "reachable": self.reachable.astype(int).tolist(), "tasks": tasks,
+                "stats": {"ik_calls": self.num_ik_calls,
+                          "collision_checks": self.num_collision_checks, **self.stats}}
+
+
+# ----------------------------------------------------------------------------------------------
+# sampling of task frames
+
+def rotation_samples(rot_range: tuple[float, float], rot_step: float) -> np.ndarray:
+    """Angles (rad) about the tool z axis: the closed range sampled with at most `rot_step`
+    spacing (a full turn without repeating its end point); a single angle for a zero range."""
+    lo, hi = float(rot_range[0]), float(rot_range[1])
+    span = hi - lo
+    if span <= 1e-12:
+        return np.array([lo])
+    if span >= 2 * math.pi - 1e-9:
+        n = max(1, math.ceil(2 * math.pi / rot_step - 1e-9))
+        return lo + np.arange(n) * (2 * math.pi / n)
+    n = math.ceil(span / rot_step - 1e-9) + 1
+    return np.linspace(lo, hi, n)
+
+
+def tilt_samples(cone_angle: float, cone_step: float) -> list[tuple[float, float]]:
+    """(tilt, azimuth) pairs (rad) covering the view cone: the axis, then rings every `cone_step`
+    up to `cone_angle` (the last ring exactly at `cone_angle`), each ring sampled with about
+    `cone_step` spacing along its circumference."""
+    out = [(0.0, 0.0)]
+    if cone_angle <= 0 or cone_step <= 0:
+        return out
+    n_rings = math.ceil(cone_angle / cone_step - 1e-9)
+    for k in range(1, n_rings + 1):
+        theta = cone_angle * k / n_rings
+        m = max(3, math.ceil(2 * math.pi * math.sin(theta) / cone_step - 1e-9))
+        out.extend((theta, 2 * math.pi * a / m) for a in range(m))
+    return out
+
+
+def task_frames(task: Task) -> np.ndarray:
+    """(m, 4, 4) TCP frames (world) that perform the task: tilts of the view direction about the
+    feature point (inspection) times rotations about the tool axis."""
+    T = np.asarray(task.T_world_task, float)
+    angles = rotation_samples(task.rot_range, task.rot_step)
+    Rz = np.array([transform(rot_z(a)) for a in angles])
+    tilts = tilt_samples(task.cone_angle, task.cone_step) if task.kind == "inspect" else [(0.0, 0.0)]
+    frames = []
+    d = task.standoff
+    for theta, phi in tilts:
+        if theta == 0.0:
+            base = T
+        else:  # rotate the camera about the feature point, axis (cos phi, sin phi, 0) of the task
+            axis = np.array([math.cos(phi), math.sin(phi), 0.0])
+            R = _axis_angle(axis, theta)
+            T_f = transform(p=[0, 0, d])                      # task frame -> feature point
+            base = T @ T_f @ transform(R) @ np.linalg.inv(T_f)
+        frames.append(base @ Rz)
+    return np.concatenate(frames, axis=0)
+
+
+def _axis_angle(axis, angle) -> np.ndarray:
+    x, y, z = axis / np.linalg.norm(axis)
+    c, s, C = math.cos(angle), math.sin(angle), 1 - math.cos(angle)
+    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+
+
+# ----------------------------------------------------------------------------------------------
+# selection
+
+def dedup(Q: np.ndarray, tol: float) -> np.ndarray:
+    """Rows of Q without near duplicates (max-norm < tol), first occurrence kept, order kept."""
+    keep: list[int] = []
+    for i in range(len(Q)):
+        if not keep or np.abs(Q[keep] - Q[i]).max(axis=1).min() >= tol:
+            keep.append(i)
+    return Q[keep]
+
+
+def diverse_order(Q: np.ndarray, q_home: np.ndarray, qd_max: np.ndarray) -> np.ndarray:
+    """Indices of Q in farthest-point order (PTP-time metric), starting nearest to q_home."""
+    n = len(Q)
+    if n == 0:
+        return np.empty(0, dtype=int)
+    W = Q / qd_max
+    d_home = np.abs(W - q_home / qd_max).max(axis=1)
+    order = [int(np.argmin(d_home))]
+    dmin = np.abs(W - W[order[0]]).max(axis=1)
+    dmin[order[0]] = -1.0
+    for _ in range(n - 1):
+        i = int(np.argmax(dmin))
+        order.append(i)
+        dmin = np.minimum(dmin, np.abs(W - W[i]).max(axis=1))
+        dmin[order] = -1.0
+    return np.array(order)
+
+
+def _limit_violation(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
+    """(n,) rad beyond the nearest joint limit (max over joints), with 2*pi shifts allowed."""
+    best = np.full(Q.shape, np.inf)
+    for k in (-2, -1, 0, 1, 2):
+        A = Q + 2 * math.pi * k
+        v = np.maximum(q_min - A, 0) + np.maximum(A - q_max, 0)
+        best = np.minimum(best, v)
+    return best.max(axis=1)
+
+
+# ----------------------------------------------------------------------------------------------
+# the stage
+
+def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
+               max_configs: int = DEFAULT_MAX_CONFIGS, dedup_tol: float = 1e-3,
+               world=None, raise_unreachable: bool = True) -> TaskPlan:
+    """Configurations per (task, robot) for the station (see the module docstring).
+
+    models: robot name -> RobotModel (default: `build_robot_model` for each robot); world: a
+    CollisionWorld over those models (default: built here). Raises UnreachableError listing the
+    tasks that no robot can perform and why (unless raise_unreachable=False).
+    """
+    if max_configs < 1:
+        raise ValueError(f"max_configs must be >= 1 (got {max_configs})")
+    start = time.perf_counter()
+    from robocell.kinematics import build_robot_model
+    if models is None:
+        models = {r.name: build_robot_model(r) for r in station.robots}
+    if world is None:
+        from robocell.geometry import CollisionWorld
+        world = CollisionWorld(station, models)
+    data = world.create_data()
+    clearance = station.requirements.clearance_robot_env
+    tasks = station.tasks
+    robots = station.robot_names
+    reachable = np.zeros((len(tasks), len(robots)), dtype=bool)
+    configs, clear, misses, num_cand = {}, {}, {}, {}
+    frames = [task_frames(t) for t in tasks]
+    n_ik = n_coll = 0
+    with stage(f"task planning {station.name}", total=len(tasks) * len(robots)) as advance:
+        for j, setup in enumerate(station.robots):
+            model = models[setup.name]
+            wide = None
+            for i, task in enumerate(tasks):
+                advance()
+                key = (task.name, setup.name)
+                if setup.name not in station.allowed(task):
+                    misses[key] = Miss("not_allowed", 0.0,
+                                       f"{setup.name} is not in allowed_robots of {task.name}")
+                    continue
+                sols = [model.ik(T) for T in frames[i]]
+                n_ik += len(sols)
+                sols = [s for s in sols if len(s)]
+                if not sols:
+                    if wide is None:
+                        wide = _wide_model(setup)
+                    misses[key] = _diagnose_ik(task, frames[i], model, wide)
+                    continue
+                Q = dedup(np.concatenate(sols, axis=0), dedup_tol)
+                num_cand[key] = len(Q)
+                kept, kept_d = [], []
+                best_margin, best_env, best_self = -np.inf, -np.inf, -np.inf
+                for idx in diverse_order(Q, setup.q_home, setup.qd_max):
+                    q = Q[idx]
+                    n_coll += 1
+                    d_self = world.self_distance(setup.name, q, data)
+                    d_env = world.env_distance(setup.name, q, data,
+                                               upto=clearance if d_self > 0 else np.inf)
+                    if d_self > 0 and d_env >= clearance:
+                        kept.append(q)
+                        kept_d.append(d_env)
+                        if len(kept) == max_configs:
+                            break
+                    else:
+                        margin = min(d_env - clearance, d_self)
+                        if margin > best_margin:
+                            best_margin, best_env, best_self = margin, d_env, d_self
+                if kept:
+                    reachable[i, j] = True
+                    configs[key] = np.array(kept)
+                    clear[key] = np.array(kept_d)
+                else:
+                    what = (f"environment distance {best_env:.4f} m (required {clearance:.4f} m)"
+                            if best_env - clearance <= best_self else
+                            f"self distance {best_self:.4f} m (links overlap)")
+                    misses[key] = Miss("collision", float(-best_margin),
+                                       f"all {len(Q)} configurations collide; the best has {what}")
+    plan = TaskPlan(station=station.name, tasks=station.task_names, robots=robots,
+                    reachable=reachable, configs=configs, clearance=clear, misses=misses,
+                    num_candidates=num_cand, max_configs=max_configs, seed=seed,
+                    seconds=time.perf_counter() - start, num_ik_calls=n_ik,
+                    num_collision_checks=n_coll,
+                    stats={"frames_per_task": [len(f) for f in frames]})
+    if raise_unreachable:
+        none = [i for i in range(len(tasks)) if not reachable[i].any()]
+        if none:
+            raise UnreachableError(unreachable_message(plan, none))
+    return plan
+
+
+def unreachable_message(plan: TaskPlan, rows: list[int]) -> str:
+    parts = []
+    for i in rows:
+        t = plan.tasks[i]
+        why = "; ".join(f"{r}: {plan.misses[(t, r)].reason.replace('_', ' ')} "
+                        f"({plan.misses[(t, r)].detail})" for r in plan.robots)
+        parts.append(f"{t} [{why}]")
+    return (f"{len(rows)} task(s) of {plan.station} reachable by no robot: " + " | ".join(parts)
+            + "; move the robots or the tasks, widen rot_range, or relax the clearance")
+
+
+def _wide_model(setup):
+    """The robot with joint limits widened to at least [-pi, pi] (for diagnosis only)."""
+    from robocell.kinematics import build_robot_model
+    lo = np.minimum(setup.q_min, -math.pi)
+    hi = np.maximum(setup.q_max, math.pi)
+    return build_robot_model(replace(setup, q_min=lo, q_max=hi, q_home=np.clip(setup.q_home, lo, hi)))
+
+
+def _diagnose_ik(task: Task, frames: np.ndarray, model, wide) -> Miss:
+    sols = [wide.ik(T) for T in frames]
+    sols = [s for s in sols if len(s)]
+    if sols:
+        Q = np.concatenate(sols, axis=0)
+        v = _limit_violation(Q, model.q_min, model.q_max)
+        k = int(np.argmin(v))
+        viol = np.maximum(model.q_min - Q[k], 0) + np.maximum(Q[k] - model.q_max, 0)
+        joint = int(np.argmax(viol)) + 1
+        return Miss("joint_limits", float(v[k]),
+                    f"{len(Q)} IK solutions, all outside the joint limits; the nearest is "
+                    f"{math.degrees(v[k]):.1f} deg beyond the limit of joint {joint}")
+    miss = _position_miss(model, task.position)
+    base = np.linalg.norm(task.position - model.T_world_base[:3, 3])
+    return Miss("out_of_reach", miss,
+                f"no IK solution for any of {len(frames)} tool frames; the target is {base:.3f} m "
+                f"from the robot base, the nearest reachable TCP position is {miss:.3f} m away")
+
+
+def _position_miss(model, p_target: np.ndarray) -> float:
+    """Best-effort distance (m) from p_target to the TCP positions the robot reaches (any
+    orientation): a few bounded least-squares descents from fixed starts."""
+    from scipy.optimize import least_squares
+    data = model.create_data()
+    lo, hi = np.asarray(model.q_min, float), np.asarray(model.q_max, float)
+
+    def res(q):
+        return model.fk(q, data)[:3, 3] - p_target
+
+    best = np.inf
+    d = p_target - model.T_world_base[:3, 3]
+    local = model.T_world_base[:3, :3].T @ d
+    yaw = math.atan2(local[1], local[0])
+    for q1 in (yaw, yaw + math.pi, yaw - math.pi):
+        q0 = np.clip(np.array([q1, 0.3, 0.0, 0.0, 0.5, 0.0]), lo + 1e-6, hi - 1e-6)
+        r = least_squares(res, q0, bounds=(lo, hi), max_nfev=200, xtol=1e-8)
+        best = min(best, float(np.linalg.norm(r.fun)))
+    return best
