@@ -1,0 +1,272 @@
+"""Compiled kernels for R||Cmax: iterated local search and the knapsack Lagrangian probe.
+
+P / T are (tasks, robots) time matrices; P uses 1e18 for "not allowed", T uses -1.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+BIG = 1e17
+
+
+@njit(cache=True)
+def _loads(P, assign):
+    n, m = P.shape
+    loads = np.zeros(m)
+    for j in range(n):
+        loads[assign[j]] += P[j, assign[j]]
+    return loads
+
+
+@njit(cache=True)
+def local_search(P, assign, loads):
+    """Moves and swaps that lower the load of the critical robot below the current makespan."""
+    n, m = P.shape
+    eps = 1e-9
+    while True:
+        k = 0
+        for i in range(1, m):
+            if loads[i] > loads[k]:
+                k = i
+        cmax = loads[k]
+        best = cmax - eps * max(1.0, cmax)
+        bj, bi, bl = -1, -1, -1
+        for j in range(n):
+            if assign[j] != k:
+                continue
+            newk = loads[k] - P[j, k]
+            for i in range(m):
+                if i == k or P[j, i] >= BIG:
+                    continue
+                v = max(newk, loads[i] + P[j, i])
+                if v < best:
+                    best, bj, bi, bl = v, j, i, -1
+        if bj < 0:
+            for j in range(n):
+                if assign[j] != k:
+                    continue
+                for l in range(n):
+                    i = assign[l]
+                    if i == k or P[j, i] >= BIG or P[l, k] >= BIG:
+                        continue
+                    newk = loads[k] - P[j, k] + P[l, k]
+                    newi = loads[i] - P[l, i] + P[j, i]
+                    v = max(newk, newi)
+                    if v < best:
+                        best, bj, bi, bl = v, j, i, l
+        if bj < 0:
+            return
+        loads[k] -= P[bj, k]
+        loads[bi] += P[bj, bi]
+        assign[bj] = bi
+        if bl >= 0:
+            loads[bi] -= P[bl, bi]
+            loads[k] += P[bl, k]
+            assign[bl] = k
+
+
+@njit(cache=True)
+def _greedy(P, fastest):
+    n, m = P.shape
+    mins = np.empty(n)
+    for j in range(n):
+        mins[j] = P[j].min()
+    order = np.argsort(-mins)
+    assign = np.zeros(n, dtype=np.int64)
+    loads = np.zeros(m)
+    for j in order:
+        bi, bv = 0, np.inf
+        for i in range(m):
+            if P[j, i] >= BIG:
+                continue
+            v = P[j, i] if fastest else loads[i] + P[j, i]
+            if v < bv or (v == bv and P[j, i] < P[j, bi]):
+                bi, bv = i, v
+        assign[j] = bi
+        loads[bi] += P[j, bi]
+    return assign
+
+
+@njit(cache=True)
+def _ils_rounds(P, assign, best_assign, rounds, seed, temp):
+    """`rounds` iterated-greedy steps (remove a few tasks, reinsert each where the makespan grows
+    least, local search; accept with a constant-temperature rule); updates arrays in place."""
+    np.random.seed(seed)
+    n, m = P.shape
+    loads = _loads(P, assign)
+    cur = loads.max()
+    best = _loads(P, best_assign).max()
+    saved = assign.copy()
+    removed = np.empty(n, dtype=np.int64)
+    for _ in range(rounds):
+        saved[:] = assign
+        k = np.argmax(loads)
+        num = min(n, 2 + np.random.randint(5))
+        cnt = 0
+        for _t in range(num):
+            j = np.random.randint(n)
+            if np.random.random() < 0.5:  # prefer tasks of the critical robot
+                for _s in range(2 * n):
+                    jj = np.random.randint(n)
+                    if assign[jj] == k:
+                        j = jj
+                        break
+            dup = False
+            for q in range(cnt):
+                if removed[q] == j:
+                    dup = True
+            if dup:
+                continue
+            removed[cnt] = j
+            cnt += 1
+            loads[assign[j]] -= P[j, assign[j]]
+        for q in range(cnt):
+            j = removed[q]
+            base = 0.0
+            for i in range(m):
+                base = max(base, loads[i])
+            bi, bv, bp = -1, np.inf, np.inf
+            for i in range(m):
+                if P[j, i] >= BIG:
+                    continue
+                v = max(base, loads[i] + P[j, i])
+                if v < bv or (v == bv and P[j, i] < bp):
+                    bi, bv, bp = i, v, P[j, i]
+            assign[j] = bi
+            loads[bi] += P[j, bi]
+        local_search(P, assign, loads)
+        v = loads.max()
+        if v <= cur + 1e-9 or np.random.random() < np.exp(-(v - cur) / temp):
+            cur = v
+            if v < best - 1e-9:
+                best = v
+                best_assign[:] = assign
+        else:
+            assign[:] = saved
+            loads = _loads(P, assign)
+    return best
+
+
+def iterated_local_search(P: np.ndarray, time_limit: float, seed: int) -> np.ndarray:
+    """Best assignment (robot per task) found by greedy + iterated local search within time_limit s."""
+    t_end = time.perf_counter() + time_limit
+    P = np.ascontiguousarray(P, dtype=float)
+    cands = []
+    for fastest in (True, False):
+        a = _greedy(P, fastest)
+        loads = _loads(P, a)
+        local_search(P, a, loads)
+        cands.append((loads.max(), a))
+    cands.sort(key=lambda t: t[0])
+    best = cands[0][1].copy()
+    cur = best.copy()
+    rnd = 0
+    fin = P[P < BIG]
+    temp = max(1e-9, 0.05 * float(fin.mean()) if fin.size else 1.0)
+    while time.perf_counter() < t_end:
+        _ils_rounds(P, cur, best, 200, seed * 1000003 + rnd, temp)
+        rnd += 1
+    return best
+
+
+@njit(cache=True)
+def _knapsack_all(T, C, u, x, V, keep):
+    """For every robot i: max sum u_j x_ij s.t. sum T_ji x_ij <= C; fills x (n,m) and V (m, C+1).
+
+    Returns sum of the robots' knapsack values."""
+    n, m = T.shape
+    total = 0.0
+    for i in range(m):
+        Vi = V[i]
+        Vi[:] = 0.0
+        cnt = 0
+        for j in range(n):
+            x[j, i] = 0
+            w = T[j, i]
+            if w < 0 or w > C or u[j] <= 0:
+                continue
+            p = u[j]
+            for c in range(C, w - 1, -1):
+                cand = Vi[c - w] + p
+                if cand > Vi[c]:
+                    Vi[c] = cand
+                    keep[cnt, c] = True
+                else:
+                    keep[cnt, c] = False
+            cnt += 1
+        total += Vi[C]
+        c = C
+        idx = cnt - 1
+        for j in range(n - 1, -1, -1):
+            w = T[j, i]
+            if w < 0 or w > C or u[j] <= 0:
+                continue
+            if c >= w and keep[idx, c]:
+                x[j, i] = 1
+                c -= w
+            idx -= 1
+    return total
+
+
+@njit(cache=True)
+def _fixings(T, C, u, g, V, fixed):
+    """Mark (j, i) that cannot be 1 in a schedule with makespan <= C (Lagrangian reduced cost)."""
+    n, m = T.shape
+    tol = 1e-7 * max(1.0, u.sum())
+    for j in range(n):
+        for i in range(m):
+            w = T[j, i]
+            if w < 0 or w > C:
+                fixed[j, i] = True
+                continue
+            # KP_i with j forced in <= u_j + V_i[C - w]
+            if g + V[i, C] - max(u[j], 0.0) - V[i, C - w] > tol:
+                fixed[j, i] = True
+
+
+def lagrangian_probe(T: np.ndarray, C: int, time_limit: float, seed: int):
+    """Try to prove that no assignment has makespan <= C (integer times T, -1 = not allowed).
+
+    Returns (proven, fixed, best_g, iterations): fixed[j, i] = pair proven absent from every
+    schedule with makespan <= C (union over all multipliers tried; each is a valid certificate).
+    """
+    T = np.ascontiguousarray(T, dtype=np.int64)
+    n, m = T.shape
+    fixed = np.zeros((n, m), dtype=np.bool_)
+    if C < 0:
+        fixed[:] = True
+        return True, fixed, 1.0, 0
+    allowed = T >= 0
+    mins = np.where(allowed, T, np.iinfo(np.int64).max).min(axis=1).astype(float)
+    u = mins.copy()
+    x = np.zeros((n, m), dtype=np.int64)
+    V = np.zeros((m, C + 1))
+    keep = np.zeros((n, C + 1), dtype=np.bool_)
+    t_end = time.perf_counter() + time_limit
+    theta, best_g, stall, it = 1.0, -np.inf, 0, 0
+    while time.perf_counter() < t_end and theta > 1e-4:
+        kp = _knapsack_all(T, C, u, x, V, keep)
+        g = u.sum() - kp
+        it += 1
+        if g > 1e-7 * max(1.0, u.sum()):
+            return True, fixed, g, it
+        _fixings(T, C, u, g, V, fixed)
+        if np.any(fixed.all(axis=1)):
+            return True, fixed, g, it
+        if best_g == -np.inf or g > best_g + 1e-9 * max(1.0, abs(best_g)):
+            best_g, stall = g, 0
+        else:
+            stall += 1
+            if stall >= 8:
+                theta *= 0.5
+                stall = 0
+        s = 1.0 - x.sum(axis=1)
+        ss = float(s @ s)
+        if ss == 0:
+            break
+        target = max(1.0, 0.02 * abs(g))
+        u = np.maximum(0.0, u + theta * (target - g) / ss * s)
+    return False, fixed, best_g, it

@@ -1,0 +1,565 @@
+"""R||Cmax with alternatives and conflicts: assign every task to one robot (and one alternative).
+
+Model (thesis eq. 2.2 and the partitioning model 3.3)::
+
+    min c   s.t.  sum_{i, a} t[i, r, a] x[i, r, a] <= c      for every robot r     (load)
+                  sum_{r, a} x[i, r, a] = 1                   for every task i      (assignment)
+                  x[o1] + x[o2] <= 1                          for every conflict pair (o1, o2)
+
+An *option* is a triple (task, robot, alternative). Times are in seconds (or any one unit);
+``inf`` means the robot may not do the task. Without ``alternatives`` every allowed (task, robot)
+has one option with alternative index 0 and time ``times[task, robot]``.
+
+Solution layout: ``{"machines": [robot index per task], "alternatives": [alternative per task],
+"loads": [load per robot]}``.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from robocell.errors import StationError
+from robocell.result import SolveResult, Status, resolve_method
+
+Option = tuple[int, int, int]  # (task, robot, alternative)
+
+
+@dataclass(frozen=True)
+class RcmaxProblem:
+    """Unrelated parallel machines with alternatives and conflict pairs (immutable).
+
+    times:        (num_tasks, num_robots) float, ``inf`` = robot not allowed for the task. With
+                  ``alternatives`` given it is recomputed as the minimum over the alternatives.
+    alternatives: optional ``alternatives[task][robot] = [time of each alternative]`` (empty list =
+                  not allowed).
+    conflicts:    pairs of options ``((task, robot, alt), (task, robot, alt))`` that may not both be
+                  selected (robot configurations too close to each other).
+    """
+
+    times: np.ndarray
+    alternatives: tuple | None = None
+    conflicts: tuple = ()
+    name: str = "rcmax"
+    # derived, flat option arrays (filled in __post_init__)
+    opt_task: np.ndarray = field(init=False, repr=False)
+    opt_robot: np.ndarray = field(init=False, repr=False)
+    opt_alt: np.ndarray = field(init=False, repr=False)
+    opt_time: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        times = np.array(self.times, dtype=float)
+        if times.ndim != 2 or times.shape[0] < 1 or times.shape[1] < 1:
+            raise StationError("times must be a (tasks, robots) matrix", key="times",
+                               value=getattr(times, "shape", None), fix="pass a 2-D array")
+        n, m = times.shape
+        tasks, robots, alts, vals = [], [], [], []
+        if self.alternatives is not None:
+            alt = tuple(tuple(tuple(float(t) for t in self.alternatives[i][r]) for r in range(m))
+                        for i in range(n)) if len(self.alternatives) == n else None
+            if alt is None:
+                raise StationError("alternatives must have one entry per task", key="alternatives",
+                                   value=len(self.alternatives), fix=f"give {n} task entries")
+            object.__setattr__(self, "alternatives", alt)
+            times = np.full((n, m), np.inf)
+            for i in range(n):
+                for r in range(m):
+                    for a, t in enumerate(alt[i][r]):
+                        tasks.append(i); robots.append(r); alts.append(a); vals.append(t)
+                    if alt[i][r]:
+                        times[i, r] = min(alt[i][r])
+        else:
+            ii, rr = np.nonzero(np.isfinite(times))
+            tasks, robots, alts, vals = ii.tolist(), rr.tolist(), [0] * len(ii), times[ii, rr].tolist()
+        vals_a = np.array(vals, dtype=float)
+        if np.any(np.isnan(times)) or np.any(vals_a < 0):
+            raise StationError("times must be >= 0 (inf = not allowed)", key="times",
+                               value=float(np.nanmin(times)) if not np.all(np.isnan(times)) else "nan",
+                               fix="use non-negative times")
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "opt_task", np.array(tasks, dtype=np.int64))
+        object.__setattr__(self, "opt_robot", np.array(robots, dtype=np.int64))
+        object.__setattr__(self, "opt_alt", np.array(alts, dtype=np.int64))
+        object.__setattr__(self, "opt_time", vals_a)
+        conf = []
+        for k, pair in enumerate(self.conflicts):
+            try:
+                (a, b) = pair
+                a = tuple(int(x) for x in a); b = tuple(int(x) for x in b)
+                assert len(a) == 3 and len(b) == 3
+            except Exception:
+                raise StationError("a conflict is a pair of (task, robot, alternative) triples",
+                                   key=f"conflicts[{k}]", value=pair, fix="e.g. [[0, 1, 0], [3, 2, 0]]")
+            for o in (a, b):
+                if self.option_time(o) is None:
+                    raise StationError("conflict names an option that does not exist",
+                                       key=f"conflicts[{k}]", value=list(o),
+                                       fix="use (task, robot, alternative) of an allowed option")
+            conf.append((a, b))
+        object.__setattr__(self, "conflicts", tuple(conf))
+
+    @property
+    def num_tasks(self) -> int:
+        return self.times.shape[0]
+
+    @property
+    def num_robots(self) -> int:
+        return self.times.shape[1]
+
+    @property
+    def is_integral(self) -> bool:
+        t = self.opt_time
+        return bool(np.all(t == np.round(t)))
+
+    def option_time(self, option: Option) -> float | None:
+        """Time of option (task, robot, alt); None when it does not exist."""
+        i, r, a = option
+        if not (0 <= i < self.num_tasks and 0 <= r < self.num_robots):
+            return None
+        if self.alternatives is None:
+            return float(self.times[i, r]) if a == 0 and math.isfinite(self.times[i, r]) else None
+        alts = self.alternatives[i][r]
+        return float(alts[a]) if 0 <= a < len(alts) else None
+
+
+# ----------------------------------------------------------------------------------- reading
+def read_fanjul_ruiz(path: str | Path) -> RcmaxProblem:
+    """Read a Fanjul-Peyro & Ruiz instance: ``n m 1`` / ``m`` / per job pairs ``machine p``."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise StationError(f"cannot read file: {exc.strerror}", file=str(path),
+                           fix="check the path") from None
+    lines = [ln.split() for ln in text.splitlines() if ln.strip()]
+    try:
+        n, m = int(lines[0][0]), int(lines[0][1])
+    except (IndexError, ValueError):
+        raise StationError("first line must be 'n m 1'", file=str(path), key="line 1",
+                           value=" ".join(lines[0]) if lines else "", fix="use the Fanjul-Ruiz format")
+    if len(lines) < n + 2:
+        raise StationError(f"expected {n} job lines after the header", file=str(path),
+                           key=f"line {len(lines) + 1}", value=len(lines) - 2,
+                           fix="the file is truncated")
+    times = np.full((n, m), np.inf)
+    for j in range(n):
+        tok = lines[2 + j]
+        try:
+            vals = [int(x) for x in tok]
+        except ValueError:
+            raise StationError("job line must hold integer pairs 'machine time'", file=str(path),
+                               key=f"line {j + 3}", value=" ".join(tok)[:60], fix="fix the line")
+        if len(vals) != 2 * m:
+            raise StationError(f"job line must hold {m} pairs 'machine time'", file=str(path),
+                               key=f"line {j + 3}", value=len(vals) // 2, fix="fix the line")
+        for k in range(m):
+            mi, p = vals[2 * k], vals[2 * k + 1]
+            if not 0 <= mi < m:
+                raise StationError("machine index out of range", file=str(path), key=f"line {j + 3}",
+                                   value=mi, fix=f"use 0..{m - 1}")
+            times[j, mi] = p
+    return RcmaxProblem(times, name=path.stem)
+
+
+def read_rcmax(path: str | Path) -> RcmaxProblem:
+    """Read an R||Cmax file: Fanjul-Ruiz text format, or JSON ``{"times": [[...]], "alternatives":
+    ..., "conflicts": ...}`` (``null`` in times = not allowed)."""
+    path = Path(path)
+    if path.suffix.lower() != ".json":
+        return read_fanjul_ruiz(path)
+    import json
+    try:
+        data = json.loads(path.read_text())
+    except OSError as exc:
+        raise StationError(f"cannot read file: {exc.strerror}", file=str(path), fix="check the path") from None
+    except json.JSONDecodeError as exc:
+        raise StationError(f"invalid JSON at line {exc.lineno}", file=str(path), fix=exc.msg) from None
+    if not isinstance(data, dict) or "times" not in data:
+        raise StationError("missing key", file=str(path), key="times",
+                           fix='give "times": [[t per robot] per task] (null = not allowed)')
+    try:
+        times = np.array([[np.inf if t is None else float(t) for t in row] for row in data["times"]])
+    except (TypeError, ValueError):
+        raise StationError("times must be a list of rows of numbers or null", file=str(path),
+                           key="times", fix="e.g. [[1.0, null], [2.0, 3.0]]") from None
+    try:
+        return RcmaxProblem(times, alternatives=data.get("alternatives"),
+                            conflicts=tuple(data.get("conflicts", ())), name=path.stem)
+    except StationError as exc:
+        raise StationError(str(exc), file=str(path)) from None
+
+
+# ----------------------------------------------------------------------------------- checking
+def check_rcmax(problem: RcmaxProblem, solution: dict) -> list[str]:
+    """Independent feasibility check; returns the list of violations (empty = valid).
+
+    Uses only the problem's definition (times, alternatives, conflicts), not solver code.
+    """
+    out = []
+    machines = solution.get("machines")
+    alts = solution.get("alternatives") or [0] * problem.num_tasks
+    if machines is None or len(machines) != problem.num_tasks:
+        return [f"need one machine per task ({problem.num_tasks})"]
+    chosen = set()
+    for i, (r, a) in enumerate(zip(machines, alts)):
+        if problem.option_time((i, int(r), int(a))) is None:
+            out.append(f"task {i}: robot {r} alternative {a} not allowed")
+        chosen.add((i, int(r), int(a)))
+    for a, b in problem.conflicts:
+        if a in chosen and b in chosen:
+            out.append(f"conflict {list(a)} and {list(b)} both selected")
+    return out
+
+
+def rcmax_makespan(problem: RcmaxProblem, machines, alternatives=None) -> float:
+    """Makespan recomputed from scratch (max over robots of the sum of chosen option times)."""
+    loads = [0.0] * problem.num_robots
+    alternatives = alternatives or [0] * problem.num_tasks
+    for i, (r, a) in enumerate(zip(machines, alternatives)):
+        loads[int(r)] += problem.option_time((i, int(r), int(a)))
+    return max(loads)
+
+
+# ----------------------------------------------------------------------------------- helpers
+def _trivial_bound(problem: RcmaxProblem) -> float:
+    mins = problem.times.min(axis=1)
+    if not np.all(np.isfinite(mins)):
+        return math.inf
+    return float(max(mins.max(), mins.sum() / problem.num_robots))
+
+
+def _solution(problem: RcmaxProblem, machines, alts) -> dict:
+    machines = [int(r) for r in machines]
+    alts = [int(a) for a in alts]
+    loads = [0.0] * problem.num_robots
+    for i, (r, a) in enumerate(zip(machines, alts)):
+        loads[r] += problem.option_time((i, r, a))
+    return {"machines": machines, "alternatives": alts, "loads": loads}
+
+
+def _result(problem, method, t0, machines, alts, bound, proven, limit, stats=None, infeasible=False):
+    secs = time.perf_counter() - t0
+    if infeasible:
+        return SolveResult("rcmax", Status.INFEASIBLE, None, None, secs, {}, method, None, stats or {})
+    if machines is None:
+        return SolveResult("rcmax", Status.NO_SOLUTION, None, bound, secs, {}, method, limit, stats or {})
+    sol = _solution(problem, machines, alts)
+    obj = max(sol["loads"])
+    tol = 1e-9 * max(1.0, abs(obj))
+    if bound is not None and problem.is_integral:
+        bound = math.ceil(bound - 1e-6)
+    if bound is not None:
+        bound = min(bound, obj)
+    optimal = proven or (bound is not None and obj - bound <= tol)
+    if optimal:
+        bound = obj
+    return SolveResult("rcmax", Status.OPTIMAL if optimal else Status.FEASIBLE, obj, bound, secs, sol,
+                       method, None if optimal else limit, stats or {})
+
+
+def _best_alt(problem: RcmaxProblem, i: int, r: int) -> int:
+    if problem.alternatives is None:
+        return 0
+    a = problem.alternatives[i][r]
+    return int(np.argmin(a))
+
+
+# ----------------------------------------------------------------------------------- MILP (HiGHS)
+def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
+               upper_bound: float | None = None, hint=None, forbidden=None) -> SolveResult:
+    """MILP 3.3 on HiGHS (one thread). Bound = HiGHS' dual bound.
+
+    upper_bound: only schedules with makespan <= upper_bound are searched (status INFEASIBLE with
+    stats {"below": upper_bound} when there is none); forbidden: (tasks, robots) bool mask of pairs
+    left out (reduced-cost fixing of the dedicated method)."""
+    import highspy
+    t0 = time.perf_counter()
+    n, m = problem.num_tasks, problem.num_robots
+    k = len(problem.opt_time)
+    drop = None
+    if forbidden is not None or upper_bound is not None:
+        drop = np.zeros(k, dtype=bool)
+        if forbidden is not None:
+            drop |= forbidden[problem.opt_task, problem.opt_robot]
+        if upper_bound is not None:
+            drop |= problem.opt_time > upper_bound + 1e-9
+        drop_set = {(int(problem.opt_task[o]), int(problem.opt_robot[o]), int(problem.opt_alt[o]))
+                    for o in np.nonzero(drop)[0]}
+        if not np.all(np.bincount(problem.opt_task[~drop], minlength=n) > 0):
+            return SolveResult("rcmax", Status.INFEASIBLE, None, None, time.perf_counter() - t0, {},
+                               "milp", None, {"below": upper_bound})
+    if np.any(~np.isfinite(problem.times).any(axis=1)):
+        return _result(problem, "milp", t0, None, None, None, True, None, infeasible=True)
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("time_limit", float(max(time_limit, 0.01)))
+    h.setOptionValue("random_seed", int(seed))
+    h.setOptionValue("mip_rel_gap", 0.0)
+    if problem.is_integral:
+        h.setOptionValue("mip_abs_gap", 0.999)
+    inf = highspy.kHighsInf
+    # columns: options 0..k-1, then c
+    ncol = k + 1
+    col_cost = np.zeros(ncol); col_cost[k] = 1.0
+    lower = np.zeros(ncol); upper = np.ones(ncol); upper[k] = inf
+    rows_lo, rows_hi, entries = [], [], []  # entries: (row, col, val)
+    # load rows: sum t x - c <= 0
+    for r in range(m):
+        rows_lo.append(-inf); rows_hi.append(0.0)
+    for o in range(k):
+        entries.append((problem.opt_robot[o], o, problem.opt_time[o]))
+    for r in range(m):
+        entries.append((r, k, -1.0))
+    # assignment rows
+    for i in range(n):
+        rows_lo.append(1.0); rows_hi.append(1.0)
+    for o in range(k):
+        entries.append((m + problem.opt_task[o], o, 1.0))
+    index = {(int(problem.opt_task[o]), int(problem.opt_robot[o]), int(problem.opt_alt[o])): o
+             for o in range(k)}
+    for a, b in problem.conflicts:
+        row = len(rows_lo)
+        rows_lo.append(-inf); rows_hi.append(1.0)
+        entries.append((row, index[a], 1.0)); entries.append((row, index[b], 1.0))
+    ent = np.array(entries, dtype=float)
+    order = np.lexsort((ent[:, 0], ent[:, 1]))
+    ent = ent[order]
+    cols = ent[:, 1].astype(np.int64)
+    start = np.searchsorted(cols, np.arange(ncol + 1))
+    lp = highspy.HighsLp()
+    lp.num_col_ = ncol
+    lp.num_row_ = len(rows_lo)
+    lp.col_cost_ = col_cost
+    lp.col_lower_ = lower
+    lp.col_upper_ = upper
+    lp.row_lower_ = np.array(rows_lo)
+    lp.row_upper_ = np.array(rows_hi)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = start.astype(np.int32)
+    lp.a_matrix_.index_ = ent[:, 0].astype(np.int32)
+    lp.a_matrix_.value_ = ent[:, 2]
+    lp.integrality_ = [highspy.HighsVarType.kInteger] * k + [highspy.HighsVarType.kContinuous]
+    if drop is not None:
+        upper[:k][drop] = 0.0
+        lp.col_upper_ = upper
+    h.passModel(lp)
+    if upper_bound is not None:
+        h.changeColBounds(k, 0.0, float(upper_bound))
+    if hint is not None:
+        x = np.zeros(ncol)
+        mach, alts = hint
+        for i, (r, a) in enumerate(zip(mach, alts)):
+            x[index[(i, int(r), int(a))]] = 1.0
+        x[k] = rcmax_makespan(problem, mach, alts)
+        sol = highspy.HighsSolution()
+        sol.col_value = list(x)
+        h.setSolution(sol)
+    h.run()
+    status = h.getModelStatus()
+    info = h.getInfo()
+    if status == highspy.HighsModelStatus.kInfeasible:
+        if drop is not None:
+            return SolveResult("rcmax", Status.INFEASIBLE, None, None, time.perf_counter() - t0, {},
+                               "milp", None, {"below": upper_bound})
+        return _result(problem, "milp", t0, None, None, None, True, None, infeasible=True)
+    bound = info.mip_dual_bound if math.isfinite(info.mip_dual_bound) else None
+    if info.primal_solution_status < 2:
+        return _result(problem, "milp", t0, None, None, bound, False, "time")
+    x = np.array(h.getSolution().col_value)[:k]
+    chosen = np.nonzero(x > 0.5)[0]
+    machines = [0] * n; alts = [0] * n
+    for o in chosen:
+        machines[problem.opt_task[o]] = int(problem.opt_robot[o]); alts[problem.opt_task[o]] = int(problem.opt_alt[o])
+    proven = status == highspy.HighsModelStatus.kOptimal
+    return _result(problem, "milp", t0, machines, alts, bound, proven, "time",
+                   {"nodes": int(info.mip_node_count)})
+
+
+# ----------------------------------------------------------------------------------- CP-SAT
+def _scale(problem: RcmaxProblem) -> float:
+    return 1.0 if problem.is_integral else 1000.0
+
+
+def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
+                upper_bound: float | None = None, lower_bound: float | None = None, hint=None,
+                forbidden=None, workers: int = 1) -> SolveResult:
+    """CP-SAT model of 3.3. Non-integer times are scaled by 1000 and rounded; the returned bound is
+    then corrected by the rounding error (n * 0.5 / 1000), so it stays a proven bound.
+
+    forbidden: optional (tasks, robots) bool mask of (task, robot) pairs proven not to be in any
+    solution better than ``upper_bound`` (reduced-cost fixing, used by the dedicated method).
+    """
+    from ortools.sat.python import cp_model
+    t0 = time.perf_counter()
+    n, m = problem.num_tasks, problem.num_robots
+    s = _scale(problem)
+    it = np.round(problem.opt_time * s).astype(np.int64)
+    model = cp_model.CpModel()
+    cap = int(it.sum()) if upper_bound is None else int(math.floor(upper_bound * s + 1e-6))
+    c = model.NewIntVar(0, max(cap, 0), "c")
+    keep = [o for o in range(len(it)) if it[o] <= cap and
+            (forbidden is None or not forbidden[problem.opt_task[o], problem.opt_robot[o]])]
+    x = {o: model.NewBoolVar(f"x{o}") for o in keep}
+    per_task = [[] for _ in range(n)]
+    per_robot = [[] for _ in range(m)]
+    for o in keep:
+        per_task[problem.opt_task[o]].append(o)
+        per_robot[problem.opt_robot[o]].append(o)
+    for i in range(n):
+        if not per_task[i]:
+            return _result(problem, "cpsat", t0, None, None, None, True, None,
+                           infeasible=upper_bound is None)
+        model.AddExactlyOne([x[o] for o in per_task[i]])
+    for r in range(m):
+        if per_robot[r]:
+            model.Add(sum(int(it[o]) * x[o] for o in per_robot[r]) <= c)
+    index = {(int(problem.opt_task[o]), int(problem.opt_robot[o]), int(problem.opt_alt[o])): o for o in keep}
+    for a, b in problem.conflicts:
+        if a in index and b in index:
+            model.AddBoolOr([x[index[a]].Not(), x[index[b]].Not()])
+    if lower_bound is not None:
+        model.Add(c >= int(math.ceil(lower_bound * s - 1e-6)) if s == 1 else 0)
+    if hint is not None:
+        mach, alts = hint
+        sel = {index.get((i, int(r), int(a))) for i, (r, a) in enumerate(zip(mach, alts))}
+        for o in keep:
+            model.AddHint(x[o], o in sel)
+    model.Minimize(c)
+    solver = cp_model.CpSolver()
+    solver.parameters.max_time_in_seconds = float(max(time_limit, 0.01))
+    solver.parameters.num_workers = int(workers)
+    solver.parameters.random_seed = int(seed)
+    st = solver.Solve(model)
+    err = 0.0 if s == 1 else n * 0.5 / s
+    if st == cp_model.INFEASIBLE:
+        if upper_bound is not None:  # nothing at or below upper_bound
+            return SolveResult("rcmax", Status.INFEASIBLE, None, None, time.perf_counter() - t0, {},
+                               "cpsat", None, {"below": upper_bound})
+        return _result(problem, "cpsat", t0, None, None, None, True, None, infeasible=True)
+    bound = solver.BestObjectiveBound() / s - err
+    if st not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
+        return _result(problem, "cpsat", t0, None, None, bound, False, "time")
+    machines = [0] * n; alts = [0] * n
+    for o in keep:
+        if solver.Value(x[o]):
+            machines[problem.opt_task[o]] = int(problem.opt_robot[o]); alts[problem.opt_task[o]] = int(problem.opt_alt[o])
+    proven = st == cp_model.OPTIMAL and s == 1
+    return _result(problem, "cpsat", t0, machines, alts, bound, proven, "time",
+                   {"branches": int(solver.NumBranches())})
+
+
+# ----------------------------------------------------------------------------------- dedicated
+def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
+    """Dedicated exact method (after Åblad, Strömberg & Spensieri 2021, simplified):
+
+    1. upper bound: greedy + iterated local search (moves and swaps on the critical robot, numba);
+    2. lower bound: max(trivial bound, LP-free Lagrangian bound): for a trial makespan C the
+       assignment constraints are relaxed with multipliers u >= 0 and each robot solves a 0-1
+       knapsack (capacity C, weights t, profits u) by dynamic programming; if
+       sum(u) - sum_r KP_r(u) > 0, no schedule has makespan <= C.  Subgradient ascent on u at
+       C = UB - 1 (integer data) either proves the incumbent optimal or
+    3. fixes (task, robot) pairs that cannot be in any better schedule (Lagrangian reduced costs),
+       and HiGHS solves the reduced model restricted to makespan <= UB - 1 for the rest of the
+       time (infeasible = the incumbent is optimal).
+    Conflicts and alternatives are relaxed in the bound (still a valid bound) and respected by the
+    heuristic and the MILP. Non-integer data skip step 2 (MILP on the full model with the hint).
+    """
+    from robocell.balancing import _rcmax_fast as fast
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    n, m = problem.num_tasks, problem.num_robots
+    if np.any(~np.isfinite(problem.times).any(axis=1)):
+        return _result(problem, "lagrangian", t0, None, None, None, True, None, infeasible=True)
+    stats = {}
+    lb = _trivial_bound(problem)
+    has_conf = len(problem.conflicts) > 0
+    best = None
+    if not has_conf:
+        P = np.where(np.isfinite(problem.times), problem.times, 1e18)
+        ls_time = min(0.25 * time_limit, 0.05 + 0.002 * n * m)
+        mach = fast.iterated_local_search(P, ls_time, int(seed))
+        alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
+        best = (list(map(int, mach)), alts)
+        ub = rcmax_makespan(problem, *best)
+        stats["heuristic"] = ub
+        stats["heuristic_seconds"] = round(time.perf_counter() - t0, 3)
+    else:
+        r0 = solve_cpsat(problem, time_limit=min(2.0, 0.2 * time_limit), seed=seed)
+        if r0.status == Status.INFEASIBLE:
+            return _result(problem, "lagrangian", t0, None, None, None, True, None, infeasible=True)
+        if r0.objective is not None:
+            best = (r0.solution["machines"], r0.solution["alternatives"])
+            ub = r0.objective
+            lb = max(lb, r0.bound or 0.0)
+        else:
+            ub = math.inf
+    forbidden = None
+    if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
+        T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
+        budget = max(0.05, min(0.5 * (deadline - time.perf_counter()), 0.4 * time_limit))
+        C = int(round(ub)) - 1
+        proven, fixed, g, iters = fast.lagrangian_probe(T, C, budget, int(seed))
+        stats["lagrangian_iterations"] = int(iters)
+        stats["lagrangian_value"] = float(g)
+        if proven:
+            lb = ub
+        else:
+            forbidden = fixed
+            stats["fixed_pairs"] = int(fixed.sum())
+    if lb >= ub - 1e-9 * max(1, ub):
+        return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
+    remaining = deadline - time.perf_counter()
+    if remaining <= 0.01:
+        return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
+    step = 1.0 if problem.is_integral else 0.0
+    r = solve_milp(problem, time_limit=remaining, seed=seed,
+                   upper_bound=(ub - step) if math.isfinite(ub) and step else None,
+                   forbidden=forbidden, hint=best if step == 0 else None)
+    stats["milp"] = r.status.value
+    if r.status == Status.INFEASIBLE and best is not None:     # nothing below ub: ub optimal
+        return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
+    if r.objective is not None and r.objective < ub:
+        best = (r.solution["machines"], r.solution["alternatives"])
+        ub = r.objective
+    if r.bound is not None and r.status != Status.INFEASIBLE:
+        lb = max(lb, min(r.bound, ub))
+    proven = r.status == Status.OPTIMAL and r.objective is not None and r.objective <= ub
+    if best is None:
+        return _result(problem, "lagrangian", t0, None, None, lb, False, "time", stats)
+    return _result(problem, "lagrangian", t0, *best, lb, proven, "time", stats)
+
+
+def solve_heuristic(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
+    """Greedy + iterated local search only (no conflicts); bound = trivial bound."""
+    from robocell.balancing import _rcmax_fast as fast
+    t0 = time.perf_counter()
+    if problem.conflicts:
+        raise ValueError("the heuristic does not handle conflicts; use method='lagrangian' or 'cpsat'")
+    if np.any(~np.isfinite(problem.times).any(axis=1)):
+        return _result(problem, "heuristic", t0, None, None, None, True, None, infeasible=True)
+    P = np.where(np.isfinite(problem.times), problem.times, 1e18)
+    mach = fast.iterated_local_search(P, float(time_limit), int(seed))
+    alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
+    return _result(problem, "heuristic", t0, list(map(int, mach)), alts, _trivial_bound(problem),
+                   False, "time")
+
+
+METHODS = {"milp": solve_milp, "cpsat": solve_cpsat, "lagrangian": solve_lagrangian,
+           "heuristic": solve_heuristic}
+
+
+def solve_rcmax(problem: RcmaxProblem, *, method="auto", time_limit: float = 30.0, seed: int = 0) -> SolveResult:
+    """Solve R||Cmax with alternatives and conflicts.
+
+    method: "auto" (= "lagrangian"), "lagrangian" (dedicated exact method), "milp" (HiGHS),
+    "cpsat" (OR-Tools CP-SAT), "heuristic" (iterated local search, no proof), or a callable.
+    Returns a SolveResult with objective = makespan and bound = proven lower bound.
+    """
+    if method == "auto":
+        method = "lagrangian"
+    name, fn = resolve_method(method, METHODS, "rcmax")
+    return fn(problem, time_limit=time_limit, seed=seed)
