@@ -1,0 +1,209 @@
+"""Exact two-robot coordination on the coordination diagram (thesis Fig. 2.6b, Paper B).
+
+Diagram: x = time along robot a's path at full speed (via-points at X_i = d_0 + ... + d_{i-1}),
+y = the same for robot b. A zone is the *open* rectangle (X[a_first], X[a_last+1]) x
+(Y[b_first], Y[b_last+1]); a schedule is a monotone path from (0, 0) to (X_n, Y_m) made of
+diagonal pieces (both move), vertical pieces only on lines x = X_i (a waits at via-point i) and
+horizontal pieces only on lines y = Y_j; its duration is the elapsed time. A fixed order of a zone
+is a larger open rectangle: "a first" forbids {x < X[a_last+1], y > Y[b_first]}.
+
+In an earliest-start schedule every wait ends when the other robot completes a segment, so after
+each wait both robots are at via-points at the same instant: a grid point (i, j). The DP visits grid
+points in lexicographic order; from (i, j) the path runs diagonally (no wait) to a crossing of a
+via-point line of one robot, which then waits until the other robot reaches its next via-point, or
+takes a unit wait step along a grid line. dist[i, j] = earliest time both stand at (i, j).
+O(n^2 (n + m) k) for k rectangles, compiled with numba.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numba import njit
+
+from robocell.result import SolveResult, Status
+
+EPS = 1e-9
+BIG = 1e18
+
+
+@njit(cache=True)
+def _diag_block(x0, y0, R):
+    """Largest tau such that the open diagonal piece from (x0, y0) of length tau meets no rectangle."""
+    best = BIG
+    for k in range(R.shape[0]):
+        lo = max(R[k, 0] - x0, R[k, 2] - y0)
+        hi = min(R[k, 1] - x0, R[k, 3] - y0)
+        lo0 = max(lo, 0.0)
+        if hi - lo0 > EPS and lo0 < best:
+            best = lo0
+    return best
+
+
+@njit(cache=True)
+def _vert_free(xv, y1, y2, R):
+    for k in range(R.shape[0]):
+        if R[k, 0] < xv - EPS and xv + EPS < R[k, 1]:
+            if max(y1, R[k, 2]) < min(y2, R[k, 3]) - EPS:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _horiz_free(yh, x1, x2, R):
+    for k in range(R.shape[0]):
+        if R[k, 2] < yh - EPS and yh + EPS < R[k, 3]:
+            if max(x1, R[k, 0]) < min(x2, R[k, 1]) - EPS:
+                return False
+    return True
+
+
+@njit(cache=True)
+def pair_dp(X, Y, R):
+    """DP over grid points. X (n+1,), Y (m+1,) cumulative times; R (k, 4) open rectangles
+    (xlo, xhi, ylo, yhi). Returns dist (n+1, m+1) and predecessors (pi, pj)."""
+    n = X.shape[0] - 1
+    m = Y.shape[0] - 1
+    dist = np.full((n + 1, m + 1), np.inf)
+    pi = np.full((n + 1, m + 1), -1, dtype=np.int64)
+    pj = np.full((n + 1, m + 1), -1, dtype=np.int64)
+    dist[0, 0] = 0.0
+    for i in range(n + 1):
+        for j in range(m + 1):
+            t = dist[i, j]
+            if t == np.inf:
+                continue
+            x0 = X[i]
+            y0 = Y[j]
+            # unit wait steps along grid lines
+            if j < m and _vert_free(x0, y0, Y[j + 1], R):
+                c = t + Y[j + 1] - y0
+                if c < dist[i, j + 1] - EPS:
+                    dist[i, j + 1] = c
+                    pi[i, j + 1] = i
+                    pj[i, j + 1] = j
+            if i < n and _horiz_free(y0, x0, X[i + 1], R):
+                c = t + X[i + 1] - x0
+                if c < dist[i + 1, j] - EPS:
+                    dist[i + 1, j] = c
+                    pi[i + 1, j] = i
+                    pj[i + 1, j] = j
+            if i == n or j == m:
+                continue
+            tau_max = min(_diag_block(x0, y0, R), X[n] - x0, Y[m] - y0)
+            # a stops at via-point i2 (b keeps running to its next via-point j2)
+            j2 = j
+            for i2 in range(i + 1, n + 1):
+                tau = X[i2] - x0
+                if tau > tau_max + EPS:
+                    break
+                y = y0 + tau
+                while j2 < m and Y[j2] < y - EPS:
+                    j2 += 1
+                if Y[j2] < y - EPS:
+                    break
+                if Y[j2] - y > EPS and not _vert_free(X[i2], y, Y[j2], R):
+                    continue
+                c = t + Y[j2] - y0
+                if c < dist[i2, j2] - EPS:
+                    dist[i2, j2] = c
+                    pi[i2, j2] = i
+                    pj[i2, j2] = j
+            # b stops at via-point j2 (a keeps running to its next via-point i2)
+            i2 = i
+            for j2 in range(j + 1, m + 1):
+                tau = Y[j2] - y0
+                if tau > tau_max + EPS:
+                    break
+                x = x0 + tau
+                while i2 < n and X[i2] < x - EPS:
+                    i2 += 1
+                if X[i2] < x - EPS:
+                    break
+                if X[i2] - x > EPS and not _horiz_free(Y[j2], x, X[i2], R):
+                    continue
+                c = t + X[i2] - x0
+                if c < dist[i2, j2] - EPS:
+                    dist[i2, j2] = c
+                    pi[i2, j2] = i
+                    pj[i2, j2] = j
+    return dist, pi, pj
+
+
+def pair_rectangles(X, Y, zones, fixed=None):
+    """Open rectangles for zones given as (a_first, a_last, b_first, b_last) index tuples;
+    fixed[k] = +1 (a first), -1 (b first) or 0 (free) enlarges the rectangle of a fixed zone."""
+    R = np.empty((len(zones), 4))
+    for k, (af, al, bf, bl) in enumerate(zones):
+        f = 0 if fixed is None else fixed[k]
+        if f > 0:
+            R[k] = (-BIG, X[al + 1], Y[bf], BIG)
+        elif f < 0:
+            R[k] = (X[af], BIG, -BIG, Y[bl + 1])
+        else:
+            R[k] = (X[af], X[al + 1], Y[bf], Y[bl + 1])
+    return R
+
+
+def pair_makespan(da, db, zones, fixed=None) -> float:
+    """Optimal makespan of two robots (durations da, db) with zones [(af, al, bf, bl), ...]."""
+    X = np.concatenate(([0.0], np.cumsum(da)))
+    Y = np.concatenate(([0.0], np.cumsum(db)))
+    if not zones:
+        return float(max(X[-1], Y[-1]))
+    dist, _, _ = pair_dp(X, Y, pair_rectangles(X, Y, zones, fixed))
+    return float(dist[-1, -1])
+
+
+def _path_starts(X, Y, dist, pi, pj):
+    """Start times of both robots' segments along the DP path (earliest moves, waits at via-points)."""
+    n, m = len(X) - 1, len(Y) - 1
+    pts = [(n, m)]
+    while pts[-1] != (0, 0):
+        i, j = pts[-1]
+        pts.append((int(pi[i, j]), int(pj[i, j])))
+    pts.reverse()
+    sa, sb = [None] * n, [None] * m
+    for (i, j), (i2, j2) in zip(pts, pts[1:]):
+        t = dist[i, j]
+        # from the grid point both robots start moving at once, except the one that only waits
+        if i2 > i:
+            tau_a = X[i2] - X[i]
+            moving_b = j2 > j
+            # a runs segments i..i2-1 back to back from time t
+            for k in range(i, i2):
+                sa[k] = t + X[k] - X[i]
+            if moving_b:
+                for k in range(j, j2):
+                    sb[k] = t + Y[k] - Y[j]
+            del tau_a
+        elif j2 > j:
+            for k in range(j, j2):
+                sb[k] = t + Y[k] - Y[j]
+    return sa, sb
+
+
+def solve_pair(problem, *, time_limit: float = 10.0, seed: int = 0, **_) -> SolveResult:
+    """Exact solver for problems with exactly two robots (method "pair")."""
+    from .problem import earliest_starts, makespan, orders_of, solution_dict
+
+    t0 = time.perf_counter()
+    if problem.num_robots != 2:
+        raise ValueError(f"method 'pair' needs exactly 2 robots, got {problem.num_robots}")
+    A, B = problem.robots
+    da, db = problem.durations
+    zones = [(z.a_first, z.a_last, z.b_first, z.b_last) if z.a == A else
+             (z.b_first, z.b_last, z.a_first, z.a_last) for z in problem.zones]
+    X = np.concatenate(([0.0], np.cumsum(da)))
+    Y = np.concatenate(([0.0], np.cumsum(db)))
+    dist, pi, pj = pair_dp(X, Y, pair_rectangles(X, Y, zones))
+    sa, sb = _path_starts(X, Y, dist, pi, pj)
+    path = {A: sa, B: sb}
+    # the path's orders, then the canonical earliest-start schedule for them
+    orders = orders_of(problem, path)
+    starts = earliest_starts(problem, [first == z.a for (_, first), z in zip(orders, problem.zones)])
+    obj = makespan(problem, starts)
+    value = float(dist[-1, -1])
+    assert abs(obj - value) <= 1e-6 * max(1.0, value), (obj, value)
+    return SolveResult("coordination", Status.OPTIMAL, obj, obj, time.perf_counter() - t0,
+                       solution_dict(problem, starts), "pair", None, {"dp_value": value})
