@@ -158,10 +158,11 @@ class RobotModel:
         return model
 
     def _adjacent_pairs(self) -> set[tuple[int, int]]:
-        """Consecutive links, the tool with the wrist (5, 7), and links two apart whose capsules
+        """Consecutive links; the spherical wrist (forearm 4 - flange 6: the flange turns inside
+        the wrist housing) and the tool with the wrist (5, 7); and links two apart whose capsules
         overlap at q = 0 (their shared joint region: they overlap in every configuration)."""
         pairs = {(i, i + 1) for i in range(NUM_LINKS - 1)}
-        pairs.add((5, 7))
+        pairs |= {(4, 6), (5, 7)}
         a, b, r = self.capsules_world(np.zeros(6))
         for i in range(NUM_LINKS - 2):
             j = i + 2
