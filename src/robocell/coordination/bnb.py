@@ -30,7 +30,7 @@ from numba import njit
 from robocell.result import SolveResult, Status
 
 from .problem import CoordinationProblem, earliest_starts, makespan, solution_dict
-from .twobot import pair_dp, pair_rectangles
+from .twobot import pair_dp, pair_rectangles, path_sides
 
 
 # ------------------------------------------------------------------ compiled kernels
@@ -326,6 +326,7 @@ class _Search:
         self.aborted = False
         self.open_bounds: list[float] = []
         self.pair_calls = 0
+        self.pair_reused = 0
         # robot pairs with zones: cumulative times, zone tuples oriented (lower robot index = x)
         self.pairs = {}
         for zi, z in enumerate(problem.zones):
@@ -344,16 +345,26 @@ class _Search:
             for zi, _, _ in lst:
                 self.zone_pair[zi] = key
 
-    def pair_bound(self, key) -> float:
-        """Exact makespan of the robot pair `key` alone, with the orders fixed so far."""
+    def pair_bound(self, key, parent=None):
+        """(bound, sides): exact makespan of the robot pair `key` alone with the orders fixed so
+        far, and the zone orders (+1 a first / -1 b first, as problem zone signs) of its optimal
+        path. If the parent's optimal path already respects every fixed order, it stays optimal."""
         ra, rb = key
         lst = self.pairs[key]
+        if parent is not None:
+            _, sides = parent
+            if all(self.fixed[zi] == 0 or self.fixed[zi] == sides[k] for k, (zi, _, _) in enumerate(lst)):
+                self.pair_reused += 1
+                return parent
         X, Y = self.cum[ra], self.cum[rb]
         fixed = [int(self.fixed[zi]) * sign for zi, _, sign in lst]
-        R = pair_rectangles(X, Y, [t for _, t, _ in lst], fixed)
+        tuples = [t for _, t, _ in lst]
+        R = pair_rectangles(X, Y, tuples, fixed)
         self.pair_calls += 1
-        dist, _, _ = pair_dp(X, Y, R)
-        return float(dist[-1, -1])
+        dist, pi, pj = pair_dp(X, Y, R)
+        s = path_sides(X, Y, dist, pi, pj, np.array(tuples, dtype=np.int64).reshape(-1, 4))
+        sides = [int(v) * sign for v, (_, _, sign) in zip(s, lst)]
+        return float(dist[-1, -1]), sides
 
     def args(self):
         g = self
@@ -383,11 +394,11 @@ class _Search:
         g = self.g
         self.nodes += 1
         if self.nodes % 64 == 0 and time.perf_counter() > self.deadline:
-            self.open_bounds.append(max(self.lb(), max(lb_pairs.values(), default=0.0)))
+            self.open_bounds.append(max(self.lb(), max((v[0] for v in lb_pairs.values()), default=0.0)))
             return False
         g.ensure_trail(8 * (g.num_nodes + self.Z) + 64)
         mark = g.tr_len[0]
-        extra = max(lb_pairs.values(), default=0.0)
+        extra = max((v[0] for v in lb_pairs.values()), default=0.0)
         if _propagate_node(self.fixed, 0, *self.args(), g.ends, self.ub, self.eps, extra):
             _undo_all(mark, g.active, g.head, g.tail, self.fixed, g.tr_kind, g.tr_node, g.tr_val, g.tr_len)
             return True
@@ -424,11 +435,12 @@ class _Search:
             ok = _add_arc(2 * z + side, *self.args())
             if ok:
                 pairs = lb_pairs
-                if self.use_pairs and key is not None:
-                    pb = self.pair_bound(key)
-                    pairs = dict(lb_pairs)
-                    pairs[key] = pb
-                if max(self.lb(), max(pairs.values(), default=0.0)) < self.ub - self.eps:
+                if self.use_pairs and key is not None and self.lb() < self.ub - self.eps:
+                    pb = self.pair_bound(key, lb_pairs.get(key))
+                    if pb is not lb_pairs.get(key):
+                        pairs = dict(lb_pairs)
+                        pairs[key] = pb
+                if max(self.lb(), max((v[0] for v in pairs.values()), default=0.0)) < self.ub - self.eps:
                     if not self.dfs(pairs, depth + 1):
                         for later_lb, _ in children[idx + 1:]:
                             if later_lb < self.ub - self.eps:
@@ -450,7 +462,7 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
     if pair_bounds:
         for key in s.pairs:
             root_pairs[key] = s.pair_bound(key)
-    root_lb = max(s.lb(), max(root_pairs.values(), default=0.0))
+    root_lb = max(s.lb(), max((v[0] for v in root_pairs.values()), default=0.0))
     s.greedy_initial()
     old = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old, 4 * problem.num_zones + 1000))
@@ -462,7 +474,7 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
     finally:
         sys.setrecursionlimit(old)
     seconds = time.perf_counter() - t0
-    stats = {"nodes": s.nodes, "pair_dp_calls": s.pair_calls, "root_bound": root_lb}
+    stats = {"nodes": s.nodes, "pair_dp_calls": s.pair_calls, "pair_reused": s.pair_reused, "root_bound": root_lb}
     if s.best_fixed is None:  # cannot happen: greedy always completes with an infinite limit
         return SolveResult("coordination", Status.NO_SOLUTION, None, root_lb, seconds, {}, "bnb",
                            "time", stats)

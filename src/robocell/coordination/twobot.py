@@ -28,12 +28,12 @@ BIG = 1e18
 
 
 @njit(cache=True)
-def _diag_block(x0, y0, R):
+def _diag_block(x0, y0, F):
     """Largest tau such that the open diagonal piece from (x0, y0) of length tau meets no rectangle."""
     best = BIG
-    for k in range(R.shape[0]):
-        lo = max(R[k, 0] - x0, R[k, 2] - y0)
-        hi = min(R[k, 1] - x0, R[k, 3] - y0)
+    for k in range(F.shape[0]):
+        lo = max(F[k, 0] - x0, F[k, 2] - y0)
+        hi = min(F[k, 1] - x0, F[k, 3] - y0)
         lo0 = max(lo, 0.0)
         if hi - lo0 > EPS and lo0 < best:
             best = lo0
@@ -41,29 +41,31 @@ def _diag_block(x0, y0, R):
 
 
 @njit(cache=True)
-def _vert_free(xv, y1, y2, R):
-    for k in range(R.shape[0]):
-        if R[k, 0] < xv - EPS and xv + EPS < R[k, 1]:
-            if max(y1, R[k, 2]) < min(y2, R[k, 3]) - EPS:
-                return False
-    return True
-
-
-@njit(cache=True)
-def _horiz_free(yh, x1, x2, R):
-    for k in range(R.shape[0]):
-        if R[k, 2] < yh - EPS and yh + EPS < R[k, 3]:
-            if max(x1, R[k, 0]) < min(x2, R[k, 1]) - EPS:
-                return False
-    return True
-
-
-@njit(cache=True)
 def pair_dp(X, Y, R):
-    """DP over grid points. X (n+1,), Y (m+1,) cumulative times; R (k, 4) open rectangles
-    (xlo, xhi, ylo, yhi). Returns dist (n+1, m+1) and predecessors (pi, pj)."""
+    """DP over grid points. X (n+1,), Y (m+1,) cumulative times; R (k, 4) int open rectangles in
+    via-point indices (i0, i1, j0, j1): x in (X[i0], X[i1]), y in (Y[j0], Y[j1]); -1 and n+1 / m+1
+    stand for -inf / +inf. Returns dist (n+1, m+1) (earliest time both stand at (i, j)) and the
+    predecessor grid point (pi, pj) of each."""
     n = X.shape[0] - 1
     m = Y.shape[0] - 1
+    k = R.shape[0]
+    F = np.empty((k, 4))
+    # vblock[i, j]: a standing at via-point i is forbidden while b is strictly inside segment j
+    # hblock[i, j]: b standing at via-point j is forbidden while a is strictly inside segment i
+    vblock = np.zeros((n + 1, m), dtype=np.bool_)
+    hblock = np.zeros((n, m + 1), dtype=np.bool_)
+    for r in range(k):
+        i0, i1, j0, j1 = R[r, 0], R[r, 1], R[r, 2], R[r, 3]
+        F[r, 0] = X[i0] if i0 >= 0 else -BIG
+        F[r, 1] = X[i1] if i1 <= n else BIG
+        F[r, 2] = Y[j0] if j0 >= 0 else -BIG
+        F[r, 3] = Y[j1] if j1 <= m else BIG
+        for i in range(max(i0 + 1, 0), min(i1, n + 1)):
+            for j in range(max(j0, 0), min(j1, m)):
+                vblock[i, j] = True
+        for i in range(max(i0, 0), min(i1, n)):
+            for j in range(max(j0 + 1, 0), min(j1, m + 1)):
+                hblock[i, j] = True
     dist = np.full((n + 1, m + 1), np.inf)
     pi = np.full((n + 1, m + 1), -1, dtype=np.int64)
     pj = np.full((n + 1, m + 1), -1, dtype=np.int64)
@@ -76,13 +78,13 @@ def pair_dp(X, Y, R):
             x0 = X[i]
             y0 = Y[j]
             # unit wait steps along grid lines
-            if j < m and _vert_free(x0, y0, Y[j + 1], R):
+            if j < m and not vblock[i, j]:
                 c = t + Y[j + 1] - y0
                 if c < dist[i, j + 1] - EPS:
                     dist[i, j + 1] = c
                     pi[i, j + 1] = i
                     pj[i, j + 1] = j
-            if i < n and _horiz_free(y0, x0, X[i + 1], R):
+            if i < n and not hblock[i, j]:
                 c = t + X[i + 1] - x0
                 if c < dist[i + 1, j] - EPS:
                     dist[i + 1, j] = c
@@ -90,7 +92,7 @@ def pair_dp(X, Y, R):
                     pj[i + 1, j] = j
             if i == n or j == m:
                 continue
-            tau_max = min(_diag_block(x0, y0, R), X[n] - x0, Y[m] - y0)
+            tau_max = min(_diag_block(x0, y0, F), X[n] - x0, Y[m] - y0)
             # a stops at via-point i2 (b keeps running to its next via-point j2)
             j2 = j
             for i2 in range(i + 1, n + 1):
@@ -102,7 +104,7 @@ def pair_dp(X, Y, R):
                     j2 += 1
                 if Y[j2] < y - EPS:
                     break
-                if Y[j2] - y > EPS and not _vert_free(X[i2], y, Y[j2], R):
+                if Y[j2] - y > EPS and vblock[i2, j2 - 1]:
                     continue
                 c = t + Y[j2] - y0
                 if c < dist[i2, j2] - EPS:
@@ -120,7 +122,7 @@ def pair_dp(X, Y, R):
                     i2 += 1
                 if X[i2] < x - EPS:
                     break
-                if X[i2] - x > EPS and not _horiz_free(Y[j2], x, X[i2], R):
+                if X[i2] - x > EPS and hblock[i2 - 1, j2]:
                     continue
                 c = t + X[i2] - x0
                 if c < dist[i2, j2] - EPS:
@@ -130,18 +132,48 @@ def pair_dp(X, Y, R):
     return dist, pi, pj
 
 
+@njit(cache=True)
+def path_sides(X, Y, dist, pi, pj, Z):
+    """Order of every zone Z[k] = (af, al, bf, bl) along the DP's optimal path: +1 a first, -1 b first.
+    On each DP transition both robots run their segments back to back from the grid point."""
+    n = X.shape[0] - 1
+    m = Y.shape[0] - 1
+    sa = np.zeros(n)
+    sb = np.zeros(m)
+    i = n
+    j = m
+    while i > 0 or j > 0:
+        i0 = pi[i, j]
+        j0 = pj[i, j]
+        t = dist[i0, j0]
+        for k in range(i0, i):
+            sa[k] = t + X[k] - X[i0]
+        for k in range(j0, j):
+            sb[k] = t + Y[k] - Y[j0]
+        i = i0
+        j = j0
+    out = np.empty(Z.shape[0], dtype=np.int64)
+    for k in range(Z.shape[0]):
+        a_end = sa[Z[k, 1]] + X[Z[k, 1] + 1] - X[Z[k, 1]]
+        out[k] = 1 if a_end <= sb[Z[k, 2]] + 1e-7 else -1
+    return out
+
+
 def pair_rectangles(X, Y, zones, fixed=None):
-    """Open rectangles for zones given as (a_first, a_last, b_first, b_last) index tuples;
-    fixed[k] = +1 (a first), -1 (b first) or 0 (free) enlarges the rectangle of a fixed zone."""
-    R = np.empty((len(zones), 4))
+    """Index rectangles for zones given as (a_first, a_last, b_first, b_last) tuples;
+    fixed[k] = +1 (a first), -1 (b first) or 0 (free). A fixed order enlarges the rectangle:
+    "a first" forbids b inside b_first.. while a has not finished a_last, i.e.
+    x < X[a_last+1], y > Y[b_first]."""
+    n, m = len(X) - 1, len(Y) - 1
+    R = np.empty((len(zones), 4), dtype=np.int64)
     for k, (af, al, bf, bl) in enumerate(zones):
         f = 0 if fixed is None else fixed[k]
         if f > 0:
-            R[k] = (-BIG, X[al + 1], Y[bf], BIG)
+            R[k] = (-1, al + 1, bf, m + 1)
         elif f < 0:
-            R[k] = (X[af], BIG, -BIG, Y[bl + 1])
+            R[k] = (af, n + 1, -1, bl + 1)
         else:
-            R[k] = (X[af], X[al + 1], Y[bf], Y[bl + 1])
+            R[k] = (af, al + 1, bf, bl + 1)
     return R
 
 
