@@ -17,6 +17,7 @@ def link_poses_kernel(Q, M, axes, T_wb, T_6f, out):
     n = Q.shape[0]
     R = np.empty((3, 3))
     A = np.empty((3, 4))
+    B = np.empty((3, 4))
     for s in range(n):
         # current pose as a 3x4 [R | t]
         for r in range(3):
@@ -29,7 +30,6 @@ def link_poses_kernel(Q, M, axes, T_wb, T_6f, out):
         out[s, 0, 3, 3] = 1.0
         for j in range(6):
             # B = A @ M_j
-            B = np.empty((3, 4))
             for r in range(3):
                 for c in range(4):
                     v = A[r, 0] * M[j, 0, c] + A[r, 1] * M[j, 1, c] + A[r, 2] * M[j, 2, c]
@@ -112,3 +112,72 @@ def capsules_kernel(Q, M, axes, T_wb, T_6f, cap_link, P0, P1, poses, out_a, out_
                                   + poses[s, L, r, 2] * P0[i, 2] + poses[s, L, r, 3])
                 out_b[s, i, r] = (poses[s, L, r, 0] * P1[i, 0] + poses[s, L, r, 1] * P1[i, 1]
                                   + poses[s, L, r, 2] * P1[i, 2] + poses[s, L, r, 3])
+
+
+@nb.njit(cache=True, nogil=True)
+def ik_expand_verify(B, q_min, q_max, M, axes, T_wb, T_6f, T_ft, T_target, tol, dedupe_eps,
+                     out, near):
+    """Expand analytic branches B (k, 6) (angles in (-pi, pi]) to every turn q + 2 pi n inside
+    [q_min, q_max], verify each candidate's T_world_tcp against T_target (position and rotation
+    entries within tol), drop duplicates (max joint difference < dedupe_eps).
+
+    Writes accepted configurations to out (cap, 6) in branch order, turns ascending, and
+    candidates that miss by less than 1e-4 to near (cap, 6). Returns (num_out, num_near).
+    """
+    two_pi = 2.0 * np.pi
+    Q1 = np.empty((1, 6))
+    poses = np.empty((1, 8, 4, 4))
+    tcp = np.empty((1, 4, 4))
+    lo = np.empty(6, np.int64)
+    cnt = np.empty(6, np.int64)
+    idx = np.empty(6, np.int64)
+    n_out = 0
+    n_near = 0
+    cap = out.shape[0]
+    for b in range(B.shape[0]):
+        total = 1
+        for j in range(6):
+            lo[j] = np.int64(np.ceil((q_min[j] - 1e-9 - B[b, j]) / two_pi))
+            hi = np.int64(np.floor((q_max[j] + 1e-9 - B[b, j]) / two_pi))
+            cnt[j] = hi - lo[j] + 1
+            if cnt[j] < 1:
+                cnt[j] = 0
+            total *= cnt[j]
+            idx[j] = 0
+        for _ in range(total):
+            for j in range(6):
+                v = B[b, j] + two_pi * (lo[j] + idx[j])
+                Q1[0, j] = min(max(v, q_min[j]), q_max[j])
+            # next index (mixed radix, last joint fastest)
+            j = 5
+            while j >= 0:
+                idx[j] += 1
+                if idx[j] < cnt[j]:
+                    break
+                idx[j] = 0
+                j -= 1
+            tcp_kernel(Q1, M, axes, T_wb, T_6f, T_ft, poses, tcp)
+            err = 0.0
+            for r in range(3):
+                for c in range(4):
+                    e = abs(tcp[0, r, c] - T_target[r, c])
+                    if e > err:
+                        err = e
+            if err <= tol:
+                dup = False
+                for k in range(n_out):
+                    d = 0.0
+                    for j2 in range(6):
+                        d = max(d, abs(out[k, j2] - Q1[0, j2]))
+                    if d < dedupe_eps:
+                        dup = True
+                        break
+                if not dup and n_out < cap:
+                    for j2 in range(6):
+                        out[n_out, j2] = Q1[0, j2]
+                    n_out += 1
+            elif err < 1e-4 and n_near < near.shape[0]:
+                for j2 in range(6):
+                    near[n_near, j2] = Q1[0, j2]
+                n_near += 1
+    return n_out, n_near

@@ -11,8 +11,6 @@ Model/Data split as in Pinocchio: the model is never mutated; per-worker buffers
 """
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pinocchio as pin
 
@@ -49,17 +47,22 @@ def _frozen(a, shape=None, name="array") -> np.ndarray:
 
 
 def _check_rigid(T, key: str) -> np.ndarray:
-    T = np.asarray(T, float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.isfinite(T).all():
         raise StationError("pose must be a finite 4x4 matrix", key=key, value=np.shape(T),
                            fix="give a homogeneous transform [[R, t], [0, 0, 0, 1]]")
     R = T[:3, :3]
-    if (np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or abs(np.linalg.det(R) - 1) > 1e-6
-            or np.abs(T[3] - [0, 0, 0, 1]).max() > 1e-12):
+    det = float(np.dot(np.cross(R[:, 0], R[:, 1]), R[:, 2]))
+    if (np.abs(R.T @ R - _I3).max() > 1e-6 or abs(det - 1.0) > 1e-6
+            or np.abs(T[3] - _LAST_ROW).max() > 1e-12):
         raise StationError("pose is not a rigid transform (rotation part not orthonormal)",
                            key=key, value=np.round(T, 6).tolist(),
                            fix="orthonormalize the rotation (det +1), last row 0 0 0 1")
     return T
+
+
+_I3 = np.eye(3)
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 class RobotModel:
@@ -316,54 +319,40 @@ class RobotModel:
         B = self.ik_branches(T_bf)
         if len(B) == 0:
             return np.zeros((0, 6))
-        cands = []
-        for q in B:
-            per_joint = []
-            for j in range(6):
-                lo, hi = self.q_min[j], self.q_max[j]
-                n_lo = int(np.ceil((lo - 1e-9 - q[j]) / TWO_PI))
-                n_hi = int(np.floor((hi + 1e-9 - q[j]) / TWO_PI))
-                vals = [min(max(q[j] + TWO_PI * n, lo), hi) for n in range(n_lo, n_hi + 1)]
-                if not vals:
-                    break
-                per_joint.append(vals)
-            else:
-                cands.extend(itertools.product(*per_joint))
-        if not cands:
-            return np.zeros((0, 6))
-        Q = np.array(cands, float)
-        Q = self._verify(Q, T, tol, data)
-        return _dedupe(Q)
+        out = np.empty((max(64, 8 * len(B)), 6))
+        near = np.empty_like(out)
+        n, n_near = _fk.ik_expand_verify(np.ascontiguousarray(B), self.q_min, self.q_max, self._M,
+                                         self._axes, self._Twb, self._T6f, self._Tft,
+                                         np.ascontiguousarray(T), tol, 1e-7, out, near)
+        Q = out[:n]
+        if n_near:
+            Q = _dedupe(np.vstack([Q, self._polish(near[:n_near], T, tol, data)]))
+        return Q.copy()
 
-    def _verify(self, Q, T, tol, data) -> np.ndarray:
-        F = self.fk_batch(Q)
-        ep = np.abs(F[:, :3, 3] - T[:3, 3]).max(axis=1)
-        er = np.abs(F[:, :3, :3] - T[:3, :3]).max(axis=(1, 2))
-        ok = (ep <= tol) & (er <= tol)
-        bad = np.flatnonzero(~ok & (ep < 1e-4) & (er < 1e-4))
-        if len(bad):
-            data = data or self.create_data()
-            for i in bad:
-                q = Q[i].copy()
-                for _ in range(3):
-                    Tq = self.fk(q, data)
-                    err = np.concatenate([T[:3, 3] - Tq[:3, 3],
-                                          pin.log3(T[:3, :3] @ Tq[:3, :3].T)])
-                    q = q + np.linalg.lstsq(self.jacobian(q, data), err, rcond=None)[0]
+    def _polish(self, Q, T, tol, data) -> np.ndarray:
+        """Up to three Gauss-Newton steps (Pinocchio Jacobian) on near-miss solutions (near
+        singularities the analytic solution loses digits); keeps those that then verify."""
+        data = data or self.create_data()
+        keep = []
+        for q in Q:
+            q = q.copy()
+            for _ in range(3):
                 Tq = self.fk(q, data)
-                if (np.abs(Tq[:3, 3] - T[:3, 3]).max() <= tol
-                        and np.abs(Tq[:3, :3] - T[:3, :3]).max() <= tol and self.within_limits(q)):
-                    Q[i] = np.clip(q, self.q_min, self.q_max)
-                    ok[i] = True
-        return Q[ok]
+                err = np.concatenate([T[:3, 3] - Tq[:3, 3], pin.log3(T[:3, :3] @ Tq[:3, :3].T)])
+                q = q + np.linalg.lstsq(self.jacobian(q, data), err, rcond=None)[0]
+            Tq = self.fk(q, data)
+            if np.abs(Tq[:3] - T[:3]).max() <= tol and self.within_limits(q, tol=1e-12):
+                keep.append(np.clip(q, self.q_min, self.q_max))
+        return np.array(keep).reshape(-1, 6)
 
 
 def _dedupe(Q: np.ndarray, eps: float = 1e-7) -> np.ndarray:
-    keep = []
-    for q in Q:
-        if not any(np.abs(q - k).max() < eps for k in keep):
-            keep.append(q)
-    return np.array(keep).reshape(-1, 6)
+    """Drop configurations within eps (max joint difference) of an earlier one."""
+    if len(Q) < 2:
+        return Q.reshape(-1, 6)
+    D = np.abs(Q[:, None, :] - Q[None, :, :]).max(axis=2)
+    dup = np.any(np.tril(D < eps, k=-1), axis=1)
+    return Q[~dup]
 
 
 def _segment_distance(p1, q1, p2, q2) -> float:
