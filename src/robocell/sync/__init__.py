@@ -16,14 +16,14 @@ from robocell.sync.simulate import POLICIES, SimulationResult, simulate
 from robocell.sync.synchronize import METHODS, SyncPlan, SyncPoint, synchronize
 
 
-def robustness(durations, zones, *, orders=None, sync=None, perturbation: float = 0.1,
+def robustness(durations, zones, *, orders=None, sync=None, starts=None, perturbation: float = 0.1,
                runs: int = 1000, seed: int = 0, stop_time: float = 0.0, comm_time: float = 0.0,
                kinds=None, policies=("fixed_order", "fifo")) -> dict:
     """Simulate each policy on the same perturbed durations; return the plan.json block
     ``{"perturbation", "runs", "seed", "policies": {policy: SimulationResult.to_json()}}``."""
     out = {}
     for policy in policies:
-        res = simulate(durations, zones, policy, orders=orders, sync=sync,
+        res = simulate(durations, zones, policy, orders=orders, sync=sync, starts=starts,
                        perturbation=perturbation, runs=runs, seed=seed, stop_time=stop_time,
                        comm_time=comm_time, kinds=kinds)
         out[policy] = res.to_json()
