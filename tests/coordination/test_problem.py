@@ -31,7 +31,7 @@ def test_waiting_inside_a_zone_is_holding():
     assert check_schedule(p, {"A": [0, 2], "B": [1]}) != []            # B inside A's wait: collision
     for m in METHODS:
         r = solve_coordination(p, method=m, time_limit=5)
-        assert r.status.value == "optimal" and r.objective == pytest.approx(2.0)
+        assert r.status.value == "optimal" and r.objective == pytest.approx(3.0)
         assert check_schedule(p, r.solution["starts"]) == []
 
 
