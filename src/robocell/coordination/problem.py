@@ -311,5 +311,5 @@ def earliest_starts(problem: CoordinationProblem, a_first: Sequence[bool]) -> di
 
 def solution_dict(problem: CoordinationProblem, starts: Mapping[str, Sequence[float]]) -> dict:
     """The ``solution`` of a SolveResult: {"starts": {robot: [...]}, "orders": [[zone, first], ...]}."""
-    return {"starts": {r: [float(x) for x in starts[r]] for r in problem.robots},
+    return {"starts": {r: [round(float(x), 9) for x in starts[r]] for r in problem.robots},
             "orders": orders_of(problem, starts)}
