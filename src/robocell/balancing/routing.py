@@ -254,7 +254,8 @@ class _RouteOracle:
     def __init__(self, problem: RoutingProblem, metric: bool, method: str = "held_karp",
                  time_limit: float = 5.0, seed: int = 0):
         self.p = problem
-        self.cost = [_closure(c) for c in problem.cost] if metric else problem.cost
+        self.cost = ([_closure_cache(problem, r) for r in range(problem.num_robots)] if metric
+                     else problem.cost)
         self.method, self.time_limit, self.seed = method, time_limit, seed
         self.memo: dict = {}
         self.exact = True
@@ -339,16 +340,15 @@ def _simple_bound(problem: RoutingProblem) -> float:
     return max(best_single, total / p.num_robots)
 
 
-_CLOSURES: dict = {}
-
-
 def _closure_cache(p: RoutingProblem, r: int) -> np.ndarray:
-    key = (id(p), r)
-    if key not in _CLOSURES:
-        if len(_CLOSURES) > 64:
-            _CLOSURES.clear()
-        _CLOSURES[key] = _closure(p.cost[r])
-    return _CLOSURES[key]
+    """Metric closure of robot r's matrix, cached on the (immutable) problem object."""
+    cache = p.__dict__.get("_closures")
+    if cache is None:
+        cache = {}
+        object.__setattr__(p, "_closures", cache)
+    if r not in cache:
+        cache[r] = _closure(p.cost[r])
+    return cache[r]
 
 
 # ----------------------------------------------------------------------------------- heuristic
@@ -580,7 +580,7 @@ def solve_bnb(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 
     p = problem
     R, n = p.num_robots, p.num_tasks
     if upper is None:
-        upper = solve_heuristic(p, time_limit=min(1.0, 0.1 * time_limit), seed=seed)
+        upper = solve_heuristic(p, time_limit=min(1.0, 0.1 * time_limit, 0.05 + 0.005 * n * R), seed=seed)
     best_val = upper.objective if upper.objective is not None else math.inf
     best_routes = [upper.solution["routes"][nm] for nm in p.robots] if upper.objective is not None else None
     bound_or = _RouteOracle(p, metric=True)

@@ -1,0 +1,132 @@
+"""R||Cmax: every exact method against brute force on small random instances, independent checker."""
+import itertools
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from robocell.balancing import RcmaxProblem, check_rcmax, rcmax_makespan, read_fanjul_ruiz, solve_rcmax
+from robocell.errors import StationError
+from robocell.result import Status
+
+
+def brute_force(p: RcmaxProblem):
+    """Enumerate every option per task (independent of the solvers)."""
+    n, m = p.num_tasks, p.num_robots
+    per_task = []
+    for i in range(n):
+        opts = []
+        for r in range(m):
+            k = 0
+            while p.option_time((i, r, k)) is not None:
+                opts.append((i, r, k))
+                k += 1
+        per_task.append(opts)
+    conf = set(p.conflicts) | {(b, a) for a, b in p.conflicts}
+    best = math.inf
+    for combo in itertools.product(*per_task):
+        if any((a, b) in conf for a, b in itertools.combinations(combo, 2)):
+            continue
+        loads = [0.0] * m
+        for o in combo:
+            loads[o[1]] += p.option_time(o)
+        best = min(best, max(loads))
+    return best
+
+
+def random_problem(rng, n, m, with_alts, num_conf, integral=True):
+    if with_alts:
+        alts = [[[float(rng.integers(1, 20)) if integral else float(rng.uniform(1, 20))
+                  for _ in range(int(rng.integers(0, 3)))] for _ in range(m)] for _ in range(n)]
+        for i in range(n):
+            if not any(alts[i]):
+                alts[i][0] = [5.0]
+        p0 = RcmaxProblem(np.zeros((n, m)), alternatives=alts)
+    else:
+        t = rng.integers(1, 20, size=(n, m)).astype(float)
+        t[rng.random((n, m)) < 0.2] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 20, n)
+        if not integral:
+            t = t + rng.random((n, m))
+        p0 = RcmaxProblem(t)
+    opts = list(zip(p0.opt_task.tolist(), p0.opt_robot.tolist(), p0.opt_alt.tolist()))
+    conf = []
+    for _ in range(num_conf):
+        a, b = rng.choice(len(opts), 2, replace=False)
+        if opts[a][0] != opts[b][0] and opts[a][1] != opts[b][1]:
+            conf.append((opts[a], opts[b]))
+    return RcmaxProblem(p0.times if not with_alts else np.zeros((n, m)),
+                        alternatives=alts if with_alts else None, conflicts=tuple(conf))
+
+
+@pytest.mark.parametrize("method", ["lagrangian", "milp", "cpsat"])
+def test_exact_methods_match_brute_force(method):
+    rng = np.random.default_rng(7)
+    for k in range(12):
+        p = random_problem(rng, int(rng.integers(2, 7)), int(rng.integers(1, 4)), k % 2 == 1,
+                           int(rng.integers(0, 5)), integral=k % 3 != 2)
+        bf = brute_force(p)
+        r = solve_rcmax(p, method=method, time_limit=5.0, seed=k)
+        if math.isinf(bf):
+            assert r.status == Status.INFEASIBLE, (k, r)
+            continue
+        assert not check_rcmax(p, r.solution)
+        assert rcmax_makespan(p, r.solution["machines"], r.solution["alternatives"]) == pytest.approx(r.objective)
+        assert r.bound <= bf + 1e-6
+        if method == "cpsat" and not p.is_integral:
+            # times scaled to integer ms: within rounding of the optimum, bound still valid
+            assert bf - 1e-9 <= r.objective <= bf + p.num_tasks * 1e-3
+            continue
+        assert r.status == Status.OPTIMAL, (k, r.status)
+        assert r.objective == pytest.approx(bf, rel=1e-9), (k, method)
+
+
+def test_heuristic_is_valid_and_bounded():
+    rng = np.random.default_rng(3)
+    t = rng.integers(1, 100, size=(60, 6)).astype(float)
+    p = RcmaxProblem(t)
+    r = solve_rcmax(p, method="heuristic", time_limit=0.3)
+    assert not check_rcmax(p, r.solution)
+    assert r.bound <= r.objective
+    exact = solve_rcmax(p, method="lagrangian", time_limit=10)
+    assert exact.objective <= r.objective
+    assert exact.bound <= exact.objective
+
+
+def test_checker_catches_violations():
+    p = RcmaxProblem(np.array([[1.0, np.inf], [2.0, 3.0]]), conflicts=(((0, 0, 0), (1, 1, 0)),))
+    assert check_rcmax(p, {"machines": [1, 0]})            # task 0 not allowed on robot 1
+    assert check_rcmax(p, {"machines": [0, 1]})            # conflict pair both chosen
+    assert not check_rcmax(p, {"machines": [0, 0]})
+    assert rcmax_makespan(p, [0, 0]) == 3.0
+
+
+def test_bad_input(tmp_path):
+    f = tmp_path / "bad.txt"
+    f.write_text("2 2 1\n2\n0 5 1 x\n0 1 1 2\n")
+    with pytest.raises(StationError, match="line 3"):
+        read_fanjul_ruiz(f)
+    with pytest.raises(StationError, match="conflict"):
+        RcmaxProblem(np.ones((2, 2)), conflicts=(((0, 0, 5), (1, 1, 0)),))
+
+
+def _data_dir():
+    d = Path(os.environ.get("ROBOCELL_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
+    return d / "rcmax_fanjul_ruiz"
+
+
+@pytest.mark.skipif(not _data_dir().exists(), reason="../shared/data/rcmax_fanjul_ruiz not present "
+                    "(set ROBOCELL_DATA)")
+def test_fanjul_ruiz_instance_reaches_best_known():
+    import csv
+    d = _data_dir()
+    bk = {r["file"]: r for r in csv.DictReader(open(d / "best_known.csv"))}
+    name = "instancias100a120/241.txt"
+    p = read_fanjul_ruiz(d / name)
+    assert (p.num_tasks, p.num_robots) == (200, 40)
+    r = solve_rcmax(p, time_limit=10)
+    assert not check_rcmax(p, r.solution)
+    assert r.objective == float(bk[name]["best_known"])
+    assert r.status == Status.OPTIMAL
