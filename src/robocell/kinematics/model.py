@@ -80,12 +80,16 @@ class RobotModel:
     num_joints = 6
     num_links = NUM_LINKS
 
-    def __init__(self, *, name, model_name, opw: OPWParameters, q_min, q_max, qd_max, qdd_max,
-                 q_home, T_world_base, T_flange_tcp, tool=None, spec=None):
+    def __init__(self, *, name, model_name, q_min, q_max, qd_max, qdd_max, q_home, T_world_base,
+                 T_flange_tcp, opw: OPWParameters | None = None, chain=None, link_capsules=None,
+                 tool=None, spec=None, urdf=None):
+        """Either `opw` (catalog robots: chain and capsules from the OPW parameters) or `chain`
+        = (M (6,4,4), axes (6,3), T_6_flange (4,4)) with `link_capsules` (URDF robots)."""
         self.name = name
         self.model_name = model_name
         self.opw = opw
         self.spec = spec
+        self.urdf = urdf          # UrdfInfo for URDF robots (path, Pinocchio models, meshes)
         self.q_min = _frozen(q_min, (6,), f"robots.{name}.q_min")
         self.q_max = _frozen(q_max, (6,), f"robots.{name}.q_max")
         self.qd_max = _frozen(qd_max, (6,), f"robots.{name}.qd_max")
@@ -95,7 +99,11 @@ class RobotModel:
         self.T_flange_tcp = _frozen(_check_rigid(T_flange_tcp, f"robots.{name}.tool.tcp"))
         self._T_base_world = _frozen(np.linalg.inv(self.T_world_base))
         self._T_tcp_flange = _frozen(np.linalg.inv(self.T_flange_tcp))
-        M, axes, T6f = opw_chain(opw)
+        if opw is not None:
+            M, axes, T6f = opw_chain(opw)
+            link_capsules = opw_link_capsules(opw)
+        else:
+            M, axes, T6f = (np.asarray(a, float) for a in chain)
         self._M = np.ascontiguousarray(M)
         self._axes = np.ascontiguousarray(axes)
         self._T6f = np.ascontiguousarray(T6f)
@@ -104,7 +112,7 @@ class RobotModel:
         for a in (self._M, self._axes, self._T6f, self._Twb, self._Tft):
             a.setflags(write=False)
         self.tool_shapes = tuple(tool.shapes) if tool is not None else ()
-        caps = opw_link_capsules(opw) + tool_capsules(tool, link=7)
+        caps = list(link_capsules) + tool_capsules(tool, link=7)
         for c in caps:
             c.p0.setflags(write=False)
             c.p1.setflags(write=False)
@@ -298,6 +306,9 @@ class RobotModel:
         """(k, 6) the analytic OPW solutions (py-opw-kinematics, angles wrapped to (-pi, pi]) for a
         flange pose in the base frame; no limits, no turns, unverified."""
         T = np.ascontiguousarray(T_base_flange, dtype=float)
+        if self.opw is None:
+            from robocell.kinematics.numeric_ik import numeric_ik
+            return numeric_ik(self, self.T_world_base @ T @ self.T_flange_tcp, wrap=True)
         sols = self._opw().inverse(T, None, None)
         if not sols:
             return np.zeros((0, 6))

@@ -1,0 +1,183 @@
+"""URDF robots: a serial six-axis arm loaded through Pinocchio, with its collision geometry.
+
+The arm's joint chain (fixed joints merged by Pinocchio) becomes the same compiled chain as the
+catalog robots: M_j = Pinocchio's joint placement, axis_j = the joint axis, and the flange frame is
+the first of `tool0`, `flange`, `link_6`, `link6` attached to the sixth joint (else the sixth
+joint's frame). The base frame is the URDF root link.
+
+Collision geometry (`<collision>` elements: box, cylinder, sphere, capsule, or meshes STL/OBJ/DAE
+loaded by Pinocchio/coal; `package://` resolved against the folders above the URDF) is kept
+exactly (`model.urdf.meshes`: vertices in the link frames) and also bounded by capsules
+(`robocell.kinematics.capsules`), so the capsule-based checks work unchanged. A link without
+collision geometry gets a capsule along its chain segment (radius 5 % of the arm length).
+
+IK is numerical (`robocell.kinematics.numeric_ik`): damped least squares from many seeds; it can
+miss branches, unlike the analytic OPW solver of the catalog robots.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pinocchio as pin
+
+from robocell.errors import StationError
+from robocell.kinematics.capsules import Capsule, _shape_capsule
+
+FLANGE_FRAMES = ("tool0", "flange", "link_6", "link6")
+ACCEL_TIME = 0.5     # s, the catalog's rule for unpublished maximum accelerations
+
+
+@dataclass(frozen=True, eq=False)
+class UrdfInfo:
+    path: str
+    pin_model: pin.Model                 # as loaded from the URDF (root = base frame)
+    geom_model: object | None            # pin.GeometryModel of the collision geometry
+    flange_frame: str
+    joint_names: tuple[str, ...]
+    meshes: tuple                        # (link, vertices (n,3) in the link frame, faces (m,3))
+
+
+def _err(msg, path, key=None, value=None, fix=None):
+    return StationError(msg, file=str(path), key=key, value=value, fix=fix)
+
+
+def load_urdf_chain(path):
+    """(pin_model, M (6,4,4), axes (6,3), T_6_flange (4,4), flange frame name)."""
+    path = Path(path)
+    if not path.is_file():
+        raise _err("URDF file not found", path, key="model", value=str(path),
+                   fix="give the path of an existing .urdf file (relative to the station file)")
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # Pinocchio raises RuntimeError / ValueError with its own text
+        raise _err(f"cannot read the URDF: {exc}", path, fix="check the XML") from None
+    names = [model.names[j] for j in range(1, model.njoints)]
+    kinds = [model.joints[j].shortname() for j in range(1, model.njoints)]
+    ok_kinds = {"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned"}
+    if model.njoints != 7 or model.nq != 6 or any(k not in ok_kinds for k in kinds):
+        raise _err("robocell needs a serial arm with exactly 6 revolute joints (with limits)",
+                   path, key="joints", value=dict(zip(names, kinds)),
+                   fix="give the arm's six joints type=\"revolute\" with <limit>; fix the others")
+    if any(model.parents[j] != j - 1 for j in range(1, 7)):
+        raise _err("the six joints are not one serial chain", path, key="joints", value=names,
+                   fix="each joint's parent link must be the previous joint's child link")
+    M = np.array([model.jointPlacements[j].homogeneous for j in range(1, 7)])
+    axes = np.zeros((6, 3))
+    data = model.createData()
+    for j in range(6):
+        q = np.zeros(6)
+        q[j] = 0.5
+        pin.forwardKinematics(model, data, q)
+        R_rel = model.jointPlacements[j + 1].rotation.T @ data.liMi[j + 1].rotation
+        w = pin.log3(R_rel) / 0.5
+        axes[j] = w / np.linalg.norm(w)
+    flange, T6f = None, np.eye(4)
+    for fname in FLANGE_FRAMES:
+        if model.existFrame(fname):
+            f = model.frames[model.getFrameId(fname)]
+            if f.parentJoint == 6:
+                flange, T6f = fname, f.placement.homogeneous
+                break
+    return model, M, axes, T6f, flange or model.names[6]
+
+
+def urdf_defaults(path) -> dict:
+    """Joint limits, speeds (URDF), accelerations (qd_max / 0.5 s) and home (zeros clipped)."""
+    model = load_urdf_chain(path)[0]
+    q_min, q_max = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    qd = np.array(model.velocityLimit)
+    if np.any(qd <= 0):
+        raise _err("a joint has no positive velocity limit", path, key="limit velocity",
+                   value=qd.tolist(), fix="give <limit velocity=...> for every arm joint")
+    return {"q_min": q_min, "q_max": q_max, "qd_max": qd, "qdd_max": qd / ACCEL_TIME,
+            "q_home": np.clip(np.zeros(6), q_min, q_max)}
+
+
+def _package_dirs(path: Path) -> list[str]:
+    dirs = [str(p) for p in [path.parent, *path.parents][:4]]
+    extra = os.environ.get("ROS_PACKAGE_PATH", "")
+    return dirs + [d for d in extra.split(os.pathsep) if d]
+
+
+def _geometry_capsules(model, path: Path):
+    """Capsules and exact meshes of the URDF's collision geometry, per link (0 = base)."""
+    try:
+        geom = pin.buildGeomFromUrdf(model, str(path), pin.GeometryType.COLLISION,
+                                     package_dirs=_package_dirs(path))
+    except Exception as exc:
+        raise _err(f"cannot load the collision geometry: {exc}", path, key="collision",
+                   fix="check the mesh file names (package:// paths resolve against the folders "
+                       "above the URDF and ROS_PACKAGE_PATH)") from None
+    import coal
+    caps, meshes = [], []
+    for go in geom.geometryObjects:
+        link = int(go.parentJoint)
+        T = go.placement.homogeneous
+        g = go.geometry
+        if isinstance(g, coal.Box):
+            shape = SimpleNamespace(kind="box", size=tuple(2 * g.halfSide), name=go.name, T=T)
+        elif isinstance(g, coal.Cylinder):
+            shape = SimpleNamespace(kind="cylinder", radius=g.radius, length=2 * g.halfLength,
+                                    name=go.name, T=T)
+        elif isinstance(g, coal.Capsule):
+            shape = SimpleNamespace(kind="capsule", radius=g.radius, length=2 * g.halfLength,
+                                    name=go.name, T=T)
+        elif isinstance(g, coal.Sphere):
+            shape = SimpleNamespace(kind="sphere", radius=g.radius, name=go.name, T=T)
+        else:
+            V, F = _mesh_arrays(go, path)
+            shape = SimpleNamespace(kind="mesh", vertices=V, name=go.name, T=T)
+            meshes.append((link, V @ T[:3, :3].T + T[:3, 3], F))
+        c = _shape_capsule(shape, link)
+        caps.append(Capsule(link, c.p0, c.p1, c.radius, f"urdf:{go.name}"))
+    return caps, tuple(meshes), geom
+
+
+def _mesh_arrays(go, path: Path):
+    """Vertices (scaled, in the geometry frame) and faces of a mesh collision object."""
+    mesh_path = getattr(go, "meshPath", "")
+    scale = np.asarray(getattr(go, "meshScale", np.ones(3)), float)
+    if mesh_path and Path(mesh_path).is_file():
+        import trimesh
+        m = trimesh.load(mesh_path, force="mesh")
+        return np.asarray(m.vertices, float) * scale, np.asarray(m.faces, np.int64)
+    g = go.geometry
+    if hasattr(g, "num_vertices") and g.num_vertices > 0:
+        V = np.array([g.vertex(i) for i in range(g.num_vertices)], float)
+        return V, np.zeros((0, 3), np.int64)
+    raise _err("unsupported collision geometry", path, key=f"collision {go.name}",
+               value=type(g).__name__, fix="use box, cylinder, sphere, capsule or a mesh file")
+
+
+def build_urdf_model(setup):
+    """RobotModel of a RobotSetup whose model is a URDF file (`setup.urdf_path` or `setup.model`)."""
+    from robocell.kinematics.model import RobotModel
+    path = Path(setup.urdf_path or setup.model)
+    model, M, axes, T6f, flange = load_urdf_chain(path)
+    caps, meshes, geom = _geometry_capsules(model, path)
+    lengths = np.linalg.norm(M[1:, :3, 3], axis=1)
+    radius = 0.05 * float(lengths.sum() + np.linalg.norm(T6f[:3, 3]))
+    have = {c.link for c in caps}
+    for L in range(1, 7):
+        if L in have:
+            continue
+        nxt = M[L, :3, 3] if L < 6 else T6f[:3, 3]
+        caps.append(Capsule(L, np.zeros(3), np.array(nxt, float), radius, f"chain:link_{L}"))
+    q_min, q_max = np.asarray(setup.q_min, float), np.asarray(setup.q_max, float)
+    lo, hi = np.array(model.lowerPositionLimit), np.array(model.upperPositionLimit)
+    if np.any(q_min < lo - 1e-6) or np.any(q_max > hi + 1e-6):
+        raise _err("joint limits exceed the URDF's", path, key=f"robots.{setup.name}.q_min/q_max",
+                   value=[q_min.round(4).tolist(), q_max.round(4).tolist()],
+                   fix=f"stay within {lo.round(4).tolist()} .. {hi.round(4).tolist()} rad")
+    tool = setup.tool
+    info = UrdfInfo(path=str(path), pin_model=model, geom_model=geom, flange_frame=flange,
+                    joint_names=tuple(model.names[j] for j in range(1, 7)), meshes=meshes)
+    return RobotModel(name=setup.name, model_name=path.stem, q_min=q_min, q_max=q_max,
+                      qd_max=setup.qd_max, qdd_max=setup.qdd_max, q_home=setup.q_home,
+                      T_world_base=setup.T_world_base,
+                      T_flange_tcp=np.eye(4) if tool is None else tool.T_flange_tcp,
+                      chain=(M, axes, T6f), link_capsules=caps, tool=tool, urdf=info)
