@@ -136,3 +136,12 @@ def test_batch_capsules_equal_single(placed_models):
         np.testing.assert_array_equal(a, a_)
         np.testing.assert_array_equal(b, b_)
         np.testing.assert_array_equal(r, R)
+
+
+def test_motion_bound_batch(models):
+    m = models["staubli_tx2_90"]
+    rng = np.random.default_rng(7)
+    A, B = rng.uniform(m.q_min, m.q_max, (2, 5, 6))
+    out = m.motion_bound_batch(A, B)
+    for a, b, o in zip(A, B, out):
+        np.testing.assert_allclose(o, m.motion_bound(a, b), rtol=1e-14)

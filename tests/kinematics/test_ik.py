@@ -88,3 +88,32 @@ def test_joint_limits_remove_branches(models):
         q = rng.uniform(m.q_min, m.q_max)
         S = m.ik(m.fk(q))
         assert np.all(S[:, 1] <= m.q_max[1] + 1e-12) and np.all(S[:, 1] >= m.q_min[1] - 1e-12)
+
+
+@pytest.mark.parametrize("name", ["abb_irb2400", "kuka_kr16_2", "fanuc_m20ia", "staubli_tx2_90"])
+def test_ik_at_and_near_the_wrist_singularity(name, models):
+    """q5 = 0 (wrist singular) and q5 = 1e-7: solutions still verify to 1e-9 and reach the pose;
+    near the singularity no branch is lost compared with q5 = 1e-3."""
+    m = models[name]
+    q = m.q_home.copy()
+    q[[0, 3, 5]] = [0.3, 0.5, 0.4]
+    counts = {}
+    for q5 in (0.0, 1e-7, 1e-3):
+        q[4] = q5
+        T = m.fk(q)
+        S = m.ik(T)
+        assert len(S) >= 1
+        for s in S:
+            assert np.abs(m.fk(s) - T).max() <= 1e-9
+        counts[q5] = len(S)
+    assert counts[1e-7] == counts[1e-3]
+
+
+def test_model_pickles_for_process_pools(models):
+    import pickle
+    m = models["kuka_kr6_r700_sixx"]
+    T = m.fk(m.q_home)
+    m.ik(T)                                   # builds the (unpicklable) py-opw solver
+    m2 = pickle.loads(pickle.dumps(m))
+    np.testing.assert_array_equal(m2.ik(T), m.ik(T))
+    np.testing.assert_array_equal(m2.capsules_world(m.q_home)[0], m.capsules_world(m.q_home)[0])

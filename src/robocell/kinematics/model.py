@@ -136,6 +136,15 @@ class RobotModel:
     def __repr__(self):
         return f"RobotModel({self.name!r}, model={self.model_name!r})"
 
+    def __getstate__(self):
+        """Picklable (process pools): the py-opw-kinematics solver is rebuilt on demand."""
+        state = dict(self.__dict__)
+        state["_opw_robot"] = None
+        return state
+
+    def __setstate__(self, state):
+        object.__setattr__(self, "__dict__", state)
+
     # ---------------------------------------------------------------- construction helpers
     def _build_pinocchio(self, M, axes, T6f) -> pin.Model:
         model = pin.Model()
@@ -290,6 +299,11 @@ class RobotModel:
         included) moves while q goes linearly from q_a to q_b: radii @ |q_b - q_a|."""
         dq = np.abs(np.asarray(q_b, float) - np.asarray(q_a, float))
         return self.radii @ dq
+
+    def motion_bound_batch(self, Q_a, Q_b) -> np.ndarray:
+        """(n, 8) motion_bound for n pairs of configurations (n, 6)."""
+        dQ = np.abs(np.asarray(Q_b, float) - np.asarray(Q_a, float))
+        return dQ @ self.radii.T
 
     # ---------------------------------------------------------------- IK
     def _opw(self):
