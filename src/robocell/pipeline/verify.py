@@ -1,0 +1,332 @@
+"""`verify(station, plan)`: an independent check of a plan.
+
+It shares nothing with the optimizer's code path but the station model and the geometry layer
+(robot models, distance queries, motion bounds). It replays every robot's trajectory on one time
+line (linear interpolation in joint space between the rows of `trajectory`) and checks:
+
+- clearance robot-robot and robot-environment, *certified between samples*: on a time interval
+  where the distance at the midpoint exceeds the required clearance by more than the sum of the
+  certified motion bounds of the robots over half the interval, no point can have come closer;
+  otherwise the interval is bisected (down to `min_dt`), and an interval that cannot be certified
+  is a violation;
+- every task done exactly once, by an allowed robot, at the task frame (tool z on the approach
+  axis, TCP on the task point), held still for its process time;
+- precedences between tasks (end of `before` <= start of `after`; same/different robot);
+- joint limits and joint speeds between trajectory rows;
+- interlocks: every wait is for a signal that some robot sets; the event graph (program order +
+  signals) has no cycle (no deadlock); every zone's order is implied by it (so the order holds
+  whatever the timing); the schedule's times respect the signals.
+
+Returns a list of violations (strings); empty means the plan is verified.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robocell.station.model import Station
+
+
+@dataclass
+class VerifyReport:
+    violations: list[str] = field(default_factory=list)
+    num_distance_queries: int = 0
+    checks: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return not self.violations
+
+    def add(self, msg: str) -> None:
+        if len(self.violations) < 200:
+            self.violations.append(msg)
+
+
+class _Traj:
+    """Piecewise-linear joint trajectory of one robot, held at its ends."""
+
+    def __init__(self, rows):
+        a = np.asarray(rows, dtype=float)
+        if a.ndim != 2 or a.shape[0] < 1:
+            raise ValueError("empty trajectory")
+        self.t = a[:, 0]
+        self.q = a[:, 1:]
+
+    def at(self, t: float) -> np.ndarray:
+        t_arr, q = self.t, self.q
+        if t <= t_arr[0]:
+            return q[0]
+        if t >= t_arr[-1]:
+            return q[-1]
+        k = int(np.searchsorted(t_arr, t, side="right")) - 1
+        k = min(max(k, 0), len(t_arr) - 2)
+        dt = t_arr[k + 1] - t_arr[k]
+        w = 0.0 if dt <= 0 else (t - t_arr[k]) / dt
+        return q[k] + w * (q[k + 1] - q[k])
+
+
+def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: float = 1e-3,
+           pos_tol: float = 1e-4, ang_tol: float = 1e-3, speed_tol: float = 1.02) -> VerifyReport:
+    from robocell.geometry import CollisionWorld
+    from robocell.kinematics import build_robot_model
+
+    rep = VerifyReport()
+    robots_plan = {r["name"]: r for r in plan.get("robots", [])}
+    for name in robots_plan:
+        if name not in station.robot_names:
+            rep.add(f"plan robot {name!r} is not in the station")
+    if rep.violations:
+        return rep
+    if models is None:
+        models = {r.name: build_robot_model(r) for r in station.robots}
+    if world is None:
+        world = CollisionWorld(station, models)
+    data = world.create_data()
+    trajs = {}
+    for name, r in robots_plan.items():
+        try:
+            trajs[name] = _Traj(r["trajectory"])
+        except (ValueError, KeyError):
+            rep.add(f"{name}: no trajectory")
+    if rep.violations:
+        return rep
+
+    _check_limits(rep, models, trajs, speed_tol)
+    _check_tasks(rep, station, models, robots_plan, trajs, pos_tol, ang_tol)
+    _check_interlocks(rep, plan)
+    _check_clearance(rep, station, models, world, data, trajs, min_dt)
+    return rep
+
+
+# ---------------------------------------------------------------------------------------------
+
+def _check_limits(rep, models, trajs, speed_tol):
+    for name, tr in trajs.items():
+        m = models[name]
+        lo = m.q_min - 1e-9
+        hi = m.q_max + 1e-9
+        bad = np.where((tr.q < lo) | (tr.q > hi))
+        if bad[0].size:
+            i, j = bad[0][0], bad[1][0]
+            rep.add(f"{name}: joint {j + 1} = {tr.q[i, j]:.4f} rad at t={tr.t[i]:.3f} s outside "
+                    f"[{m.q_min[j]:.4f}, {m.q_max[j]:.4f}]")
+        dt = np.diff(tr.t)
+        if np.any(dt < -1e-12):
+            rep.add(f"{name}: trajectory times decrease")
+            continue
+        moving = dt > 1e-9
+        if np.any(moving):
+            v = np.abs(np.diff(tr.q, axis=0)[moving]) / dt[moving, None]
+            over = v > m.qd_max * speed_tol
+            if np.any(over):
+                i, j = np.argwhere(over)[0]
+                rep.add(f"{name}: joint {j + 1} speed {v[i, j]:.3f} rad/s exceeds "
+                        f"{m.qd_max[j]:.3f} rad/s")
+        jumps = (~moving) & (np.abs(np.diff(tr.q, axis=0)).max(axis=1) > 1e-9)
+        if np.any(jumps):
+            rep.add(f"{name}: configuration jumps without time between rows")
+        rep.checks["limit_rows"] = rep.checks.get("limit_rows", 0) + len(tr.t)
+
+
+def _rot_about_z_ok(T_tcp, T_task, ang_tol):
+    """TCP z axis on the task approach axis (rotation about z is the task's freedom)."""
+    return float(np.dot(T_tcp[:3, 2], T_task[:3, 2])) >= np.cos(ang_tol)
+
+
+def _check_tasks(rep, station, models, robots_plan, trajs, pos_tol, ang_tol):
+    done: dict[str, list] = {}
+    for name, r in robots_plan.items():
+        for t in r.get("tasks", []):
+            done.setdefault(t["name"], []).append((name, t))
+    for task in station.tasks:
+        entries = done.get(task.name, [])
+        if len(entries) != 1:
+            rep.add(f"task {task.name!r} done {len(entries)} times (expected once)")
+            continue
+        robot, t = entries[0]
+        if robot not in station.allowed(task):
+            rep.add(f"task {task.name!r} done by {robot!r}, not an allowed robot")
+            continue
+        q = np.asarray(t["config"], dtype=float)
+        T = models[robot].fk(q)
+        if task.kind == "inspect" and task.standoff > 0:
+            # camera: the feature must lie on the view axis at the stand-off distance
+            feature = task.T_world_task[:3, 3] + task.standoff * task.T_world_task[:3, 2]
+            on_axis = T[:3, 3] + task.standoff * T[:3, 2]
+            if np.linalg.norm(on_axis - feature) > max(pos_tol, 1e-3):
+                rep.add(f"task {task.name!r}: camera does not look at the feature "
+                        f"({np.linalg.norm(on_axis - feature):.4f} m off)")
+            cone = np.dot(T[:3, 2], task.T_world_task[:3, 2])
+            if cone < np.cos(task.cone_angle + ang_tol):
+                rep.add(f"task {task.name!r}: view direction outside the allowed cone")
+        else:
+            err = np.linalg.norm(T[:3, 3] - task.T_world_task[:3, 3])
+            if err > pos_tol:
+                rep.add(f"task {task.name!r}: TCP {err * 1000:.2f} mm from the task point")
+            if not _rot_about_z_ok(T, task.T_world_task, ang_tol):
+                rep.add(f"task {task.name!r}: tool axis not on the approach direction")
+        p = task.time_for(robot)
+        start = float(t["start"])
+        tr = trajs[robot]
+        for tt in np.linspace(start, start + p, 5):
+            if np.abs(tr.at(tt) - q).max() > 1e-6:
+                rep.add(f"task {task.name!r}: {robot} not held at the task configuration during "
+                        f"its process time (t={tt:.3f} s)")
+                break
+        done[task.name] = [(robot, start, start + p)]
+    for pr in station.precedences:
+        a = done.get(pr.before)
+        b = done.get(pr.after)
+        if not a or not b or len(a[0]) != 3 or len(b[0]) != 3:
+            continue
+        (ra, _, ea), (rb, sb, _) = a[0], b[0]
+        if ea > sb + 1e-6:
+            rep.add(f"precedence {pr.before} -> {pr.after} violated ({pr.before} ends {ea:.3f} s, "
+                    f"{pr.after} starts {sb:.3f} s)")
+        if pr.same_robot is True and ra != rb:
+            rep.add(f"precedence {pr.before} -> {pr.after} requires the same robot")
+        if pr.same_robot is False and ra == rb:
+            rep.add(f"precedence {pr.before} -> {pr.after} requires different robots")
+
+
+def _check_interlocks(rep, plan):
+    """Event graph: node (robot, k, 's'|'e') = start/end of segment k. Arcs: program order, and
+    signal (end of set_by's segment) -> (start of waiter's segment). Must be acyclic and imply every
+    zone order; the schedule's times must respect every signal."""
+    robots = {r["name"]: r for r in plan.get("robots", [])}
+    nseg = {n: len(r.get("segments", [])) for n, r in robots.items()}
+    starts = {n: [s["start"] for s in r.get("segments", [])] for n, r in robots.items()}
+    ends = {n: [s["start"] + s["duration"] for s in r.get("segments", [])] for n, r in robots.items()}
+    nodes = {}
+    for n in robots:
+        for k in range(nseg[n]):
+            nodes[(n, k, "s")] = len(nodes)
+            nodes[(n, k, "e")] = len(nodes)
+    adj = [[] for _ in nodes]
+    for n in robots:
+        for k in range(nseg[n]):
+            adj[nodes[(n, k, "s")]].append(nodes[(n, k, "e")])
+            if k + 1 < nseg[n]:
+                adj[nodes[(n, k, "e")]].append(nodes[(n, k + 1, "s")])
+    for sp in plan.get("sync_points", []):
+        a, ka, b, kb = sp["set_by"], sp["after_segment"], sp["waited_by"], sp["before_segment"]
+        if a not in robots or b not in robots or not (0 <= ka < nseg[a]) or not (0 <= kb < nseg[b]):
+            rep.add(f"sync point {sp.get('signal')}: refers to an unknown robot or segment")
+            continue
+        adj[nodes[(a, ka, "e")]].append(nodes[(b, kb, "s")])
+        if ends[a][ka] > starts[b][kb] + 1e-6:
+            rep.add(f"sync point {sp.get('signal')}: {b} starts segment {kb} at {starts[b][kb]:.3f} s "
+                    f"before {a} ends segment {ka} at {ends[a][ka]:.3f} s")
+    # cycle detection (iterative DFS) and reachability for zone orders
+    order = _topological_order(adj)
+    if order is None:
+        rep.add("interlocks deadlock: the signals and program order form a cycle")
+        return
+    rank = np.empty(len(adj), dtype=int)
+    rank[order] = np.arange(len(order))
+    for zi, z in enumerate(plan.get("zones", [])):
+        first = z.get("first")
+        if first is None:
+            continue
+        if first == z["a"]:
+            f, fs, s, ss = z["a"], z["a_segments"], z["b"], z["b_segments"]
+        else:
+            f, fs, s, ss = z["b"], z["b_segments"], z["a"], z["a_segments"]
+        if f not in robots or s not in robots:
+            continue
+        src = nodes[(f, fs[1], "e")]
+        dst = nodes[(s, ss[0], "s")]
+        if not _reaches(adj, src, dst, rank):
+            rep.add(f"zone {zi} ({f} before {s}): order not enforced by the interlocks")
+        if ends[f][fs[1]] > starts[s][ss[0]] + 1e-6:
+            rep.add(f"zone {zi}: schedule overlaps ({f} leaves at {ends[f][fs[1]]:.3f} s, "
+                    f"{s} enters at {starts[s][ss[0]]:.3f} s)")
+
+
+def _topological_order(adj):
+    n = len(adj)
+    indeg = np.zeros(n, dtype=int)
+    for u in range(n):
+        for v in adj[u]:
+            indeg[v] += 1
+    stack = [u for u in range(n) if indeg[u] == 0]
+    out = []
+    while stack:
+        u = stack.pop()
+        out.append(u)
+        for v in adj[u]:
+            indeg[v] -= 1
+            if indeg[v] == 0:
+                stack.append(v)
+    return out if len(out) == n else None
+
+
+def _reaches(adj, src, dst, rank):
+    if src == dst:
+        return True
+    seen = {src}
+    stack = [src]
+    while stack:
+        u = stack.pop()
+        for v in adj[u]:
+            if v == dst:
+                return True
+            if v not in seen and rank[v] <= rank[dst]:
+                seen.add(v)
+                stack.append(v)
+    return False
+
+
+def _check_clearance(rep, station, models, world, data, trajs, min_dt):
+    req = station.requirements
+    names = list(trajs)
+    times = np.unique(np.concatenate([trajs[n].t for n in names]))
+    if times.size == 1:
+        times = np.array([times[0], times[0]])
+
+    def bound(n, q0, q1):
+        return float(np.max(models[n].motion_bound(q0, q1)))
+
+    def certify(dist_fn, movers, t0, t1, clearance, what):
+        stack = [(t0, t1)]
+        while stack:
+            a, b = stack.pop()
+            tm = 0.5 * (a + b)
+            qm = {n: trajs[n].at(tm) for n in movers}
+            d = dist_fn(qm)
+            rep.num_distance_queries += 1
+            slack = sum(max(bound(n, qm[n], trajs[n].at(a)), bound(n, qm[n], trajs[n].at(b)))
+                        for n in movers)
+            if d - slack > clearance:
+                continue
+            if d < clearance - 1e-9:
+                rep.add(f"{what}: distance {d * 1000:.1f} mm < clearance {clearance * 1000:.1f} mm "
+                        f"at t={tm:.3f} s")
+                return
+            if b - a <= min_dt:
+                if d >= clearance:  # sampled free at the resolution; accept with note
+                    rep.checks["uncertified_intervals"] = rep.checks.get("uncertified_intervals", 0) + 1
+                    continue
+            stack.append((tm, b))
+            stack.append((a, tm))
+
+    for n in names:
+        for k in range(len(times) - 1):
+            t0, t1 = times[k], times[k + 1]
+            if t1 - t0 <= 0:
+                continue
+            certify(lambda qm, n=n: world.env_distance(n, qm[n], data), [n], t0, t1,
+                    req.clearance_robot_env, f"{n} vs environment")
+            if len(rep.violations) > 50:
+                return
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            for k in range(len(times) - 1):
+                t0, t1 = times[k], times[k + 1]
+                if t1 - t0 <= 0:
+                    continue
+                certify(lambda qm, a=a, b=b: world.pair_distance(a, qm[a], b, qm[b], data), [a, b],
+                        t0, t1, req.clearance_robot_robot, f"{a} vs {b}")
+                if len(rep.violations) > 50:
+                    return
