@@ -14,33 +14,35 @@ requirements:
 tools:                           # named tools, used by the robots below
   stud_gun:
     tcp: {xyz: [0.0, 0.0, 0.30]} # TCP in the flange frame: 0.30 m out along the flange z axis
-    shapes:                      # collision shapes in the flange frame; they stop 3 cm short of
-      - {kind: cylinder, radius: 0.045, length: 0.22, pose: {xyz: [0, 0, 0.11]}}   # the TCP so a
-      - {kind: box, size: [0.10, 0.08, 0.10], pose: {xyz: [0.07, 0, 0.08]}}       # stud on the
-                                                                                    # part is free
+    # Collision shapes in the flange frame. The kinematics wraps each in a capsule (a cylinder's
+    # capsule reaches `radius` beyond its ends), so they stop ~7 cm short of the TCP: the stud and
+    # chuck, which touch the part by design, are not modelled.
+    shapes:
+      - {kind: cylinder, radius: 0.04, length: 0.18, pose: {xyz: [0, 0, 0.10]}}
+      - {kind: box, size: [0.06, 0.05, 0.08], pose: {xyz: [0.07, 0, 0.12]}}
 robots:
   - name: R1
     model: abb_irb2400           # catalog name (`robocell robots`) or a URDF path
-    base: {xyz: [0.0, -1.1, 0.0], rpy_deg: [0, 0, 90]}   # base frame in the world
+    base: {xyz: [0.0, -1.05, 0.0], rpy_deg: [0, 0, 90]}   # base frame in the world
     tool: stud_gun
-    home_deg: [90, 0, 0, 0, 30, 0]   # rad: `home`; default: the catalog's home
+    home_deg: [0, -50, 40, 0, 30, 0]  # rad: `home`; default: the catalog's home
     # Optional, default from the catalog (tighter limits are allowed):
     # q_min_deg / q_max_deg: joint limits; qd_max_deg: max joint speeds (deg/s);
     # qdd_max_deg: max joint accelerations (deg/s^2)
-    q_min_deg: [-180, -100, -60, -200, -120, -400]
-    q_max_deg: [180, 110, 65, 200, 120, 400]
+    q_min_deg: [-180, -95, -60, -199, -120, -399]
+    q_max_deg: [180, 105, 65, 199, 120, 399]
   - name: R2
     model: abb_irb2400
-    base: {xyz: [0.0, 1.1, 0.0], rpy_deg: [0, 0, -90]}
+    base: {xyz: [0.0, 1.05, 0.0], rpy_deg: [0, 0, -90]}
     tool: stud_gun
-    home_deg: [-90, 0, 0, 0, 30, 0]
+    home_deg: [0, -50, 40, 0, 30, 0]
 
 environment:                     # static obstacles, poses in the world frame
   - {name: floor, kind: box, size: [4.0, 4.0, 0.02], pose: {xyz: [0, 0, -0.03]}, role: floor}
-  - {name: table, kind: box, size: [1.0, 0.6, 0.85], pose: {xyz: [0.9, 0, 0.425]}, role: fixture}
-  - {name: plate, kind: box, size: [0.8, 0.5, 0.02], pose: {xyz: [0.9, 0, 0.86]}, role: part}
-  - {name: clamp1, kind: box, size: [0.06, 0.06, 0.10], pose: {xyz: [0.56, 0.22, 0.92]}, role: clamp}
-  - {name: post, kind: cylinder, radius: 0.05, length: 1.6, pose: {xyz: [-1.2, 0, 0.8]}}
+  - {name: table, kind: box, size: [1.0, 0.6, 0.85], pose: {xyz: [0, 0, 0.425]}, role: fixture}
+  - {name: plate, kind: box, size: [0.8, 0.5, 0.02], pose: {xyz: [0, 0, 0.86]}, role: part}
+  - {name: clamp1, kind: box, size: [0.06, 0.06, 0.10], pose: {xyz: [-0.36, 0.21, 0.92]}, role: clamp}
+  - {name: post, kind: cylinder, radius: 0.05, length: 1.6, pose: {xyz: [1.2, 0, 0.8]}}
   # - {name: jig, kind: mesh, file: jig.stl, scale: 0.001, pose: {xyz: [0, 0, 0]}}  # STL/OBJ/GLB
 
 task_defaults:                   # applied to the inline tasks below unless they set the key
@@ -50,23 +52,23 @@ task_defaults:                   # applied to the inline tasks below unless they
 
 tasks:
   - name: S01
-    position: [0.75, -0.1, 0.87] # TCP position (world), m
+    position: [-0.15, -0.1, 0.87] # TCP position (world), m
     approach: [0, 0, -1]         # tool pointing direction (into the surface)
   - name: S02
-    position: [0.90, 0.10, 0.87]
+    position: [0.0, 0.10, 0.87]
     normal: [0, 0, 1]            # or: outward surface normal (approach = -normal)
     process_time: {R1: 1.2, R2: 1.8}
   - name: S03
-    position: [1.05, 0.0, 0.87]
+    position: [0.15, 0.0, 0.87]
     approach: [0, 0, -1]
     allowed_robots: [R2]         # only R2 may do this one
     rot_range_deg: [-90, 90]
     rot_step_deg: 30
   - name: S04
-    frame: {xyz: [0.9, -0.2, 0.87], rpy_deg: [180, 0, 0]}   # full frame: z = approach
+    frame: {xyz: [0.0, -0.15, 0.87], rpy_deg: [180, 0, 0]}   # full frame: z = approach
     group: left
   - name: S05
-    position: [0.95, -0.15, 0.87]
+    position: [0.3, -0.15, 0.87]
     approach: [0, 0, -1]
 
 task_files:                      # CSV task lists, as weld points come out of CAD

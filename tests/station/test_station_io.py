@@ -63,7 +63,7 @@ def test_example_loads(example_dir):
     assert len(st.tasks) == 5 + 5           # inline + CSV
     r1 = st.robot("R1")
     assert np.allclose(r1.q_home, np.radians([90, 0, 0, 0, 30, 0]))
-    assert np.allclose(r1.q_min, np.radians([-180, -100, -60, -200, -120, -400]))
+    assert np.allclose(r1.q_min, np.radians([-180, -95, -60, -199, -120, -399]))
     assert np.allclose(r1.T_world_base[:3, 3], [0, -1.1, 0])
     assert np.allclose(r1.T_world_base[:3, 0], [0, 1, 0], atol=1e-12)   # yaw 90 deg
     assert np.allclose(r1.tool.T_flange_tcp[:3, 3], [0, 0, 0.30])
@@ -81,7 +81,7 @@ def test_example_loads(example_dir):
     assert np.allclose(s04.approach, [0, 0, -1])       # rpy (180, 0, 0)
     assert s04.group == "left"
     c01 = st.task("C01")                               # CSV in mm with surface normals
-    assert np.allclose(c01.position, [1.05, -0.15, 0.87])
+    assert np.allclose(c01.position, [-0.3, -0.15, 0.87])
     assert np.allclose(c01.approach, [0, 0, -1])
     assert c01.time_for("R1") == 1.6 and st.task("C03").time_for("R2") == 1.8
     assert [(p.before, p.after, p.same_robot) for p in st.precedences] == \

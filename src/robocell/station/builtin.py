@@ -9,13 +9,14 @@ Units: m, s, rad (angles written with `_deg` keys are degrees).
 
 - `cell-2r`: two ABB IRB 2400 at a welding table, 10 studs on a plate and a bracket; small and fast
   (used by the tests of every package).
-- `stud-welding-4r` (the default): four ABB IRB 4600-40/2.55, two on each side of a
+- `stud-welding-4r` (the default): four KUKA KR 150 R3100-2, two on each side of a
   body-in-white-like underbody (floor panel, sills, tunnel, cross members, A/B/C pillars, dash and
-  rear panel, on four fixture posts with eight clamps); 57 studs on six kinds of faces, every stud
-  reachable by at least two robots; process times 1.2-2.6 s.
+  rear panel, on four fixture posts with eight clamps); 57 studs on seven kinds of faces, every
+  stud reachable by at least two robots (the two robots of a side overlap along the whole body,
+  floor and tunnel studs are reachable from both sides); process times 1.2-2.6 s.
 - `inspection-3r`: three robots with a camera (ABB IRB 2600-12/1.65, FANUC M-20iA,
-  Staubli TX2-90L)
-  measuring 18 features of a part on a table: stand-off 0.30 m, view cone half-angle 15 deg.
+  Staubli TX2-90L) measuring 16 features on the top, sides and front of a part on a table:
+  stand-off 0.30 m, view cone half-angle 15 deg; every feature reachable by at least one robot.
 """
 from __future__ import annotations
 
@@ -62,8 +63,8 @@ CAMERA = {
     # TCP = optical centre of the camera, 0.12 m out of the flange; z = view direction
     "tcp": {"xyz": [0.0, 0.0, 0.12]},
     "shapes": [
-        {"name": "camera", "kind": "box", "size": [0.09, 0.07, 0.10],
-         "pose": {"xyz": [0.0, 0.0, 0.05]}},
+        {"name": "camera", "kind": "cylinder", "radius": 0.045, "length": 0.07,
+         "pose": {"xyz": [0.0, 0.0, 0.085]}},
     ],
 }
 
@@ -97,10 +98,10 @@ def cell_2r() -> dict:
         "robots": [
             {"name": "R1", "model": "abb_irb2400", "tool": "stud_gun",
              "base": {"xyz": [-1.05, 0.0, 0.0], "rpy_deg": [0, 0, 0]},
-             "home_deg": [0, -10, 10, 0, 60, 0]},
+             "home_deg": [0, -50, 40, 0, 30, 0]},
             {"name": "R2", "model": "abb_irb2400", "tool": "stud_gun",
              "base": {"xyz": [1.05, 0.0, 0.0], "rpy_deg": [0, 0, 180]},
-             "home_deg": [0, -10, 10, 0, 60, 0]},
+             "home_deg": [0, -50, 40, 0, 30, 0]},
         ],
         "environment": env,
         "task_defaults": {"rot_range_deg": [-180, 180], "rot_step_deg": 45},
@@ -123,12 +124,12 @@ def _biw_environment() -> list[dict]:
         _box("dash", [1.75, 0.0, 1.01], [0.10, 1.30, 0.40], role="part"),
         _box("rear_panel", [-1.75, 0.0, 0.96], [0.10, 1.30, 0.30], role="part"),
     ]
-    for i, x in enumerate((-0.8, 0.3, 1.2), 1):
+    for i, x in enumerate((-0.8, 0.45, 1.2), 1):
         env.append(_box(f"cross_member{i}", [x, 0.0, 0.85], [0.12, 1.30, 0.08], role="part"))
     for side, y in (("left", 0.72), ("right", -0.72)):
-        for p, x in (("A", 1.3), ("B", 0.15), ("C", -1.25)):
+        for p, x in (("A", 1.3), ("B", 0.15), ("C", -1.55)):
             env.append(_box(f"pillar_{p}_{side}", [x, y, 1.325], [0.12, 0.10, 0.75], role="part"))
-        for i, x in enumerate((-1.6, -0.3, 0.95, 1.62), 1):
+        for i, x in enumerate((-1.0, -0.3, 0.95, 1.62), 1):
             env.append(_box(f"clamp_{side}{i}", [x, y, 1.01], [0.08, 0.10, 0.12], role="clamp"))
     return env
 
@@ -148,7 +149,7 @@ def _biw_studs() -> list[dict]:
         studs.append(("a_pillar", [1.3, 0.77 * side, 1.3], [0, -side, 0]))
     for x in (-1.1, -0.45, 0.0, 0.65, 0.95):
         studs.append(("tunnel", [x, 0.0, 0.96], [0, 0, -1]))
-    for x in (-0.8, 0.3, 1.2):
+    for x in (-0.8, 0.45, 1.2):
         for y in (-0.4, 0.4):
             studs.append(("cross_member", [x, y, 0.89], [0, 0, -1]))
     rng = np.random.default_rng(20240601)  # fixed: process times by stud size class
@@ -161,14 +162,14 @@ def _biw_studs() -> list[dict]:
 
 def stud_welding_4r() -> dict:
     robots = []
-    home = [0, -25, 15, 0, 50, 0]
-    for name, x, y, yaw in (("R1", -0.85, 1.75, -90), ("R2", 0.85, 1.75, -90),
-                            ("R3", -0.85, -1.75, 90), ("R4", 0.85, -1.75, 90)):
-        robots.append({"name": name, "model": "abb_irb4600_40_255", "tool": "stud_gun",
-                       "base": {"xyz": [x, y, 0.0], "rpy_deg": [0, 0, yaw]}, "home_deg": home})
+    for name, x, y, yaw in (("R1", -0.65, 2.3, -90), ("R2", 0.65, 2.3, -90),
+                            ("R3", -0.65, -2.3, 90), ("R4", 0.65, -2.3, 90)):
+        robots.append({"name": name, "model": "kuka_kr150_r3100_2", "tool": "stud_gun",
+                       "base": {"xyz": [x, y, 0.0], "rpy_deg": [0, 0, yaw]},
+                       "home_deg": [0, -130, 120, 0, 90, 0]})   # TCP 1.45 m high, outside the body
     return {
         "name": "stud-welding-4r",
-        "description": "Four ABB IRB 4600-40/2.55 stud welding 57 studs on a body-in-white "
+        "description": "Four KUKA KR 150 R3100-2 stud welding 57 studs on a body-in-white "
                        "underbody (floor, sills, tunnel, cross members, pillars).",
         "tools": {"stud_gun": STUD_GUN},
         "robots": robots,
@@ -186,54 +187,54 @@ def stud_welding_4r() -> dict:
 def inspection_3r() -> dict:
     env = [
         _floor(5.0, 5.0),
-        _box("table", [0.0, 0.0, 0.35], [1.4, 0.9, 0.70], role="fixture"),
-        _box("part", [0.0, 0.0, 0.85], [1.2, 0.7, 0.30], role="part"),
-        _box("boss", [0.2, 0.0, 1.04], [0.20, 0.20, 0.08], role="part"),
+        _box("table", [0.0, 0.0, 0.30], [1.2, 0.8, 0.60], role="fixture"),
+        _box("part", [0.0, 0.0, 0.725], [1.0, 0.6, 0.25], role="part"),
+        _box("boss", [0.2, 0.0, 0.89], [0.16, 0.16, 0.08], role="part"),
     ]
     features = []
-    for x in (-0.45, -0.15, 0.45):
-        for y in (-0.22, 0.22):
-            features.append(("top", [x, y, 1.0], [0, 0, -1]))
-    features.append(("boss", [0.2, 0.0, 1.08], [0, 0, -1]))
+    for x in (-0.35, 0.0, 0.35):
+        for y in (-0.18, 0.18):
+            if abs(x - 0.2) > 0.2 or abs(y) > 0.15:
+                features.append(("top", [x, y, 0.85], [0, 0, -1]))
+    features.append(("boss", [0.2, 0.0, 0.93], [0, 0, -1]))
     for side in (1, -1):
-        for x in (-0.35, 0.0, 0.35):
-            features.append(("side", [x, 0.35 * side, 0.85], [0, -side, 0]))
-    for y in (-0.2, 0.0, 0.2):
-        features.append(("front", [0.6, y, 0.85], [-1, 0, 0]))
-    for y in (-0.2, 0.2):
-        features.append(("back", [-0.6, y, 0.85], [1, 0, 0]))
+        for x in (-0.3, 0.0, 0.3):
+            features.append(("side", [x, 0.30 * side, 0.72], [0, -side, 0]))
+    for y in (-0.15, 0.0, 0.15):
+        features.append(("front", [0.5, y, 0.72], [-1, 0, 0]))
     tasks = [{"name": f"F{k:02d}", "kind": "inspect", "feature": p, "approach": a,
               "process_time": 0.8, "group": g}
              for k, (g, p, a) in enumerate(features, start=1)]
     return {
         "name": "inspection-3r",
-        "description": "Three robots with a camera measuring 18 features of a part: stand-off "
-                       "0.30 m, view cone half-angle 15 deg.",
+        "description": f"Three robots with a camera measuring {len(tasks)} features of a part: "
+                       "stand-off 0.30 m, view cone half-angle 15 deg.",
         "tools": {"camera": CAMERA},
         "robots": [
             {"name": "R1", "model": "abb_irb2600_12_165", "tool": "camera",
-             "base": {"xyz": [0.0, 1.35, 0.0], "rpy_deg": [0, 0, -90]},
-             "home_deg": [0, -20, 20, 0, 60, 0]},
+             "base": {"xyz": [-0.3, 1.3, 0.0], "rpy_deg": [0, 0, -90]},
+             "home_deg": [0, -40, 20, 0, 30, 0]},
             {"name": "R2", "model": "fanuc_m20ia", "tool": "camera",
-             "base": {"xyz": [0.0, -1.35, 0.0], "rpy_deg": [0, 0, 90]},
-             "home_deg": [0, -20, 20, 0, 60, 0]},
+             "base": {"xyz": [0.3, -1.3, 0.0], "rpy_deg": [0, 0, 90]},
+             "home_deg": [0, -40, -30, 0, -60, 0]},
             {"name": "R3", "model": "staubli_tx2_90l", "tool": "camera",
-             "base": {"xyz": [1.45, 0.0, 0.0], "rpy_deg": [0, 0, 180]},
-             "home_deg": [0, 0, 90, 0, 45, 0]},
+             "base": {"xyz": [1.05, 0.0, 0.0], "rpy_deg": [0, 0, 180]},
+             "home_deg": [0, -10, 60, 0, 60, 0]},
         ],
         "environment": env,
         "task_defaults": {"kind": "inspect", "standoff": 0.30, "cone_angle_deg": 15,
                           "cone_step_deg": 7.5, "rot_range_deg": [-90, 90], "rot_step_deg": 45},
         "tasks": tasks,
-        "precedences": [{"before": "F07", "after": "F01", "same_robot": None}],
+        "precedences": [{"before": "F01", "after": "F02", "same_robot": None}],
     }
 
 
 BUILTINS = {
     "cell-2r": (cell_2r, "2 ABB IRB 2400, 10 studs on a plate and bracket (small, for tests)"),
-    "stud-welding-4r": (stud_welding_4r, "4 ABB IRB 4600, 57 studs on a body-in-white underbody "
+    "stud-welding-4r": (stud_welding_4r, "4 KUKA KR 150, 57 studs on a body-in-white underbody "
                                          "(the default)"),
-    "inspection-3r": (inspection_3r, "3 robots with a camera, 18 features, stand-off and view cone"),
+    "inspection-3r": (inspection_3r, "3 robots (ABB, FANUC, Staubli) with a camera, 16 features, "
+                                     "stand-off and view cone"),
 }
 
 

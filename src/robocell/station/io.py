@@ -327,6 +327,21 @@ class _Builder:
                     raise self.err(f"'{k}' is required for a URDF robot", key=f"{key}.{k}",
                                    fix=f"add {k} (6 values, SI units) or {k}_deg")
             vals[k] = np.asarray(v, dtype=float)
+        for k, sign in (("q_min", -1), ("q_max", 1), ("qd_max", 1), ("qdd_max", 1)):
+            cat = lim.get(k)
+            if cat is None or _rad(r, k) is None or urdf_path is not None and k == "qdd_max":
+                continue
+            over = sign * (vals[k] - cat) > 1e-4      # rad: rounding of degree values is fine
+            if np.any(over):
+                j = int(np.argmax(over))
+                deg = getattr(r, k + "_deg") is not None
+                f = np.degrees if deg else (lambda v: v)
+                unit = ("deg" if deg else "rad") + {"qd_max": "/s", "qdd_max": "/s^2"}.get(k, "")
+                raise self.err(f"joint {j + 1} exceeds the robot's {k} ({f(cat[j]):.5g} {unit})",
+                               key=f"{key}.{k}" + ("_deg" if deg else ""),
+                               value=round(float(f(vals[k][j])), 6),
+                               fix="stay within the catalog values (tighter is fine)")
+            vals[k] = np.minimum(vals[k], cat) if sign > 0 else np.maximum(vals[k], cat)
         if np.any(vals["q_min"] >= vals["q_max"]):
             j = int(np.argmax(vals["q_min"] >= vals["q_max"]))
             raise self.err(f"joint {j + 1}: q_min must be below q_max", key=f"{key}.q_min",

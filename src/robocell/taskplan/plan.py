@@ -106,7 +106,8 @@ class TaskPlan:
         return (f"{self.station}: {len(self.tasks)} tasks x {len(self.robots)} robots, "
                 f"{int(self.reachable.sum())} reachable pairs, {self.num_configs} configurations "
                 f"({min(per, default=0)}-{max(per, default=0)} per pair), robots per task "
-                f"{int(robots_per_task.min(initial=0))}-{int(robots_per_task.max(initial=0))}, "
+                f"{int(robots_per_task.min()) if len(robots_per_task) else 0}-"
+                f"{int(robots_per_task.max()) if len(robots_per_task) else 0}, "
                 f"{self.seconds:.2f} s")
 
     def to_json(self) -> dict:
@@ -200,30 +201,30 @@ def _axis_angle(axis, angle) -> np.ndarray:
 # selection
 
 def dedup(Q: np.ndarray, tol: float) -> np.ndarray:
-    """Rows of Q without near duplicates (max-norm < tol), first occurrence kept, order kept."""
-    keep: list[int] = []
-    for i in range(len(Q)):
-        if not keep or np.abs(Q[keep] - Q[i]).max(axis=1).min() >= tol:
-            keep.append(i)
-    return Q[keep]
+    """Rows of Q without duplicates (equal after rounding to a grid of `tol` rad), first
+    occurrence kept, order kept."""
+    if len(Q) == 0:
+        return Q
+    _, first = np.unique(np.round(Q / tol).astype(np.int64), axis=0, return_index=True)
+    return Q[np.sort(first)]
 
 
-def diverse_order(Q: np.ndarray, q_home: np.ndarray, qd_max: np.ndarray) -> np.ndarray:
-    """Indices of Q in farthest-point order (PTP-time metric), starting nearest to q_home."""
+def diverse_order(Q: np.ndarray, q_home: np.ndarray, qd_max: np.ndarray):
+    """Yield the indices of Q in farthest-point order (PTP-time metric max_j |dq_j| / qd_max_j),
+    starting with the row nearest to q_home (lazy: stop iterating when enough are taken)."""
     n = len(Q)
     if n == 0:
-        return np.empty(0, dtype=int)
+        return
     W = Q / qd_max
-    d_home = np.abs(W - q_home / qd_max).max(axis=1)
-    order = [int(np.argmin(d_home))]
-    dmin = np.abs(W - W[order[0]]).max(axis=1)
-    dmin[order[0]] = -1.0
+    first = int(np.argmin(np.abs(W - q_home / qd_max).max(axis=1)))
+    yield first
+    dmin = np.abs(W - W[first]).max(axis=1)
+    dmin[first] = -1.0
     for _ in range(n - 1):
         i = int(np.argmax(dmin))
-        order.append(i)
+        yield i
         dmin = np.minimum(dmin, np.abs(W - W[i]).max(axis=1))
-        dmin[order] = -1.0
-    return np.array(order)
+        dmin[i] = -1.0
 
 
 def _limit_violation(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
@@ -268,7 +269,6 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
     with stage(f"task planning {station.name}", total=len(tasks) * len(robots)) as advance:
         for j, setup in enumerate(station.robots):
             model = models[setup.name]
-            wide = None
             for i, task in enumerate(tasks):
                 advance()
                 key = (task.name, setup.name)
@@ -276,24 +276,29 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
                     misses[key] = Miss("not_allowed", 0.0,
                                        f"{setup.name} is not in allowed_robots of {task.name}")
                     continue
-                sols = [model.ik(T) for T in frames[i]]
+                miss = wrist_miss(model, frames[i])
+                ok = np.ones(len(frames[i]), bool) if miss is None else miss <= 1e-6
+                sols = [model.ik(T) for T in frames[i][ok]]
                 n_ik += len(sols)
                 sols = [s for s in sols if len(s)]
                 if not sols:
-                    if wide is None:
-                        wide = _wide_model(setup)
-                    misses[key] = _diagnose_ik(task, frames[i], model, wide)
+                    misses[key] = _diagnose_ik(task, frames[i], model, miss)
                     continue
                 Q = dedup(np.concatenate(sols, axis=0), dedup_tol)
                 num_cand[key] = len(Q)
                 kept, kept_d = [], []
                 best_margin, best_env, best_self = -np.inf, -np.inf, -np.inf
+                seen = {}   # geometry repeats for joint values 2*pi apart: check it once
                 for idx in diverse_order(Q, setup.q_home, setup.qd_max):
                     q = Q[idx]
-                    n_coll += 1
-                    d_self = world.self_distance(setup.name, q, data)
-                    d_env = world.env_distance(setup.name, q, data,
-                                               upto=clearance if d_self > 0 else np.inf)
+                    gkey = tuple(np.round(np.mod(q + math.pi, 2 * math.pi), 5))
+                    if gkey in seen:
+                        d_self, d_env = seen[gkey]
+                    else:
+                        n_coll += 1
+                        d_self = world.self_distance(setup.name, q, data)
+                        d_env = world.env_distance(setup.name, q, data, upto=np.inf)
+                        seen[gkey] = d_self, d_env
                     if d_self > 0 and d_env >= clearance:
                         kept.append(q)
                         kept_d.append(d_env)
@@ -312,7 +317,8 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
                             if best_env - clearance <= best_self else
                             f"self distance {best_self:.4f} m (links overlap)")
                     misses[key] = Miss("collision", float(-best_margin),
-                                       f"all {len(Q)} configurations collide; the best has {what}")
+                                       f"all {len(Q)} configurations within the joint limits "
+                                       f"collide; the best has {what}")
     plan = TaskPlan(station=station.name, tasks=station.task_names, robots=robots,
                     reachable=reachable, configs=configs, clearance=clear, misses=misses,
                     num_candidates=num_cand, max_configs=max_configs, seed=seed,
@@ -337,16 +343,41 @@ def unreachable_message(plan: TaskPlan, rows: list[int]) -> str:
             + "; move the robots or the tasks, widen rot_range, or relax the clearance")
 
 
-def _wide_model(setup):
-    """The robot with joint limits widened to at least [-pi, pi] (for diagnosis only)."""
-    from robocell.kinematics import build_robot_model
-    lo = np.minimum(setup.q_min, -math.pi)
-    hi = np.maximum(setup.q_max, math.pi)
-    return build_robot_model(replace(setup, q_min=lo, q_max=hi, q_home=np.clip(setup.q_home, lo, hi)))
+def wrist_miss(model, frames: np.ndarray) -> np.ndarray | None:
+    """(m,) how far (m) the wrist centre of each TCP frame lies outside the reachable shell of an
+    OPW robot (0 when inside; joint limits ignored), or None if the model is not an OPW arm.
+
+    Wrist centre C = flange position - c4 * flange z (base frame); it is reachable iff its distance
+    s to the shoulder (J2 axis, in front of or behind J1) satisfies |c2 - L3| <= s <= c2 + L3 with
+    L3 = |(a2, c3)| (Brandstoetter et al. 2014)."""
+    p = getattr(model, "opw", None)
+    if p is None:
+        return None
+    T_bf = np.linalg.inv(model.T_world_base) @ frames @ np.linalg.inv(model.T_flange_tcp)
+    C = T_bf[:, :3, 3] - p.c4 * T_bf[:, :3, 2]
+    rho2 = C[:, 0] ** 2 + C[:, 1] ** 2 - p.b ** 2
+    rho = np.sqrt(np.maximum(rho2, 0.0))
+    L3 = math.hypot(p.a2, p.c3)
+    lo, hi = abs(p.c2 - L3), p.c2 + L3
+    miss = np.full(len(frames), np.inf)
+    for sign in (-1.0, 1.0):
+        s_ = np.hypot(rho + sign * p.a1, C[:, 2] - p.c1)
+        miss = np.minimum(miss, np.maximum(np.maximum(s_ - hi, lo - s_), 0.0))
+    return np.where(rho2 < 0, np.maximum(miss, np.sqrt(-np.minimum(rho2, 0))), miss)
 
 
-def _diagnose_ik(task: Task, frames: np.ndarray, model, wide) -> Miss:
-    sols = [wide.ik(T) for T in frames]
+def _diagnose_ik(task: Task, frames: np.ndarray, model, miss: np.ndarray | None = None) -> Miss:
+    """Why IK found nothing within limits: analytic branches outside the limits, or none at all."""
+    if miss is None:
+        miss = wrist_miss(model, frames)
+    base = np.linalg.norm(task.position - model.T_world_base[:3, 3])
+    if miss is not None and miss.min() > 1e-9:
+        return Miss("out_of_reach", float(miss.min()),
+                    f"the wrist centre is at least {miss.min():.3f} m outside the arm's reach for "
+                    f"all {len(frames)} tool frames (target {base:.3f} m from the base)")
+    T_base_world = np.linalg.inv(model.T_world_base)
+    T_tcp_flange = np.linalg.inv(model.T_flange_tcp)
+    sols = [model.ik_branches(T_base_world @ T @ T_tcp_flange) for T in frames]
     sols = [s for s in sols if len(s)]
     if sols:
         Q = np.concatenate(sols, axis=0)
@@ -357,29 +388,6 @@ def _diagnose_ik(task: Task, frames: np.ndarray, model, wide) -> Miss:
         return Miss("joint_limits", float(v[k]),
                     f"{len(Q)} IK solutions, all outside the joint limits; the nearest is "
                     f"{math.degrees(v[k]):.1f} deg beyond the limit of joint {joint}")
-    miss = _position_miss(model, task.position)
-    base = np.linalg.norm(task.position - model.T_world_base[:3, 3])
-    return Miss("out_of_reach", miss,
-                f"no IK solution for any of {len(frames)} tool frames; the target is {base:.3f} m "
-                f"from the robot base, the nearest reachable TCP position is {miss:.3f} m away")
-
-
-def _position_miss(model, p_target: np.ndarray) -> float:
-    """Best-effort distance (m) from p_target to the TCP positions the robot reaches (any
-    orientation): a few bounded least-squares descents from fixed starts."""
-    from scipy.optimize import least_squares
-    data = model.create_data()
-    lo, hi = np.asarray(model.q_min, float), np.asarray(model.q_max, float)
-
-    def res(q):
-        return model.fk(q, data)[:3, 3] - p_target
-
-    best = np.inf
-    d = p_target - model.T_world_base[:3, 3]
-    local = model.T_world_base[:3, :3].T @ d
-    yaw = math.atan2(local[1], local[0])
-    for q1 in (yaw, yaw + math.pi, yaw - math.pi):
-        q0 = np.clip(np.array([q1, 0.3, 0.0, 0.0, 0.5, 0.0]), lo + 1e-6, hi - 1e-6)
-        r = least_squares(res, q0, bounds=(lo, hi), max_nfev=200, xtol=1e-8)
-        best = min(best, float(np.linalg.norm(r.fun)))
-    return best
+    return Miss("out_of_reach", 0.0,
+                f"no IK solution for any of {len(frames)} tool frames (target {base:.3f} m from "
+                f"the base; at the boundary of the workspace)")
