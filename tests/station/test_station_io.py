@@ -62,9 +62,9 @@ def test_example_loads(example_dir):
     assert st.robot_names == ("R1", "R2")
     assert len(st.tasks) == 5 + 5           # inline + CSV
     r1 = st.robot("R1")
-    assert np.allclose(r1.q_home, np.radians([90, 0, 0, 0, 30, 0]))
+    assert np.allclose(r1.q_home, np.radians([0, -50, 40, 0, 30, 0]))
     assert np.allclose(r1.q_min, np.radians([-180, -95, -60, -199, -120, -399]))
-    assert np.allclose(r1.T_world_base[:3, 3], [0, -1.1, 0])
+    assert np.allclose(r1.T_world_base[:3, 3], [0, -1.05, 0])
     assert np.allclose(r1.T_world_base[:3, 0], [0, 1, 0], atol=1e-12)   # yaw 90 deg
     assert np.allclose(r1.tool.T_flange_tcp[:3, 3], [0, 0, 0.30])
     assert len(r1.tool.shapes) == 2
