@@ -91,6 +91,12 @@ class Task:
     def approach(self) -> np.ndarray:
         return self.T_world_task[:3, 2]
 
+    @property
+    def feature_point(self) -> np.ndarray:
+        """Inspection: the point looked at, `standoff` m along the approach from the TCP (world);
+        for other tasks (standoff 0) the TCP position itself."""
+        return self.T_world_task[:3, 3] + self.standoff * self.T_world_task[:3, 2]
+
 
 @dataclass(frozen=True)
 class Precedence:
