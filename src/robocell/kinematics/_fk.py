@@ -181,3 +181,44 @@ def ik_expand_verify(B, q_min, q_max, M, axes, T_wb, T_6f, T_ft, T_target, tol, 
                     near[n_near, j2] = Q1[0, j2]
                 n_near += 1
     return n_out, n_near
+
+
+@nb.njit(cache=True, nogil=True)
+def rigid_error(T):
+    """Max deviation of a 4x4 matrix from a rigid transform: |R^T R - I|, |det R - 1|, last row;
+    inf if any entry is not finite."""
+    for r in range(4):
+        for c in range(4):
+            if not np.isfinite(T[r, c]):
+                return np.inf
+    e = 0.0
+    for i in range(3):
+        for j in range(3):
+            s = T[0, i] * T[0, j] + T[1, i] * T[1, j] + T[2, i] * T[2, j]
+            e = max(e, abs(s - (1.0 if i == j else 0.0)))
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1])
+           - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    e = max(e, abs(det - 1.0))
+    e = max(e, abs(T[3, 0]), abs(T[3, 1]), abs(T[3, 2]), abs(T[3, 3] - 1.0))
+    return e
+
+
+@nb.njit(cache=True, nogil=True)
+def wrap_finite(S):
+    """Rows of S (k, 6) with all entries finite, each angle wrapped to (-pi, pi]."""
+    two_pi = 2.0 * np.pi
+    out = np.empty_like(S)
+    n = 0
+    for i in range(S.shape[0]):
+        ok = True
+        for j in range(6):
+            if not np.isfinite(S[i, j]):
+                ok = False
+        if ok:
+            for j in range(6):
+                v = S[i, j]
+                w = np.pi - ((np.pi - v) % two_pi)
+                out[n, j] = w
+            n += 1
+    return out[:n]

@@ -48,21 +48,18 @@ def _frozen(a, shape=None, name="array") -> np.ndarray:
 
 def _check_rigid(T, key: str) -> np.ndarray:
     T = np.asarray(T, dtype=float)
-    if T.shape != (4, 4) or not np.isfinite(T).all():
-        raise StationError("pose must be a finite 4x4 matrix", key=key, value=np.shape(T),
+    if T.shape != (4, 4):
+        raise StationError("pose must be a 4x4 matrix", key=key, value=np.shape(T),
                            fix="give a homogeneous transform [[R, t], [0, 0, 0, 1]]")
-    R = T[:3, :3]
-    det = float(np.dot(np.cross(R[:, 0], R[:, 1]), R[:, 2]))
-    if (np.abs(R.T @ R - _I3).max() > 1e-6 or abs(det - 1.0) > 1e-6
-            or np.abs(T[3] - _LAST_ROW).max() > 1e-12):
-        raise StationError("pose is not a rigid transform (rotation part not orthonormal)",
-                           key=key, value=np.round(T, 6).tolist(),
+    T = np.ascontiguousarray(T)
+    if _fk.rigid_error(T) > 1e-6:
+        raise StationError("pose is not a finite rigid transform (rotation part not orthonormal, "
+                           "det not +1, or last row not 0 0 0 1)", key=key,
+                           value=np.round(T, 6).tolist(),
                            fix="orthonormalize the rotation (det +1), last row 0 0 0 1")
     return T
 
 
-_I3 = np.eye(3)
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 class RobotModel:
@@ -326,9 +323,7 @@ class RobotModel:
         sols = self._opw().inverse(T, None, None)
         if not sols:
             return np.zeros((0, 6))
-        S = np.array(sols, float).reshape(-1, 6)
-        S = S[np.all(np.isfinite(S), axis=1)]
-        return np.pi - (np.pi - S) % TWO_PI
+        return _fk.wrap_finite(np.array(sols, dtype=float).reshape(-1, 6))
 
     def ik(self, T_world_tcp, tol: float = 1e-9, data: RobotData | None = None) -> np.ndarray:
         """(k, 6) every configuration reaching T_world_tcp within the joint limits.
