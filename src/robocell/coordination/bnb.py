@@ -125,6 +125,40 @@ def _add_arc(arc, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head, t
 
 
 @njit(cache=True)
+def _fix_lit(lit, fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, out_arc, in_ptr,
+             in_arc, head, tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack):
+    """Fix literal lit = 2 z + side (side 0: robot a first, 1: b first) and every literal it implies
+    (two zones of one robot pair whose opposite orders deadlock). False on a deadlock; the caller
+    undoes the trail."""
+    qn = 0
+    queue[qn] = lit
+    qn += 1
+    while qn > 0:
+        qn -= 1
+        l = queue[qn]
+        z = l // 2
+        want = 1 if l % 2 == 0 else -1
+        if fixed[z] == want:
+            continue
+        if fixed[z] == -want:
+            return False
+        n = tr_len[0]
+        tr_kind[n] = 3
+        tr_node[n] = z
+        tr_len[0] = n + 1
+        fixed[z] = want
+        if not _add_arc(l, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head, tail,
+                        tr_kind, tr_node, tr_val, tr_len, stack, on_stack):
+            return False
+        for e in range(imp_ptr[l], imp_ptr[l + 1]):
+            m = imp_lit[e]
+            if fixed[m // 2] != (1 if m % 2 == 0 else -1):
+                queue[qn] = m
+                qn += 1
+    return True
+
+
+@njit(cache=True)
 def _undo(mark, active, head, tail, tr_kind, tr_node, tr_val, tr_len):
     n = tr_len[0]
     while n > mark:
@@ -160,11 +194,11 @@ def _estimates(zs, src, dst, w, head, tail, est):
 
 
 @njit(cache=True)
-def _propagate_node(fixed, zarc0, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head,
-                    tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack, ends, ub, eps, lb_extra):
-    """Fix orders excluded by the incumbent to a fixpoint. Returns 0 ok, 1 pruned (bound >= ub or
-    deadlock). `fixed[z]` = 0 free, 1 a first, -1 b first (changes are undone by the caller via
-    the trail of `fixed`, recorded as kind 3 entries)."""
+def _propagate_node(fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, out_arc, in_ptr,
+                    in_arc, head, tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack, ends, ub,
+                    eps, lb_extra):
+    """Fix orders excluded by the incumbent (their exact bound reaches ub) to a fixpoint.
+    Returns 0 ok, 1 pruned (bound >= ub or deadlock). Changes are on the trail."""
     changed = True
     while changed:
         changed = False
@@ -174,7 +208,7 @@ def _propagate_node(fixed, zarc0, src, dst, w, active, out_ptr, out_arc, in_ptr,
         for z in range(fixed.shape[0]):
             if fixed[z] != 0:
                 continue
-            a0 = zarc0 + 2 * z
+            a0 = 2 * z
             a1 = a0 + 1
             e0 = head[src[a0]] + w[a0] + tail[dst[a0]]
             e1 = head[src[a1]] + w[a1] + tail[dst[a1]]
@@ -183,14 +217,9 @@ def _propagate_node(fixed, zarc0, src, dst, w, active, out_ptr, out_arc, in_ptr,
             if bad0 and bad1:
                 return 1
             if bad0 or bad1:
-                arc = a1 if bad0 else a0
-                n = tr_len[0]
-                tr_kind[n] = 3
-                tr_node[n] = z
-                tr_len[0] = n + 1
-                fixed[z] = -1 if bad0 else 1
-                if not _add_arc(arc, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head,
-                                tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack):
+                if not _fix_lit(a1 if bad0 else a0, fixed, imp_ptr, imp_lit, queue, src, dst, w,
+                                active, out_ptr, out_arc, in_ptr, in_arc, head, tail, tr_kind,
+                                tr_node, tr_val, tr_len, stack, on_stack):
                     return 1
                 changed = True
     return 0
@@ -214,34 +243,31 @@ def _undo_all(mark, active, head, tail, fixed, tr_kind, tr_node, tr_val, tr_len)
 
 
 @njit(cache=True)
-def _greedy_complete(fixed, zarc0, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head,
-                     tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack, ends, limit, eps):
-    """Fix every free zone by an order keeping the bound <= limit. True if all were fixed
-    (the caller undoes the trail either way after reading the schedule)."""
+def _greedy_complete(fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, out_arc, in_ptr,
+                     in_arc, head, tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack, ends,
+                     limit, eps):
+    """Fix every free zone by an order keeping the bound <= limit (smaller increase first).
+    True if all were fixed; the caller undoes the trail either way after reading the schedule."""
     for z in range(fixed.shape[0]):
         if fixed[z] != 0:
             continue
-        a0 = zarc0 + 2 * z
+        a0 = 2 * z
         a1 = a0 + 1
         e0 = head[src[a0]] + w[a0] + tail[dst[a0]]
         e1 = head[src[a1]] + w[a1] + tail[dst[a1]]
         first = a0 if e0 <= e1 else a1
         second = a1 if e0 <= e1 else a0
         ok = False
-        for arc in (first, second):
-            e = head[src[arc]] + w[arc] + tail[dst[arc]]
+        for lit in (first, second):
+            e = head[src[lit]] + w[lit] + tail[dst[lit]]
             if e > limit + eps:
                 continue
             mark = tr_len[0]
-            if _add_arc(arc, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head, tail,
-                        tr_kind, tr_node, tr_val, tr_len, stack, on_stack):
-                n = tr_len[0]
-                tr_kind[n] = 3
-                tr_node[n] = z
-                tr_len[0] = n + 1
-                fixed[z] = 1 if arc == a0 else -1
-                ok = True
-                break
+            if _fix_lit(lit, fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, out_arc,
+                        in_ptr, in_arc, head, tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack):
+                if _bound(head, ends) <= limit + eps:
+                    ok = True
+                    break
             _undo_all(mark, active, head, tail, fixed, tr_kind, tr_node, tr_val, tr_len)
         if not ok:
             return False
@@ -344,30 +370,56 @@ class _Search:
         for key, lst in self.pairs.items():
             for zi, _, _ in lst:
                 self.zone_pair[zi] = key
+        self.pair_arrays = {key: (np.array([zi for zi, _, _ in lst], dtype=np.int64),
+                                  np.array([sg for _, _, sg in lst], dtype=np.int64),
+                                  np.array([t for _, t, _ in lst], dtype=np.int64).reshape(-1, 4))
+                            for key, lst in self.pairs.items()}
+        self._implications()
+
+    def _implications(self):
+        """Literal 2z (a first) / 2z+1 (b first). Two zones k, m of one robot pair (oriented x, y):
+        "k x-first and m y-first" deadlocks iff m.x_first <= k.x_last and k.y_first <= m.y_last;
+        so k x-first implies m x-first, and m y-first implies k y-first."""
+        imp = [[] for _ in range(2 * self.Z)]
+        for lst in self.pairs.values():
+            for zk, (kaf, kal, kbf, kbl), sk in lst:
+                for zm, (maf, mal, mbf, mbl), sm in lst:
+                    if zk == zm or not (maf <= kal and kbf <= mbl):
+                        continue
+                    # literal "zone z has the pair's x robot first": 2z if sign=+1 else 2z+1
+                    kx = 2 * zk + (0 if sk > 0 else 1)
+                    mx = 2 * zm + (0 if sm > 0 else 1)
+                    imp[kx].append(mx)
+                    imp[mx ^ 1].append(kx ^ 1)
+        self.imp_ptr = np.zeros(2 * self.Z + 1, dtype=np.int64)
+        self.imp_ptr[1:] = np.cumsum([len(x) for x in imp])
+        self.imp_lit = np.array([l for x in imp for l in x], dtype=np.int64)
+        self.num_implications = int(self.imp_ptr[-1])
+        self.queue = np.zeros(2 * self.Z + self.num_implications + 4, dtype=np.int64)
 
     def pair_bound(self, key, parent=None):
         """(bound, sides): exact makespan of the robot pair `key` alone with the orders fixed so
         far, and the zone orders (+1 a first / -1 b first, as problem zone signs) of its optimal
         path. If the parent's optimal path already respects every fixed order, it stays optimal."""
-        ra, rb = key
-        lst = self.pairs[key]
+        idx, signs, tuples = self.pair_arrays[key]
+        f = self.fixed[idx]
         if parent is not None:
-            _, sides = parent
-            if all(self.fixed[zi] == 0 or self.fixed[zi] == sides[k] for k, (zi, _, _) in enumerate(lst)):
+            sides = parent[1]
+            if np.all((f == 0) | (f == sides)):
                 self.pair_reused += 1
                 return parent
+        ra, rb = key
         X, Y = self.cum[ra], self.cum[rb]
-        fixed = [int(self.fixed[zi]) * sign for zi, _, sign in lst]
-        tuples = [t for _, t, _ in lst]
-        R = pair_rectangles(X, Y, tuples, fixed)
+        R = pair_rectangles(X, Y, tuples, f * signs)
         self.pair_calls += 1
         dist, pi, pj = pair_dp(X, Y, R)
-        s = path_sides(X, Y, dist, pi, pj, np.array(tuples, dtype=np.int64).reshape(-1, 4))
-        sides = [int(v) * sign for v, (_, _, sign) in zip(s, lst)]
+        sides = path_sides(X, Y, dist, pi, pj, tuples) * signs
         return float(dist[-1, -1]), sides
 
+    def lits(self):
+        return (self.fixed, self.imp_ptr, self.imp_lit, self.queue)
+
     def args(self):
-        g = self
         g = self.g
         return (g.src, g.dst, g.w, g.active, g.out_ptr, g.out_arc, g.in_ptr, g.in_arc, g.head, g.tail,
                 g.tr_kind, g.tr_node, g.tr_val, g.tr_len, g.stack, g.on_stack)
@@ -384,7 +436,7 @@ class _Search:
         """Full greedy completion (smallest bound increase first) for the first incumbent."""
         g = self.g
         mark = g.tr_len[0]
-        ok = _greedy_complete(self.fixed, 0, *self.args(), g.ends, np.inf, self.eps)
+        ok = _greedy_complete(*self.lits(), *self.args(), g.ends, np.inf, self.eps)
         if ok:
             self.record(self.lb())
         _undo_all(mark, g.active, g.head, g.tail, self.fixed, g.tr_kind, g.tr_node, g.tr_val, g.tr_len)
@@ -399,7 +451,7 @@ class _Search:
         g.ensure_trail(8 * (g.num_nodes + self.Z) + 64)
         mark = g.tr_len[0]
         extra = max((v[0] for v in lb_pairs.values()), default=0.0)
-        if _propagate_node(self.fixed, 0, *self.args(), g.ends, self.ub, self.eps, extra):
+        if _propagate_node(*self.lits(), *self.args(), g.ends, self.ub, self.eps, extra):
             _undo_all(mark, g.active, g.head, g.tail, self.fixed, g.tr_kind, g.tr_node, g.tr_val, g.tr_len)
             return True
         lb = max(self.lb(), extra)
@@ -410,7 +462,7 @@ class _Search:
             return True
         # try to fix all remaining zones without raising the bound
         m2 = g.tr_len[0]
-        if _greedy_complete(self.fixed, 0, *self.args(), g.ends, lb, self.eps):
+        if _greedy_complete(*self.lits(), *self.args(), g.ends, lb, self.eps):
             self.record(self.lb())
             _undo_all(mark, g.active, g.head, g.tail, self.fixed, g.tr_kind, g.tr_node, g.tr_val, g.tr_len)
             return True
@@ -427,12 +479,7 @@ class _Search:
             if child_lb >= self.ub - self.eps:
                 continue
             cm = g.tr_len[0]
-            self.fixed[z] = 1 if side == 0 else -1
-            n = g.tr_len[0]
-            g.tr_kind[n] = 3
-            g.tr_node[n] = z
-            g.tr_len[0] = n + 1
-            ok = _add_arc(2 * z + side, *self.args())
+            ok = _fix_lit(2 * z + side, *self.lits(), *self.args())
             if ok:
                 pairs = lb_pairs
                 if self.use_pairs and key is not None and self.lb() < self.ub - self.eps:
@@ -474,7 +521,7 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
     finally:
         sys.setrecursionlimit(old)
     seconds = time.perf_counter() - t0
-    stats = {"nodes": s.nodes, "pair_dp_calls": s.pair_calls, "pair_reused": s.pair_reused, "root_bound": root_lb}
+    stats = {"nodes": s.nodes, "pair_dp_calls": s.pair_calls, "pair_reused": s.pair_reused, "root_bound": root_lb, "implications": s.num_implications}
     if s.best_fixed is None:  # cannot happen: greedy always completes with an infinite limit
         return SolveResult("coordination", Status.NO_SOLUTION, None, root_lb, seconds, {}, "bnb",
                            "time", stats)

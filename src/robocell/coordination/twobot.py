@@ -160,20 +160,20 @@ def path_sides(X, Y, dist, pi, pj, Z):
 
 
 def pair_rectangles(X, Y, zones, fixed=None):
-    """Index rectangles for zones given as (a_first, a_last, b_first, b_last) tuples;
+    """Index rectangles for zones given as (a_first, a_last, b_first, b_last) rows;
     fixed[k] = +1 (a first), -1 (b first) or 0 (free). A fixed order enlarges the rectangle:
     "a first" forbids b inside b_first.. while a has not finished a_last, i.e.
     x < X[a_last+1], y > Y[b_first]."""
     n, m = len(X) - 1, len(Y) - 1
-    R = np.empty((len(zones), 4), dtype=np.int64)
-    for k, (af, al, bf, bl) in enumerate(zones):
-        f = 0 if fixed is None else fixed[k]
-        if f > 0:
-            R[k] = (-1, al + 1, bf, m + 1)
-        elif f < 0:
-            R[k] = (af, n + 1, -1, bl + 1)
-        else:
-            R[k] = (af, al + 1, bf, bl + 1)
+    Zt = np.asarray(zones, dtype=np.int64).reshape(-1, 4)
+    R = np.empty_like(Zt)
+    R[:, 0], R[:, 1], R[:, 2], R[:, 3] = Zt[:, 0], Zt[:, 1] + 1, Zt[:, 2], Zt[:, 3] + 1
+    if fixed is not None:
+        f = np.asarray(fixed)
+        a = f > 0
+        R[a, 0], R[a, 3] = -1, m + 1
+        b = f < 0
+        R[b, 1], R[b, 2] = n + 1, -1
     return R
 
 
