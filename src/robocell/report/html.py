@@ -57,15 +57,10 @@ def resolve_station(plan: dict, station=None):
 
 
 def _coordination_figure(plan, a, b):
-    """The coordination package's diagram when present, else this package's own. Returns (fig, source)."""
-    try:
-        from robocell.coordination.plot import plot_coordination_diagram
-    except ImportError:
-        return plots.plot_pair_diagram(plan, a, b), "robocell.report.plots.plot_pair_diagram"
-    try:
-        return plot_coordination_diagram(plan, a, b), "robocell.coordination.plot.plot_coordination_diagram"
-    except Exception:   # a different signature or data it does not handle: use ours
-        return plots.plot_pair_diagram(plan, a, b), "robocell.report.plots.plot_pair_diagram"
+    """The pair's diagram drawn from the plan. (robocell.coordination.plot.plot_coordination_diagram
+    draws from a CoordinationProblem and schedule; the report needs the plan's executed times, the
+    checked cells and the synchronization points, so it uses robocell.report.plots.plot_pair_diagram.)"""
+    return plots.plot_pair_diagram(plan, a, b), "robocell.report.plots.plot_pair_diagram"
 
 
 def _fmt(x, unit=" s", digits=2):
