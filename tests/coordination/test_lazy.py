@@ -76,6 +76,8 @@ def test_lazy_loop_certified_optimal_and_collision_free(seed, line_world):
         assert lazy.result.objective == pytest.approx(ref.objective)
     else:
         assert lazy.uncertified and all(k in ("start", "end") for k, *_ in lazy.uncertified)
+    block = lazy.plan_json()
+    assert block["num_checked"] == sum(len(x["cells"]) for x in block["pairs"]) == lazy.num_checked
     # every cell the loop recorded agrees with the oracle
     for (a, b), cells in lazy.checked.items():
         for (i, j), coll in cells.items():

@@ -49,6 +49,13 @@ class LazyResult:
     def num_checked(self) -> int:
         return sum(len(v) for v in self.checked.values())
 
+    def plan_json(self) -> dict:
+        """The "coordination" block of plan.json (docs/contracts.md)."""
+        return {"pairs": [{"a": a, "b": b, "cells": [[i, j, bool(c)] for (i, j), c in sorted(cells.items())]}
+                          for (a, b), cells in self.checked.items() if cells],
+                "num_segment_pairs": self.num_segment_pairs, "num_checked": self.num_checked,
+                "iterations": self.iterations}
+
 
 def path_pieces(sa: Sequence[float], da: Sequence[float], sb: Sequence[float], db: Sequence[float],
                 tol: float = 1e-9):

@@ -1,0 +1,161 @@
+"""Benchmark: branch and bound vs CP-SAT (2 workers) vs HiGHS big-M MILP on the same instances.
+
+Instances from robocell.coordination.generate.random_instance (documented in docs/coordination.md):
+2-12 robots, 10-60 segments each, zones concentrated at shared borders plus uniformly spread ones.
+Every schedule is verified with check_schedule; optima are compared where methods prove them.
+Writes benchmarks/results/coordination.md (the solver table) and a JSON with every run.
+
+    .venv/bin/python benchmarks/coordination/run_benchmark.py [--time-limit 10] [--seeds 3]
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from robocell.coordination import check_schedule, solve_coordination
+from robocell.coordination.generate import random_instance
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# (robots, segments range, near_width, random zones)
+FAMILIES = [
+    (2, (10, 20), 0.30, 5),
+    (4, (20, 30), 0.25, 20),
+    (6, (30, 40), 0.25, 50),
+    (8, (40, 50), 0.25, 100),
+    (10, (50, 60), 0.25, 150),
+    (12, (50, 60), 0.30, 260),
+]
+METHODS = ["bnb", "cpsat", "milp"]
+
+
+def fmt(x):
+    return "-" if x is None else f"{x:.3f}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--time-limit", type=float, default=10.0)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks/results/coordination_runs.json"))
+    args = ap.parse_args(argv)
+    # load compiled kernels once (not part of any timing)
+    solve_coordination(random_instance(3, 6, 0, near_width=0.3, num_random_zones=3), method="bnb")
+    runs = []
+    for fam, (R, segs, w, k) in enumerate(FAMILIES):
+        for seed in range(args.seeds):
+            p = random_instance(R, segs, 1000 * fam + seed, near_width=w, num_random_zones=k)
+            row = {"family": fam, "robots": R, "segments": sum(len(d) for d in p.durations),
+                   "zones": p.num_zones, "seed": 1000 * fam + seed, "methods": {}}
+            for m in METHODS:
+                r = solve_coordination(p, method=m, time_limit=args.time_limit, seed=0)
+                viol = check_schedule(p, r.solution["starts"]) if r.solution else None
+                row["methods"][m] = {"status": r.status.value, "objective": r.objective,
+                                     "bound": r.bound, "seconds": r.seconds,
+                                     "valid": None if viol is None else not viol,
+                                     "stats": {k2: v for k2, v in r.stats.items() if isinstance(v, (int, float, str))}}
+            proven = [v["objective"] for v in row["methods"].values() if v["status"] == "optimal"]
+            row["agree"] = (max(proven) - min(proven) < 1e-6) if proven else None
+            runs.append(row)
+            print(f"R={R:2d} segs={row['segments']:3d} zones={row['zones']:3d} " + "  ".join(
+                f"{m}:{v['status'][:4]} {fmt(v['objective'])} {v['seconds']:.3f}s"
+                for m, v in row["methods"].items()), flush=True)
+    Path(args.out).write_text(json.dumps(runs, indent=1))
+    write_markdown(runs, args)
+
+
+def write_markdown(runs, args):
+    lines = ["# Coordination solvers: branch and bound vs CP-SAT vs HiGHS MILP", "",
+             f"Date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC. "
+             f"Machine: 2 cores ({platform.processor() or platform.machine()}), **shared with up to 7 "
+             "other developers running builds/tests at the same time** (timings are noisy, "
+             "probably pessimistic). "
+             f"Time limit {args.time_limit:g} s per method and instance; CP-SAT with 2 workers, "
+             "HiGHS single thread with mip_rel_gap = 0; bnb single thread. Seeds: instance seed "
+             f"1000*family + (0..{args.seeds - 1}), solver seed 0. Script: "
+             "`benchmarks/coordination/run_benchmark.py` (all runs: `coordination_runs.json`).", "",
+             "Instances: `random_instance(robots, segments, seed, near_width, num_random_zones)` "
+             "(docs/coordination.md). Every returned schedule was verified by `check_schedule`.", "",
+             "| robots | segments | zones | seed | bnb | cpsat | milp | agree |",
+             "|---:|---:|---:|---:|---|---|---|---|"]
+    for r in runs:
+        cells = []
+        for m in METHODS:
+            v = r["methods"][m]
+            mark = " INVALID" if v["valid"] is False else ""
+            st = "opt" if v["status"] == "optimal" else v["status"]
+            b = "" if v["status"] == "optimal" else f", bound {fmt(v['bound'])}"
+            cells.append(f"{st} {fmt(v['objective'])}{b} in {v['seconds']:.3f} s{mark}")
+        lines.append(f"| {r['robots']} | {r['segments']} | {r['zones']} | {r['seed']} | "
+                     + " | ".join(cells) + f" | {'yes' if r['agree'] else r['agree']} |")
+    lines += ["", "## Summary", ""]
+    for m in METHODS:
+        secs = [r["methods"][m]["seconds"] for r in runs]
+        nopt = sum(r["methods"][m]["status"] == "optimal" for r in runs)
+        lines.append(f"- **{m}**: proved optimality on {nopt}/{len(runs)} instances; median "
+                     f"{statistics.median(secs):.3f} s, max {max(secs):.3f} s.")
+    ratios_c = [r["methods"]["cpsat"]["seconds"] / max(r["methods"]["bnb"]["seconds"], 1e-6) for r in runs]
+    ratios_m = [r["methods"]["milp"]["seconds"] / max(r["methods"]["bnb"]["seconds"], 1e-6) for r in runs]
+    lines.append(f"- speed-up of bnb (time ratio per instance, median): {statistics.median(ratios_c):.1f}x "
+                 f"vs CP-SAT, {statistics.median(ratios_m):.1f}x vs HiGHS MILP "
+                 f"(min {min(ratios_m):.2f}x, max {max(ratios_m):.1f}x vs MILP). Times of "
+                 "instances a method did not finish are its time limit, so these ratios understate.")
+    big = [r for r in runs if r["robots"] == 12]
+    if big:
+        lines.append(f"- 12 robots ({min(r['zones'] for r in big)}-{max(r['zones'] for r in big)} zones): bnb "
+                     f"optimal on {sum(r['methods']['bnb']['status'] == 'optimal' for r in big)}/{len(big)}, "
+                     f"max {max(r['methods']['bnb']['seconds'] for r in big):.2f} s.")
+    disagree = [r for r in runs if r["agree"] is False]
+    lines.append(f"- disagreements among proven optima: {len(disagree)}; invalid schedules: "
+                 f"{sum(v['valid'] is False for r in runs for v in r['methods'].values())}; runs without "
+                 f"any solution: {sum(v['valid'] is None for r in runs for v in r['methods'].values())}.")
+    lines += ["", lazy_section()]
+    out = ROOT / "benchmarks/results/coordination.md"
+    text = "\n".join(lines) + "\n"
+    out.write_text(text)
+    print(text)
+
+
+def lazy_section(seeds=range(5)):
+    """The lazy loop on a synthetic 1-D world (tests/coordination/conftest.py LineWorld)."""
+    sys.path.insert(0, str(ROOT / "tests/coordination"))
+    from conftest import LineWorld
+
+    from robocell.coordination.lazy import coordinate_lazy
+    rows = ["## Lazy loop (synthetic 1-D world, not a station)", "",
+            "Point robots on a line (homes 3 m apart, reach +-2.2 m, radius 0.5 m), exact "
+            "closed-cell oracle, no broad phase (`candidates=None`, so every concurrently run "
+            "pair is asked, also far pairs). The built-in stations need the motion stage and "
+            "the station pipeline (not part of this package); their figure is not measured here.", "",
+            "Second row of each instance: with a coarse robot-level broad phase (`candidates` = "
+            "all segment pairs of robots whose whole reach intervals, inflated by the radius, "
+            "overlap; here: neighbours only).", "",
+            "| robots | segments | broad phase | segment pairs | checked | fraction | iterations | certified | makespan | status | s |",
+            "|---:|---:|---|---:|---:|---:|---:|---|---:|---|---:|"]
+    for R, n in [(3, 15), (4, 20), (6, 30)]:
+        for seed in seeds:
+            for broad in (False, True):
+                w = LineWorld(R, n, seed)
+                cand = None
+                if broad:
+                    reach = {r: (w.P[r].min() - w.RAD, w.P[r].max() + w.RAD) for r in w.names}
+                    cand = [(a, i, b, j) for x, a in enumerate(w.names) for b in w.names[x + 1:]
+                            if reach[a][0] < reach[b][1] and reach[b][0] < reach[a][1]
+                            for i in range(n) for j in range(n)]
+                t0 = time.perf_counter()
+                r = coordinate_lazy(w.D, w.oracle, cand, time_limit=30)
+                dt = time.perf_counter() - t0
+                rows.append(f"| {R} | {n} | {'robot AABB' if broad else 'none'} | {r.num_segment_pairs} | {r.num_checked} | "
+                            f"{r.num_checked / r.num_segment_pairs:.0%} | {r.iterations} | {r.certified} | "
+                            f"{r.result.objective:.3f} | {r.result.status.value} | {dt:.2f} |")
+    return "\n".join(rows)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
