@@ -259,3 +259,32 @@ def test_default_station_shape():
     groups = {t.group for t in st.tasks}
     assert len(groups) >= 5                                 # studs on several faces
     assert len({tuple(np.round(t.approach, 6)) for t in st.tasks}) >= 3
+
+
+def test_limits_beyond_catalog_rejected(doc, example_dir):
+    doc["robots"][1]["qd_max_deg"] = [1000, 150, 150, 360, 360, 450]
+    with pytest.raises(StationError, match=r"robots\[1\]\.qd_max_deg: joint 1 exceeds"):
+        load(doc, example_dir)
+
+
+def test_urdf_robot_in_station_file(doc, example_dir):
+    """A robot given as a URDF path: limits and speeds come from the URDF."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "kinematics"))
+    try:
+        from test_kin_urdf import DATA, write_urdf
+    except ImportError:
+        pytest.skip("kinematics URDF test helper not available")
+    if DATA is None:
+        pytest.skip("robot data tables not found")
+    path = write_urdf(example_dir)
+    doc["robots"][1]["model"] = path.name
+    st = load(doc, example_dir)
+    r2 = st.robot("R2")
+    assert r2.urdf_path == str(path)
+    from robocell.robots.catalog import get_spec
+    np.testing.assert_allclose(r2.q_min, get_spec("abb_irb2400").q_min, atol=2e-5)
+    (example_dir / "broken.urdf").write_text("<robot name='x'><link name='a'/>")
+    doc["robots"][1]["model"] = "broken.urdf"
+    with pytest.raises(StationError, match=r"robots\[1\]\.model"):
+        load(doc, example_dir)

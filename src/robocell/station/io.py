@@ -330,6 +330,7 @@ class _Builder:
         for k, sign in (("q_min", -1), ("q_max", 1), ("qd_max", 1), ("qdd_max", 1)):
             cat = lim.get(k)
             if cat is None or _rad(r, k) is None or urdf_path is not None and k == "qdd_max":
+                # a URDF's accelerations are a rule, not a mechanical limit
                 continue
             over = sign * (vals[k] - cat) > 1e-4      # rad: rounding of degree values is fine
             if np.any(over):
@@ -392,19 +393,17 @@ class _Builder:
         return out
 
     def urdf_limits(self, path: Path, key: str) -> dict:
-        import pinocchio as pin
+        """Defaults of a URDF robot (limits and speeds from the URDF, accelerations by the
+        catalog's rule, home = zeros clipped) via robocell.kinematics.urdf."""
+        from robocell.kinematics.urdf import urdf_defaults
         try:
-            m = pin.buildModelFromUrdf(str(path))
+            return urdf_defaults(path)
+        except StationError as exc:
+            raise self.err(f"URDF {path.name}: {exc}", key=key, value=str(path),
+                           fix="check the URDF file") from None
         except Exception as exc:  # pinocchio raises plain exceptions on bad URDF
             raise self.err(f"cannot parse the URDF: {str(exc).splitlines()[0]}", key=key,
                            value=str(path), fix="check the URDF file") from None
-        if m.nq != 6:
-            raise self.err(f"the URDF has {m.nq} joint values, robocell needs a six-axis arm",
-                           key=key, value=str(path), fix="use a 6-joint serial robot URDF")
-        out = {"q_min": np.array(m.lowerPositionLimit), "q_max": np.array(m.upperPositionLimit)}
-        if np.all(np.array(m.velocityLimit) > 0):
-            out["qd_max"] = np.array(m.velocityLimit)
-        return out
 
     def tool(self, t, key) -> Tool:
         if t is None:

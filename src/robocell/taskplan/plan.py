@@ -13,12 +13,15 @@ configurations q (rad) such that
   environment and its non-adjacent links do not touch (distance > 0), with coal distance queries
   through `robocell.geometry.CollisionWorld`.
 
-Configurations closer than `dedup_tol` (rad, max-norm) are duplicates. Among the remaining ones
-at most `max_configs` are kept, chosen deterministically for diversity: the first is the candidate
+Configurations equal on a grid of `dedup_tol` rad are duplicates. Among the remaining ones at
+most `max_configs` are kept, chosen deterministically for diversity: the first is the candidate
 nearest to the robot's home in PTP-time metric (max_j |dq_j| / qd_max_j, s), each next one is the
-candidate farthest from those already chosen in that metric (farthest-point order); candidates are
-collision-checked in that order, so colliding ones are skipped and the check stops when enough
-are kept. The configurations of a (task, robot) pair are stored in that order (nearest home first).
+candidate farthest from those already chosen in that metric (farthest-point order). Candidates
+that differ only by full turns of a joint (the same robot geometry, e.g. joint 6 at q and
+q + 2 pi) are ranked after all distinct geometries, each geometry represented first by its turn
+variant nearest home. Candidates are collision-checked in that order (each geometry once), so
+colliding ones are skipped and the check stops when enough are kept. The configurations of a
+(task, robot) pair are stored in that order (nearest home first).
 
 The sampling is a fixed grid, so the result does not depend on `seed`; the argument exists for the
 pipeline's uniform interface (and for future randomized sampling) and is recorded in the plan.
@@ -211,20 +214,35 @@ def dedup(Q: np.ndarray, tol: float) -> np.ndarray:
 
 def diverse_order(Q: np.ndarray, q_home: np.ndarray, qd_max: np.ndarray):
     """Yield the indices of Q in farthest-point order (PTP-time metric max_j |dq_j| / qd_max_j),
-    starting with the row nearest to q_home (lazy: stop iterating when enough are taken)."""
+    starting with the row nearest to q_home (lazy: stop iterating when enough are taken).
+
+    Rows that differ only by full turns of a joint (same robot geometry) come after all distinct
+    geometries: each geometry is first represented by its turn variant nearest to q_home."""
     n = len(Q)
     if n == 0:
         return
     W = Q / qd_max
-    first = int(np.argmin(np.abs(W - q_home / qd_max).max(axis=1)))
-    yield first
-    dmin = np.abs(W - W[first]).max(axis=1)
-    dmin[first] = -1.0
-    for _ in range(n - 1):
-        i = int(np.argmax(dmin))
-        yield i
-        dmin = np.minimum(dmin, np.abs(W - W[i]).max(axis=1))
-        dmin[i] = -1.0
+    d_home = np.abs(W - q_home / qd_max).max(axis=1)
+    keys = np.round(np.mod(Q + math.pi, 2 * math.pi) / 1e-5).astype(np.int64)
+    _, group = np.unique(keys, axis=0, return_inverse=True)
+    group = group.ravel()
+    rep = np.zeros(n, dtype=bool)
+    for g in np.unique(group):
+        members = np.flatnonzero(group == g)
+        rep[members[np.argmin(d_home[members])]] = True
+    for pool in (np.flatnonzero(rep), np.flatnonzero(~rep)):
+        if len(pool) == 0:
+            continue
+        P = W[pool]
+        first = int(np.argmin(d_home[pool]))
+        yield int(pool[first])
+        dmin = np.abs(P - P[first]).max(axis=1)
+        dmin[first] = -1.0
+        for _ in range(len(pool) - 1):
+            i = int(np.argmax(dmin))
+            yield int(pool[i])
+            dmin = np.minimum(dmin, np.abs(P - P[i]).max(axis=1))
+            dmin[i] = -1.0
 
 
 def _limit_violation(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> np.ndarray:
