@@ -91,13 +91,51 @@ def test_env_distance_broad_phase_is_exact():
     for _ in range(300):
         q = rng.uniform(world.models["A"].q_min, world.models["A"].q_max) * 0.7
         ref = _brute_env(world, "A", q)
-        assert world.env_distance("A", q, data) == pytest.approx(ref, abs=1e-9)
+        got = world.env_distance("A", q, data)
+        if ref > 1e-7:  # separated: exact (coal GJK tolerance)
+            assert got == pytest.approx(ref, abs=1e-6)
+        else:  # touching/penetrating: both report <= 0 (penetration depths use other conventions)
+            assert got <= 1e-6
         # upto: exact below, a valid lower bound >= upto above
         lb = world.env_distance("A", q, data, upto=0.05)
         if ref < 0.05:
-            assert lb == pytest.approx(ref, abs=1e-9)
+            assert lb == pytest.approx(got, abs=1e-9)
         else:
-            assert 0.05 <= lb <= ref + 1e-9
+            assert 0.05 <= lb <= ref + 1e-6
+
+
+def test_compiled_capsule_box_matches_coal():
+    """The compiled capsule-vs-box/sphere/capsule distance against coal, incl. near-contacts."""
+    rng = np.random.default_rng(5)
+    req = coal.DistanceRequest()
+    shapes = [Shape("b", "box", _T(0.1, -0.2, 0.3, _rot(rng)), size=(0.4, 0.2, 0.6)),
+              Shape("s", "sphere", _T(-0.3, 0.2, 0.1), radius=0.2),
+              Shape("c", "capsule", _T(0.3, 0.3, -0.2, _rot(rng)), radius=0.1, length=0.5)]
+    from robocell.geometry.world import _shape_geometry
+    from robocell.geometry.capsules import env_prim_bounds
+    world = CollisionWorld(None, {}, environment=shapes)
+    p = world._prim
+    worst = 0.0
+    for n in range(3000):
+        a = rng.uniform(-1, 1, (1, 3))
+        b = a + rng.normal(0, 0.5, (1, 3)) * (rng.random() > 0.1)  # 10% degenerate (point) capsules
+        r = np.array([rng.uniform(0.01, 0.1)])
+        got = env_prim_bounds(a, b, r, np.array([0]), p["kind"], p["R"], p["t"], p["h"], p["lo"], p["hi"],
+                              np.array([np.inf]), -np.inf)[0]
+        ga, Ta = _coal_capsule(a[0], b[0] + (b[0] == a[0]) * 1e-9, r[0])
+        ref = min(coal.distance(ga, Ta, _shape_geometry(sh)[0],
+                                coal.Transform3s(sh.T[:3, :3].copy(), sh.T[:3, 3].copy()), req,
+                                coal.DistanceResult()) for sh in shapes)
+        if ref > 1e-7:
+            worst = max(worst, abs(got - ref))
+        else:
+            assert got <= 1e-6
+    assert worst < 1e-6
+
+
+def _rot(rng):
+    A = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    return A * np.sign(np.linalg.det(A))
 
 
 def test_self_and_pair_distance_vs_coal():

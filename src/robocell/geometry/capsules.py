@@ -104,3 +104,137 @@ def batched_pair_min(A0, A1, ra, B0, B1, rb, ia, ib):
                 best = d
         out[c] = best
     return out
+
+
+@numba.njit(cache=True)
+def pair_margin_bound(a0, a1, ra, b0, b1, rb, clearance, sig_a, sig_b, ha, hb):
+    """One query of the two-robot check: (min margin, lower bound of the margin on the rectangle).
+
+    margin_ij = d_ij - clearance at the rectangle centre; the bound is
+    min_ij margin_ij - sig_a[i] * ha - sig_b[j] * hb (sig: per-capsule motion bounds, m per unit s).
+    """
+    m = np.inf
+    lb = np.inf
+    for i in range(a0.shape[0]):
+        for j in range(b0.shape[0]):
+            d = _segment_distance(a0[i], a1[i], b0[j], b1[j]) - ra[i] - rb[j] - clearance
+            if d < m:
+                m = d
+            v = d - sig_a[i] * ha - sig_b[j] * hb
+            if v < lb:
+                lb = v
+    return m, lb
+
+
+# ---- capsule vs primitive environment shapes (box, sphere, capsule) ------------------------------
+PRIM_BOX, PRIM_SPHERE, PRIM_CAPSULE = 0, 1, 2
+
+
+@numba.njit(cache=True)
+def _segment_box_sq(p0, d, h):
+    """Squared distance between the segment p0 + t d (t in [0,1]) and the box |x_k| <= h_k, in the
+    box frame. Exact: between consecutive breakpoints (where a coordinate crosses a face plane) the
+    squared distance is one quadratic in t, minimized in closed form on each piece."""
+    ts = np.empty(8)
+    n = 0
+    ts[n] = 0.0; n += 1
+    ts[n] = 1.0; n += 1
+    for k in range(3):
+        if d[k] != 0.0:
+            for sgn in (-1.0, 1.0):
+                t = (sgn * h[k] - p0[k]) / d[k]
+                if 0.0 < t < 1.0:
+                    ts[n] = t; n += 1
+    # insertion sort of the n breakpoints
+    for i in range(1, n):
+        v = ts[i]
+        j = i - 1
+        while j >= 0 and ts[j] > v:
+            ts[j + 1] = ts[j]
+            j -= 1
+        ts[j + 1] = v
+    best = np.inf
+    for s in range(n - 1):
+        lo = ts[s]
+        hi = ts[s + 1]
+        tm = 0.5 * (lo + hi)
+        A = 0.0; B = 0.0; C = 0.0
+        for k in range(3):
+            x = p0[k] + tm * d[k]
+            if x > h[k]:
+                al = p0[k] - h[k]
+            elif x < -h[k]:
+                al = p0[k] + h[k]
+            else:
+                continue
+            be = d[k]
+            A += be * be; B += 2.0 * al * be; C += al * al
+        if A > 0.0:
+            t = min(max(-B / (2.0 * A), lo), hi)
+        else:
+            t = lo
+        f = (A * t + B) * t + C
+        if f < best:
+            best = f
+    return max(best, 0.0)
+
+
+@numba.njit(cache=True)
+def env_prim_bounds(a, b, r, caps_idx, kind, R, t, h, lo, hi, cap, stop_below):
+    """Lower bounds on capsule-vs-primitive distances (m), per capsule -> (len(a),) (+inf for
+    capsules not in caps_idx).
+
+    a, b (k,3), r (k,): world capsules; shapes j: kind[j] (PRIM_*), world pose R[j] (3,3), t[j] (3,),
+    h[j] (3,) = box half sizes | (radius, 0, 0) sphere | (radius, 0, half length) capsule along z;
+    lo, hi (n,3): world AABBs. Exact where below cap[i] (the AABB gap bounds the rest). Once a
+    capsule is below stop_below the remaining capsules are skipped (+inf): callers then only use
+    the fact that a violation exists.
+    """
+    k = a.shape[0]
+    out = np.full(k, np.inf)
+    n = kind.shape[0]
+    pa = np.empty(3)
+    dd = np.empty(3)
+    for ii in range(caps_idx.shape[0]):
+        i = caps_idx[ii]
+        best = np.inf
+        ri = r[i]
+        for j in range(n):
+            g2 = 0.0
+            for c in range(3):
+                l = min(a[i, c], b[i, c]) - ri
+                u = max(a[i, c], b[i, c]) + ri
+                gap = max(lo[j, c] - u, l - hi[j, c], 0.0)
+                g2 += gap * gap
+            g = np.sqrt(g2)
+            if g >= best:
+                continue
+            if g >= cap[i]:
+                best = g
+                continue
+            # capsule segment in the shape frame
+            for c in range(3):
+                s0 = 0.0
+                s1 = 0.0
+                for m in range(3):
+                    s0 += R[j, m, c] * (a[i, m] - t[j, m])
+                    s1 += R[j, m, c] * (b[i, m] - t[j, m])
+                pa[c] = s0
+                dd[c] = s1 - s0
+            if kind[j] == 0:
+                dist = np.sqrt(_segment_box_sq(pa, dd, h[j])) - ri
+            elif kind[j] == 1:
+                z0 = np.zeros(3)
+                dist = _segment_distance(pa, pa + dd, z0, z0) - ri - h[j, 0]
+            else:
+                e0 = np.zeros(3)
+                e1 = np.zeros(3)
+                e0[2] = -h[j, 2]
+                e1[2] = h[j, 2]
+                dist = _segment_distance(pa, pa + dd, e0, e1) - ri - h[j, 0]
+            if dist < best:
+                best = dist
+        out[i] = best
+        if best < stop_below:
+            break
+    return out

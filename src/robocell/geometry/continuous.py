@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from robocell.geometry.capsules import capsule_distance_matrix, capsule_pair_distances
+from robocell.geometry.capsules import capsule_pair_distances, pair_margin_bound
 from robocell.geometry.world import CheckResult, CollisionWorld, PairCheckResult
 
 DEFAULT_TOL = 1e-3  # m
@@ -45,6 +45,8 @@ def check_segment_env(world: CollisionWorld, robot: str, q0, q1, clearance: floa
     default the station's robot-environment clearance) and, if `self_collision`, between its
     non-adjacent links (self_clearance, m). See the module docstring for the guarantee."""
     c = world.clearance_env if clearance is None else float(clearance)
+    if c < 0 or self_clearance < 0:
+        raise ValueError(f"clearance must be >= 0 m (got {c}, self {self_clearance})")
     rg = world._robots[robot]
     d = world._data(data)
     rdata = d.robot_data[robot]
@@ -109,6 +111,8 @@ def check_segment_pair(world: CollisionWorld, robot_a: str, qa0, qa1, robot_b: s
     lower bound on the distance is refined first, so collisions are found early. clearance (m)
     defaults to the station's robot-robot clearance."""
     c = world.clearance_robot if clearance is None else float(clearance)
+    if c < 0:
+        raise ValueError(f"clearance must be >= 0 m (got {c})")
     ga, gb = world._robots[robot_a], world._robots[robot_b]
     d = world._data(data)
     qa0 = np.asarray(qa0, float); dqa = np.asarray(qa1, float) - qa0
@@ -134,13 +138,12 @@ def check_segment_pair(world: CollisionWorld, robot_a: str, qa0, qa1, robot_b: s
         _, sa, sb, ha, hb = heapq.heappop(heap)
         a0, a1 = ends(cache_a, ga, qa0, dqa, sa)
         b0, b1 = ends(cache_b, gb, qb0, dqb, sb)
-        M = capsule_distance_matrix(a0, a1, ga.cap_radius, b0, b1, gb.cap_radius) - c
+        m, lb = pair_margin_bound(a0, a1, ga.cap_radius, b0, b1, gb.cap_radius, c, sa_cap, sb_cap,
+                                  ha, hb)
         queries += 1
-        m = float(M.min())
         best_margin = min(best_margin, m)
         if m < tol:
             return PairCheckResult(False, (sa, sb), queries, m)
-        lb = float((M - sa_cap[:, None] * ha - sb_cap[None, :] * hb).min())
         if lb >= 0.0:
             continue
         if queries >= max_queries:

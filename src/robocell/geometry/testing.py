@@ -7,6 +7,7 @@ Joint axes: z, y, y, x, y, x (an ortho-parallel arm). Units: m, rad.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,7 @@ _AXES = ("z", "y", "y", "x", "y", "x")
 
 
 def _rot(axis: str, a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
+    c, s = math.cos(a), math.sin(a)
     if axis == "x":
         return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
     if axis == "y":
@@ -89,14 +90,15 @@ class ToyArm:
         q = np.asarray(q, float)
         T = np.empty((self.num_links, 4, 4))
         T[0] = self.T_world_base
-        cur = self.T_world_base.copy()
+        R = self.T_world_base[:3, :3]
+        p = self.T_world_base[:3, 3]
         for i in range(6):
-            step = np.eye(4)
-            step[:3, :3] = _rot(_AXES[i], q[i])
-            step[:3, 3] = self._offsets[i]
-            cur = cur @ step
-            T[i + 1] = cur
-        T[7] = cur @ self._T6_tool
+            p = p + R @ self._offsets[i]
+            R = R @ _rot(_AXES[i], q[i])
+            T[i + 1, :3, :3] = R
+            T[i + 1, :3, 3] = p
+        T[1:, 3] = (0.0, 0.0, 0.0, 1.0)
+        T[7] = T[6] @ self._T6_tool
         return T
 
     def fk(self, q, data=None) -> np.ndarray:

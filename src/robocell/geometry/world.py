@@ -26,7 +26,9 @@ from dataclasses import dataclass, field
 import coal
 import numpy as np
 
-from robocell.geometry.capsules import batched_pair_min, capsule_distance_matrix, capsule_pair_distances
+from robocell.geometry.capsules import (PRIM_BOX, PRIM_CAPSULE, PRIM_SPHERE, batched_pair_min,
+                                       capsule_distance_matrix, capsule_pair_distances,
+                                       env_prim_bounds)
 
 
 @dataclass(frozen=True)
@@ -130,6 +132,29 @@ def _shape_geometry(shape):
     return g, corners
 
 
+def _prim_arrays(prim) -> dict:
+    """Arrays of the compiled environment path (see capsules.env_prim_bounds)."""
+    n = len(prim)
+    kind = np.empty(n, dtype=np.int64)
+    R = np.empty((n, 3, 3))
+    t = np.empty((n, 3))
+    h = np.zeros((n, 3))
+    for j, (sh, es) in enumerate(prim):
+        T = np.asarray(sh.T, float)
+        R[j], t[j] = T[:3, :3], T[:3, 3]
+        if sh.kind == "box":
+            kind[j] = PRIM_BOX
+            h[j] = np.asarray(sh.size, float) / 2
+        elif sh.kind == "sphere":
+            kind[j] = PRIM_SPHERE
+            h[j, 0] = sh.radius
+        else:
+            kind[j] = PRIM_CAPSULE
+            h[j, 0], h[j, 2] = sh.radius, sh.length / 2
+    return {"kind": kind, "R": R, "t": t, "h": h,
+            "lo": np.array([es.lo for _, es in prim]), "hi": np.array([es.hi for _, es in prim])}
+
+
 def _aabb_gaps(lo_a, hi_a, lo_b, hi_b):
     """Distances between AABBs: (ka, kb) lower bounds on the distance of their contents."""
     gap = np.maximum(np.maximum(lo_b[None] - hi_a[:, None], lo_a[:, None] - hi_b[None]), 0.0)
@@ -141,9 +166,11 @@ class CollisionWorld:
 
     world = CollisionWorld(station, {name: RobotModel}); data = world.create_data().
     `station` may be None with `environment=` a sequence of Shapes (tests, custom scenes).
+    `use_coal=True` sends every environment query through coal (the compiled capsule-vs-box/
+    sphere/capsule path is the default; both are cross-tested).
     """
 
-    def __init__(self, station, models: dict, *, environment=None):
+    def __init__(self, station, models: dict, *, environment=None, use_coal: bool = False):
         self.station = station
         env = station.environment if environment is None else environment
         self._environment = tuple(env)
@@ -157,8 +184,15 @@ class CollisionWorld:
             shapes.append(_EnvShape(sh.name, g, coal.Transform3s(T[:3, :3].copy(), T[:3, 3].copy()),
                                     wp.min(axis=0), wp.max(axis=0)))
         self._env = tuple(shapes)
-        self._env_lo = np.array([s.lo for s in shapes]).reshape(-1, 3)
-        self._env_hi = np.array([s.hi for s in shapes]).reshape(-1, 3)
+        # compiled path for boxes, spheres, capsules (unless use_coal); coal for the rest
+        prim = [(sh, s) for sh, s in zip(env, shapes)
+                if not use_coal and sh.kind in ("box", "sphere", "capsule")]
+        self._prim = _prim_arrays(prim) if prim else None
+        prim_ids = {id(s) for _, s in prim}
+        self._coal_shapes = tuple(s for s in shapes if id(s) not in prim_ids)
+        self._coal_lo = np.array([s.lo for s in self._coal_shapes]).reshape(-1, 3)
+        self._coal_hi = np.array([s.hi for s in self._coal_shapes]).reshape(-1, 3)
+        self.use_coal = use_coal
         self._robots = {name: self._robot_geom(name, m) for name, m in self.models.items()}
         self._default_data = None
         req = station.requirements if station is not None else None
@@ -206,10 +240,12 @@ class CollisionWorld:
         return self._default_data
 
     def __getstate__(self):  # coal objects do not pickle: rebuild them in the worker
-        return {"station": self.station, "models": self.models, "env": self._environment}
+        return {"station": self.station, "models": self.models, "env": self._environment,
+                "use_coal": self.use_coal}
 
     def __setstate__(self, state):
-        self.__init__(state["station"], state["models"], environment=state["env"])
+        self.__init__(state["station"], state["models"], environment=state["env"],
+                      use_coal=state["use_coal"])
 
     @property
     def num_env_shapes(self) -> int:
@@ -237,38 +273,45 @@ class CollisionWorld:
 
     # ---- static queries ----------------------------------------------------------------------
     def _env_cap_lb(self, rg, T_caps, data, cap=np.inf, stop_below=-np.inf) -> np.ndarray:
-        """Per-capsule lower bounds (k,) on the distance to the environment.
+        """Per-capsule lower bounds (k,) on the distance (m) to the environment.
 
-        Exact where below `cap` (scalar or (k,)); capsules not checked (base) get +inf. Once one
-        capsule is below `stop_below` (a violation is established) the remaining capsules only get
-        their AABB lower bounds.
+        Exact where below `cap` (scalar or (k,)); capsules not checked (base) get +inf. Boxes,
+        spheres and capsules go through the compiled path (env_prim_bounds), cylinders and meshes
+        through coal behind an AABB broad phase. Once one capsule is below `stop_below` the query
+        stops: the minimum is then below stop_below, the other entries are not bounds.
         """
         k = len(rg.cap_link)
-        out = np.full(k, np.inf)
-        if not self._env:
+        cap = np.ascontiguousarray(np.broadcast_to(np.asarray(cap, float), (k,)))
+        a, b = self._cap_ends(rg, T_caps)
+        if self._prim is not None:
+            p = self._prim
+            out = env_prim_bounds(a, b, rg.cap_radius, rg.env_caps, p["kind"], p["R"], p["t"], p["h"],
+                                  p["lo"], p["hi"], cap, float(stop_below))
+        else:
+            out = np.full(k, np.inf)
+        if not self._coal_shapes or out.min(initial=np.inf) < stop_below:
             return out
-        cap = np.broadcast_to(np.asarray(cap, float), (k,))
         idx = rg.env_caps
-        a, b = self._cap_ends(rg, T_caps[idx], idx)
         r = rg.cap_radius[idx, None]
-        lo = np.minimum(a, b) - r
-        hi = np.maximum(a, b) + r
-        gaps = _aabb_gaps(lo, hi, self._env_lo, self._env_hi)
+        lo = np.minimum(a[idx], b[idx]) - r
+        hi = np.maximum(a[idx], b[idx]) + r
+        gaps = _aabb_gaps(lo, hi, self._coal_lo, self._coal_hi)
+        cand = gaps < np.minimum(cap[idx], out[idx])[:, None]
+        # pairs that are no candidate keep their (valid) AABB lower bound
+        out[idx] = np.minimum(out[idx], np.where(cand, np.inf, gaps).min(axis=1))
         req, res = data.request, data.result
-        for row, i in enumerate(idx):
-            g_row = gaps[row]
-            order = np.argsort(g_row)
-            best = np.inf
-            T = None
-            for j in order:
-                gj = g_row[j]
-                if gj >= best or gj >= cap[i]:
-                    best = min(best, gj)
+        for row in np.flatnonzero(cand.any(axis=1)):
+            i = idx[row]
+            cols = np.flatnonzero(cand[row])
+            if len(cols) > 1:
+                cols = cols[np.argsort(gaps[row, cols])]
+            Tc = T_caps[i]
+            T = coal.Transform3s(Tc[:3, :3].copy(), Tc[:3, 3].copy())
+            best = out[i]
+            for j in cols:
+                if gaps[row, j] >= best:
                     break
-                if T is None:
-                    Tc = T_caps[i]
-                    T = coal.Transform3s(Tc[:3, :3].copy(), Tc[:3, 3].copy())
-                sh = self._env[j]
+                sh = self._coal_shapes[j]
                 res.clear()  # coal's BVH traversal prunes with the previous min_distance otherwise
                 d = coal.distance(rg.geoms[i], T, sh.geom, sh.T, req, res)
                 data.num_coal_calls += 1
@@ -276,10 +319,6 @@ class CollisionWorld:
                     best = d
             out[i] = best
             if best < stop_below:
-                # a violation is established; remaining capsules keep an AABB lower bound
-                rest = idx[row + 1:]
-                if len(rest):
-                    out[rest] = gaps[row + 1:].min(axis=1)
                 break
         return out
 

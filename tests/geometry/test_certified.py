@@ -1,0 +1,199 @@
+"""Certified continuous checks vs dense-sampling ground truth (>= 5,000 random cases in total).
+
+Tolerances: a check may answer "not free" when the true margin (distance - clearance) is below
+tol = 1 mm (it then returns a witness with margin < tol); it must NEVER answer "free" when any
+ground-truth sample violates the clearance (float slack 1e-9 m). Conversely, when the sampled
+margin minus the sampling error bound (sigma * spacing / 2) is >= tol, it must answer "free".
+About half of the cases are grazing: the clearance is set within +-2 tol of the sampled minimum.
+"""
+import numpy as np
+import pytest
+
+from groundtruth import capsules_batch, point_segment, segment_segment
+from robocell.geometry import CollisionWorld
+from robocell.geometry.testing import ToyArm
+from robocell.station.model import Shape
+
+TOL = 1e-3
+SLACK = 1e-9
+
+
+def _T(p, R=None):
+    M = np.eye(4)
+    M[:3, 3] = p
+    if R is not None:
+        M[:3, :3] = R
+    return M
+
+
+def _random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _env_scene(rng):
+    shapes, truth = [], []
+    for k in range(5):
+        c = rng.uniform([-1.3, -1.3, 0.2], [1.3, 1.3, 1.8])
+        if k % 2 == 0:
+            r = rng.uniform(0.05, 0.2)
+            shapes.append(Shape(f"s{k}", "sphere", _T(c), radius=r))
+            truth.append(("sphere", c, None, r))
+        else:
+            R = _random_rotation(rng)
+            r, L = rng.uniform(0.03, 0.12), rng.uniform(0.2, 0.8)
+            shapes.append(Shape(f"c{k}", "capsule", _T(c, R), radius=r, length=L))
+            truth.append(("capsule", c - R[:, 2] * L / 2, c + R[:, 2] * L / 2, r))
+    return shapes, truth
+
+
+def _env_truth(arm, truth, Q):
+    """(n, k) distance of each capsule to the environment and (n, p) self distances."""
+    a, b, r = capsules_batch(arm, Q)
+    d = np.full(a.shape[:2], np.inf)
+    for kind, p, p1, ro in truth:
+        if kind == "sphere":
+            di = point_segment(p, a, b) - r - ro
+        else:
+            di = segment_segment(a, b, p, p1) - r - ro
+        d = np.minimum(d, di)
+    return d, a, b, r
+
+
+def _margins(arm, rg, truth, links, Q, with_self=True):
+    """Ground truth for configurations Q (..., 6): env distance (links 1..) and self distance."""
+    shape = Q.shape[:-1]
+    d_env, a, b, r = _env_truth(arm, truth, Q.reshape(-1, 6))
+    d_env = d_env[:, links != 0].min(axis=1).reshape(shape)
+    if not with_self:
+        return d_env, np.full(shape, np.inf)
+    d_self = (segment_segment(a[:, rg.self_i], b[:, rg.self_i], a[:, rg.self_j], b[:, rg.self_j])
+              - r[rg.self_i] - r[rg.self_j]).min(axis=1).reshape(shape)
+    return d_env, d_self
+
+
+@pytest.mark.parametrize("with_self,num_scenes,seed", [(False, 13, 2024), (True, 3, 7)])
+def test_segment_env_never_certifies_a_collision(with_self, num_scenes, seed):
+    """2,600 environment-only cases and 600 with self-collision too."""
+    rng = np.random.default_rng(seed)
+    arm = ToyArm("A")
+    links = np.array([c.link for c in arm.capsules])
+    per_scene, num_samples = 200, 129
+    s = np.linspace(0, 1, num_samples)
+    stats = dict(free=0, false_free=0, not_free=0, must_be_free=0, grazing=0, queries=0)
+    for _ in range(num_scenes):
+        shapes, truth = _env_scene(rng)
+        world = CollisionWorld(None, {"A": arm}, environment=shapes)
+        data = world.create_data()
+        rg = world._robots["A"]
+        q0 = rng.uniform(arm.q_min, arm.q_max, (per_scene, 6)) * 0.8
+        step = rng.normal(size=(per_scene, 6))
+        q1 = q0 + step / np.linalg.norm(step, axis=1, keepdims=True) * rng.uniform(0.02, 1.5, (per_scene, 1))
+        Q = q0[:, None] + s[None, :, None] * (q1 - q0)[:, None]          # (cases, samples, 6)
+        d_env, d_self = _margins(arm, rg, truth, links, Q, with_self)
+        witnesses, clearances = [], []
+        for n in range(per_scene):
+            dmin = d_env[n].min()
+            if rng.random() < 0.5 and dmin > 0:
+                c = max(0.0, dmin + rng.uniform(-2 * TOL, 2 * TOL))
+                stats["grazing"] += 1
+            else:
+                c = rng.uniform(0.0, 0.05)
+            res = world.check_segment_env("A", q0[n], q1[n], c, data, tol=TOL,
+                                          self_collision=with_self)
+            stats["queries"] += res.num_queries
+            margin = np.minimum(d_env[n] - c, d_self[n])
+            if res.free:
+                stats["free"] += 1
+                if margin.min() < -SLACK:
+                    stats["false_free"] += 1
+            else:
+                stats["not_free"] += 1
+                witnesses.append((n, res.witness))
+                clearances.append(c)
+                # completeness: clearly free segments must be certified
+                sigma = world.motion_bounds("A", q0[n], q1[n])
+                err = 2 * sigma.max() * (s[1] - s[0]) / 2   # (x2: self pairs, both links move)
+                if margin.min() - err >= TOL:
+                    stats["must_be_free"] += 1
+        # every witness has margin < tol (ground truth at the witness configuration)
+        idx = np.array([n for n, _ in witnesses])
+        sw = np.array([w for _, w in witnesses])
+        Qw = q0[idx] + sw[:, None] * (q1[idx] - q0[idx])
+        de, ds = _margins(arm, rg, truth, links, Qw, with_self)
+        mw = np.minimum(de - np.array(clearances), ds)
+        assert (mw < TOL + 1e-7).all(), "witness must have margin < tol"
+    assert stats["false_free"] == 0, stats
+    assert stats["must_be_free"] == 0, stats
+    n = num_scenes * per_scene
+    assert stats["free"] > 0.1 * n and stats["not_free"] > 0.1 * n and stats["grazing"] > 0.2 * n, stats
+
+
+def test_segment_pair_never_certifies_a_collision():
+    """2,000 two-robot cases: all relative timings (the whole (s_a, s_b) square) vs a 13x13 grid."""
+    rng = np.random.default_rng(99)
+    num_scenes, per_scene, m = 20, 100, 13
+    s = np.linspace(0, 1, m)
+    stats = dict(free=0, false_free=0, not_free=0, must_be_free=0, grazing=0, queries=0)
+    for _ in range(num_scenes):
+        ang, yaw = rng.uniform(0, 2 * np.pi, 2)
+        dist = rng.uniform(0.8, 2.0)
+        c_, s_ = np.cos(yaw), np.sin(yaw)
+        Tb = _T([dist * np.cos(ang), dist * np.sin(ang), 0.0], np.array([[c_, -s_, 0], [s_, c_, 0], [0, 0, 1]]))
+        A, B = ToyArm("A"), ToyArm("B", Tb)
+        world = CollisionWorld(None, {"A": A, "B": B}, environment=[])
+        data = world.create_data()
+        ends = {}
+        qs = {}
+        for name, arm in (("A", A), ("B", B)):
+            q0 = rng.uniform(arm.q_min, arm.q_max, (per_scene, 6)) * 0.8
+            step = rng.normal(size=(per_scene, 6))
+            q1 = q0 + step / np.linalg.norm(step, axis=1, keepdims=True) * rng.uniform(0.02, 1.5, (per_scene, 1))
+            Q = q0[:, None] + s[None, :, None] * (q1 - q0)[:, None]
+            a, b, r = capsules_batch(arm, Q.reshape(-1, 6))
+            ends[name] = (a.reshape(per_scene, m, -1, 3), b.reshape(per_scene, m, -1, 3), r)
+            qs[name] = (q0, q1)
+        (aa, ab, ra), (ba, bb, rb) = ends["A"], ends["B"]
+        # (cases, m_a, m_b, k_a, k_b)
+        D = segment_segment(aa[:, :, None, :, None], ab[:, :, None, :, None],
+                            ba[:, None, :, None, :], bb[:, None, :, None, :])
+        D = (D - ra[:, None] - rb[None, :]).min(axis=(3, 4))
+        witness_cases = []
+        for n in range(per_scene):
+            dmin = D[n].min()
+            if rng.random() < 0.5 and dmin > 0:
+                c = max(0.0, dmin + rng.uniform(-2 * TOL, 2 * TOL))
+                stats["grazing"] += 1
+            else:
+                c = rng.uniform(0.0, 0.05)
+            res = world.check_segment_pair("A", qs["A"][0][n], qs["A"][1][n], "B", qs["B"][0][n],
+                                           qs["B"][1][n], c, data, tol=TOL)
+            stats["queries"] += res.num_queries
+            if res.free:
+                stats["free"] += 1
+                if D[n].min() - c < -SLACK:
+                    stats["false_free"] += 1
+            else:
+                stats["not_free"] += 1
+                witness_cases.append((n, res.witness, c))
+                sa = world.motion_bounds("A", qs["A"][0][n], qs["A"][1][n]).max()
+                sb = world.motion_bounds("B", qs["B"][0][n], qs["B"][1][n]).max()
+                err = (sa + sb) * (s[1] - s[0]) / 2
+                if D[n].min() - c - err >= TOL:
+                    stats["must_be_free"] += 1
+        for n, (wa, wb), c in witness_cases:
+            qa = qs["A"][0][n] + wa * (qs["A"][1][n] - qs["A"][0][n])
+            qb = qs["B"][0][n] + wb * (qs["B"][1][n] - qs["B"][0][n])
+            a0, a1, r_a = capsules_batch(A, qa[None])
+            b0, b1, r_b = capsules_batch(B, qb[None])
+            dw = (segment_segment(a0[0][:, None], a1[0][:, None], b0[0][None], b1[0][None])
+                  - r_a[:, None] - r_b[None]).min()
+            assert dw - c < TOL + 1e-7
+    assert stats["false_free"] == 0, stats
+    assert stats["must_be_free"] == 0, stats
+    n = num_scenes * per_scene
+    assert stats["free"] > 0.1 * n and stats["not_free"] > 0.1 * n and stats["grazing"] > 0.2 * n, stats
