@@ -117,3 +117,14 @@ def test_model_pickles_for_process_pools(models):
     m2 = pickle.loads(pickle.dumps(m))
     np.testing.assert_array_equal(m2.ik(T), m.ik(T))
     np.testing.assert_array_equal(m2.capsules_world(m.q_home)[0], m.capsules_world(m.q_home)[0])
+
+
+def test_rounded_target_still_solves(models):
+    """A target frame written with 6 decimals (rotation orthonormal to ~1e-6 only) is solved."""
+    m = models["abb_irb2400"]
+    q = np.radians([20, 10, 5, 40, 30, 60])
+    T = np.round(m.fk(q), 6)
+    S = m.ik(T)
+    assert len(S) >= 1 and np.abs(S - q).max(axis=1).min() < 1e-4
+    for s in S:
+        assert np.abs(m.fk(s) - T).max() < 2e-6

@@ -332,9 +332,17 @@ class RobotModel:
         limits (joints with range > 2*pi give one solution per turn). Each solution is checked
         with the forward kinematics (position error <= tol m, rotation matrix entries <= tol);
         one Newton step polishes solutions that miss by a little. Deterministic order: branch,
-        then turns ascending. Empty (0, 6) when unreachable.
+        then turns ascending. Empty (0, 6) when unreachable. A target whose rotation is
+        orthonormal only to ~1e-6 (rounded input) is first projected onto the nearest rotation
+        (SVD), and the solutions are verified against that projection.
         """
         T = _check_rigid(T_world_tcp, f"{self.name}: T_world_tcp")
+        if _fk.rigid_error(T) > 1e-13:
+            # rounded input (e.g. 6 decimals in a file): solve for the nearest rotation
+            T = T.copy()
+            U, _, Vt = np.linalg.svd(T[:3, :3])
+            T[:3, :3] = U @ Vt
+            T[3] = (0.0, 0.0, 0.0, 1.0)
         T_bf = self._T_base_world @ T @ self._T_tcp_flange
         B = self.ik_branches(T_bf)
         if len(B) == 0:
