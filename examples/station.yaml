@@ -25,7 +25,7 @@ robots:
     model: abb_irb2400           # catalog name (`robocell robots`) or a URDF path
     base: {xyz: [0.0, -1.05, 0.0], rpy_deg: [0, 0, 90]}   # base frame in the world
     tool: stud_gun
-    home_deg: [0, -50, 40, 0, 30, 0]  # rad: `home`; default: the catalog's home
+    home_deg: [0, -50, 40, 0, 30, 0]  # degrees (`home`: rad); default: the catalog home
     # Optional, default from the catalog (tighter limits are allowed):
     # q_min_deg / q_max_deg: joint limits; qd_max_deg: max joint speeds (deg/s);
     # qdd_max_deg: max joint accelerations (deg/s^2)

@@ -288,3 +288,9 @@ def test_urdf_robot_in_station_file(doc, example_dir):
     doc["robots"][1]["model"] = "broken.urdf"
     with pytest.raises(StationError, match=r"robots\[1\]\.model"):
         load(doc, example_dir)
+
+
+def test_docs_show_the_shipped_example():
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "station.md").read_text()
+    block = doc.split("## Annotated example", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
+    assert block == (EXAMPLES / "station.yaml").read_text()

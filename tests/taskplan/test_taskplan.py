@@ -266,3 +266,12 @@ def test_wrist_miss_agrees_with_analytic_ik():
         elif m == 0 and len(sols):
             n_in += 1
     assert n_in > 20 and n_out > 20
+
+
+def test_example_station_every_task_reachable():
+    from pathlib import Path
+    st = load_station(Path(__file__).resolve().parents[2] / "examples" / "station.yaml")
+    plan = plan_tasks(st)
+    assert plan.reachable.any(axis=1).all()
+    assert plan.robots_for("S03") == ("R2",)                      # allowed_robots respected
+    assert plan.misses[("S03", "R1")].reason == "not_allowed"
