@@ -104,3 +104,23 @@ def test_robustness_histograms(plan):
     counted = sum(p.get_height() for p in ax.patches)
     runs = sum(len(p["cycle_times"]) for p in plan["robustness"]["policies"].values())
     assert counted == runs
+
+
+def test_station_view_of_the_default_station_uses_real_kinematics():
+    """The built-in default station drawn with the real robot models (not the schematic arm)."""
+    station_mod = pytest.importorskip("robocell.station")
+    load_station = getattr(station_mod, "load_station", None)
+    if load_station is None:
+        pytest.skip("robocell.station.load_station not available")
+    from robocell.report.arm import capsule_function
+    station = load_station("stud-welding-4r")
+    _, kind = capsule_function(station)
+    assert kind == "kinematics"
+    robots = [{"name": r.name, "model": r.model, "home": list(map(float, r.q_home)),
+               "tasks": [{"name": t.name} for t in station.tasks if station.allowed(t)[0] == r.name][:6]}
+              for r in station.robots]
+    fig = plot_station({"robots": robots}, station)
+    top = fig.axes[0]
+    dots = [c for c in top.collections if len(c.get_offsets()) > 0]
+    assert sum(len(c.get_offsets()) for c in dots) == sum(len(r["tasks"]) for r in robots)
+    assert not any("schematic" in t.get_text() for t in fig.texts)

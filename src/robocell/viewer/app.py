@@ -84,8 +84,9 @@ class Viewer:
         except Exception:
             pass
         scene.set_up_direction("+z")
-        cam = self.server.initial_camera
-        cam.position, cam.look_at = (3.2, -3.6, 2.6), (0.0, 0.0, 0.5)
+        scene.add_light_hemisphere("/light", sky_color=(255, 255, 255), ground_color=(120, 120, 120),
+                                   intensity=1.2)
+        self._place_camera(station)
         scene.add_grid("/floor", width=8.0, height=8.0, cell_size=0.5, position=(0, 0, 0.001))
         self._add_environment(station)
         self.colors = {n: ROBOT_COLORS[i % len(ROBOT_COLORS)] for i, n in enumerate(self.replay.names)}
@@ -96,6 +97,18 @@ class Viewer:
         self.show(0.0)
 
     # ------------------------------------------------------------------ scene
+    def _place_camera(self, station):
+        """Look at the middle of the cell from the front-left, far enough to see all of it."""
+        pts = [np.asarray(s.T_world_base)[:3, 3] for s in station.robots] if station is not None else []
+        if station is not None:
+            pts += [np.asarray(sh.T)[:3, 3] for sh in station.environment if sh.role != "floor"]
+        pts = np.array(pts) if pts else np.zeros((1, 3))
+        center = pts.mean(axis=0) + [0.0, 0.0, 0.4]
+        extent = max(2.0, float(np.ptp(pts[:, :2], axis=0).max()))
+        cam = self.server.initial_camera
+        cam.look_at = tuple(center)
+        cam.position = tuple(center + np.array([0.75, -1.0, 0.65]) * extent * 0.85)
+
     def _add_environment(self, station):
         scene = self.server.scene
         if station is None:
