@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,42 +67,96 @@ def candidates(inp: SyncInput) -> list[Candidate]:
     return out
 
 
-def reach_table(inp: SyncInput, arcs) -> list[np.ndarray]:
+class Reach:
+    """Reach table over flat segment indices; ``R[r]`` is robot r's (n_r, num_robots) block."""
+
+    def __init__(self, flat, offsets):
+        self.flat = flat
+        self.offsets = offsets
+
+    def __getitem__(self, r):
+        return self.flat[self.offsets[r]:self.offsets[r + 1]]
+
+
+def reach_table(inp: SyncInput, arcs) -> Reach:
     """``R[r][k, s]``: the first segment ``j`` of robot ``s`` whose start is reachable from
     ``end(r, k)`` in the event graph with synchronization ``arcs`` ((a, i, b, j) tuples); BIG when
     none.  ``R[r][k, r] = k + 1``.  Raises RuntimeError if the arcs make the graph cyclic."""
-    n = inp.num_robots
-    sizes = [d.size for d in inp.durations]
-    out_arcs: dict[tuple[int, int], list[tuple[int, int]]] = {}
-    indeg = [np.zeros(m, dtype=int) for m in sizes]
-    for r in range(n):
-        indeg[r][1:] += 1
-    for (a, i, b, j) in arcs:
-        out_arcs.setdefault((a, i), []).append((b, j))
-        indeg[b][j] += 1          # end(a, i) must be done before end(b, j)
-    order = []
-    stack = [(r, 0) for r in range(n) if sizes[r] and indeg[r][0] == 0]
-    while stack:
-        r, k = stack.pop()
-        order.append((r, k))
-        succ = [(r, k + 1)] if k + 1 < sizes[r] else []
-        succ += out_arcs.get((r, k), [])
-        for (b, j) in succ:
-            indeg[b][j] -= 1
-            if indeg[b][j] == 0:
-                stack.append((b, j))
-    if len(order) != sum(sizes):
+    sizes = np.array([d.size for d in inp.durations], dtype=np.int64)
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    total = int(off[-1])
+    robot_of = np.repeat(np.arange(len(sizes), dtype=np.int64), sizes)
+    k_of = np.arange(total, dtype=np.int64) - off[robot_of]
+    arcs = np.asarray(list(arcs), dtype=np.int64).reshape(-1, 4)
+    src = off[arcs[:, 0]] + arcs[:, 1]
+    dst = off[arcs[:, 2]] + arcs[:, 3]
+    order = np.argsort(src, kind="stable")
+    ptr = np.zeros(total + 1, dtype=np.int64)
+    np.add.at(ptr, src + 1, 1)
+    ptr = np.cumsum(ptr)
+    R, ok = _reach_kernel(robot_of, k_of, sizes, ptr, dst[order], len(sizes))
+    if not ok:
         raise RuntimeError("synchronization arcs form a cycle (deadlock)")
-    R = [np.full((m, n), BIG, dtype=np.int64) for m in sizes]
-    for r, k in reversed(order):
-        row = R[r][k]
-        if k + 1 < sizes[r]:
-            np.minimum(row, R[r][k + 1], out=row)
-        for (b, j) in out_arcs.get((r, k), []):
-            np.minimum(row, R[b][j], out=row)
-            row[b] = min(row[b], j)
-        row[r] = k + 1
-    return R
+    return Reach(R, off)
+
+
+try:
+    from numba import njit
+except ImportError:  # pragma: no cover
+    def njit(*a, **k):
+        return lambda f: f
+
+
+@njit(cache=True)
+def _reach_kernel(robot_of, k_of, sizes, ptr, arc_dst, n):
+    total = robot_of.shape[0]
+    indeg = np.zeros(total, np.int64)
+    for g in range(total):
+        if k_of[g] > 0:
+            indeg[g] += 1
+    for t in range(arc_dst.shape[0]):
+        indeg[arc_dst[t]] += 1
+    order = np.empty(total, np.int64)
+    tail = 0
+    for g in range(total):
+        if indeg[g] == 0:
+            order[tail] = g
+            tail += 1
+    head = 0
+    while head < tail:
+        g = order[head]
+        head += 1
+        if k_of[g] + 1 < sizes[robot_of[g]]:
+            indeg[g + 1] -= 1
+            if indeg[g + 1] == 0:
+                order[tail] = g + 1
+                tail += 1
+        for t in range(ptr[g], ptr[g + 1]):
+            h = arc_dst[t]
+            indeg[h] -= 1
+            if indeg[h] == 0:
+                order[tail] = h
+                tail += 1
+    R = np.full((total, n), BIG, np.int64)
+    if tail < total:
+        return R, False
+    for idx in range(total - 1, -1, -1):
+        g = order[idx]
+        r = robot_of[g]
+        if k_of[g] + 1 < sizes[r]:
+            for s in range(n):
+                if R[g + 1, s] < R[g, s]:
+                    R[g, s] = R[g + 1, s]
+        for t in range(ptr[g], ptr[g + 1]):
+            h = arc_dst[t]
+            for s in range(n):
+                if R[h, s] < R[g, s]:
+                    R[g, s] = R[h, s]
+            b = robot_of[h]
+            if k_of[h] < R[g, b]:
+                R[g, b] = k_of[h]
+        R[g, r] = k_of[g] + 1
+    return R, True
 
 
 def enforced(R, prec: Precedence) -> bool:
@@ -113,15 +168,15 @@ def _gains(R, precs, cands_arr, uncovered):
     """Boolean matrix (uncovered zones x candidates): adding the candidate enforces the zone."""
     a, i, b, j = cands_arr
     # from start(b, j) (through end(b, j)): first reachable segment of every robot
-    Rs = np.stack([R[bb][jj] for bb, jj in zip(b, j)]) if len(b) else np.zeros((0, len(R)), int)
+    Rs = R.flat[R.offsets[b] + j]
     Rs[np.arange(len(b)), b] = j
-    rows = []
-    for z in uncovered:
-        pr = precs[z]
-        src = R[pr.p][pr.p_last].copy()
-        src[pr.p] = pr.p_last          # end(p, p_last) reaches end(p, i) for i >= p_last
-        rows.append((src[a] <= i) & (Rs[:, pr.q] <= pr.q_first))
-    return np.array(rows, dtype=bool).reshape(len(uncovered), len(b))
+    p = np.array([precs[z].p for z in uncovered], dtype=np.int64)
+    pl = np.array([precs[z].p_last for z in uncovered], dtype=np.int64)
+    q = np.array([precs[z].q for z in uncovered], dtype=np.int64)
+    qf = np.array([precs[z].q_first for z in uncovered], dtype=np.int64)
+    src = R.flat[R.offsets[p] + pl]                 # (Z, robots)
+    src[np.arange(len(p)), p] = pl                  # end(p, p_last) reaches end(p, i), i >= p_last
+    return (src[:, a] <= i[None, :]) & (Rs[:, q].T <= qf[:, None])
 
 
 def _uncovered(inp, precs, arcs):
@@ -129,8 +184,10 @@ def _uncovered(inp, precs, arcs):
     return R, [z for z, pr in enumerate(precs) if not enforced(R, pr)]
 
 
-def cover_greedy(inp: SyncInput, cands: list[Candidate]):
-    """Greedy construction + redundancy removal + 2-for-1 replacement. Returns chosen candidates."""
+def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 10.0):
+    """Greedy construction + redundancy removal + 2-for-1 replacement (stops improving after
+    ``time_limit`` s). Returns the chosen candidates."""
+    t_end = time.perf_counter() + time_limit
     precs = inp.precedences()
     arr = tuple(np.array([getattr(c, f) for c in cands], dtype=np.int64) for f in "aibj")
     slack = np.array([c.slack for c in cands])
@@ -158,6 +215,8 @@ def cover_greedy(inp: SyncInput, cands: list[Candidate]):
     while improved and len(chosen) >= 2:
         improved = False
         for x in range(len(chosen)):
+            if time.perf_counter() > t_end:
+                break
             for y in range(x + 1, len(chosen)):
                 rest = [k for t, k in enumerate(chosen) if t not in (x, y)]
                 R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in rest])

@@ -114,11 +114,11 @@ class SyncPlan:
 
 
 def _greedy(inp, cands, time_limit, seed):
-    return cover.cover_greedy(inp, cands), "feasible", None
+    return cover.cover_greedy(inp, cands, time_limit=time_limit), "feasible", None
 
 
 def _milp(inp, cands, time_limit, seed):
-    warm = cover.cover_greedy(inp, cands)
+    warm = cover.cover_greedy(inp, cands, time_limit=min(time_limit, 5.0))
     chosen, status, obj, bound = cover.cover_milp(inp, cands, time_limit=time_limit, seed=seed)
     if chosen is None or len(chosen) > len(warm):
         chosen, status = warm, "feasible"
