@@ -15,9 +15,12 @@ pytestmark = pytest.mark.skipif(DATA is None, reason="../shared/data/robot_kinem
                                                      "found (set ROBOCELL_DATA)")
 
 
-def write_urdf(tmp_path, with_meshes=True):
+def write_urdf(tmp_path, with_meshes=True, dx4=0.0):
+    """The IRB 2400 joint chain as a URDF; dx4 lengthens the forearm (joint_4 origin x)."""
     import trimesh
+    from dataclasses import replace
     joints = arm_joints(load_urdf_joints(DATA / "urdf_joints.csv")["irb2400"])
+    joints[3] = replace(joints[3], xyz=joints[3].xyz + [dx4, 0, 0])
     mesh = tmp_path / "meshes" / "upper_arm.stl"
     mesh.parent.mkdir()
     trimesh.creation.box(extents=(0.12, 0.14, 0.8)).apply_translation((0, 0, 0.35)).export(mesh)
@@ -62,12 +65,15 @@ def test_urdf_robot_matches_catalog(tmp_path):
     spec = catalog.get_spec("abb_irb2400")
     m = build_robot_model(setup_for(path, spec))
     ref = build_robot_model(catalog.default_setup("abb_irb2400"))
-    assert m.opw is None and m.urdf.flange_frame == "tool0"
+    assert m.urdf.flange_frame == "tool0"
+    # recognised as the catalog IRB 2400: analytic IK, same solutions
+    assert m.urdf.catalog_match == "abb_irb2400" and m.opw is not None
     rng = np.random.default_rng(0)
     for _ in range(20):
         q = rng.uniform(m.q_min, m.q_max)
         np.testing.assert_allclose(m.fk(q), ref.fk(q), atol=1e-12)
         np.testing.assert_allclose(m.pin_fk(q), ref.fk(q), atol=1e-12)
+        np.testing.assert_allclose(m.ik(m.fk(q)), ref.ik(ref.fk(q)), atol=1e-9)
     # collision geometry: base cylinder, link-1 box, link-2 mesh, link-3 sphere, chain capsules
     links = sorted(m.capsule_links.tolist())
     assert links.count(0) == 1 and links.count(2) == 1 and set(range(7)) <= set(links)
@@ -86,10 +92,18 @@ def test_urdf_robot_matches_catalog(tmp_path):
 
 
 def test_urdf_numeric_ik(tmp_path):
-    path = write_urdf(tmp_path, with_meshes=False)
+    """A URDF that is no catalog robot (forearm 1 cm longer) gets the numerical IK; its solutions
+    are compared with the analytic set of the same geometry (OPW with c3 + 0.01)."""
+    from dataclasses import replace
+    from robocell.kinematics.model import RobotModel
+    path = write_urdf(tmp_path, with_meshes=False, dx4=0.01)
     spec = catalog.get_spec("abb_irb2400")
     m = build_robot_model(setup_for(path, spec))
-    ref = build_robot_model(catalog.default_setup("abb_irb2400"))
+    assert m.opw is None and m.urdf.catalog_match is None
+    ref = RobotModel(name="ref", model_name="irb2400_long", opw=replace(spec.opw, c3=0.765),
+                     q_min=spec.q_min, q_max=spec.q_max, qd_max=spec.qd_max,
+                     qdd_max=spec.qdd_max, q_home=spec.q_home, T_world_base=np.eye(4),
+                     T_flange_tcp=np.eye(4))
     rng = np.random.default_rng(3)
     found = total = 0
     for _ in range(5):

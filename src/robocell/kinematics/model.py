@@ -80,8 +80,10 @@ class RobotModel:
     def __init__(self, *, name, model_name, q_min, q_max, qd_max, qdd_max, q_home, T_world_base,
                  T_flange_tcp, opw: OPWParameters | None = None, chain=None, link_capsules=None,
                  tool=None, spec=None, urdf=None):
-        """Either `opw` (catalog robots: chain and capsules from the OPW parameters) or `chain`
-        = (M (6,4,4), axes (6,3), T_6_flange (4,4)) with `link_capsules` (URDF robots)."""
+        """`opw` (analytic IK; chain and capsules from the OPW parameters unless given) and/or
+        `chain` = (M (6,4,4), axes (6,3), T_6_flange (4,4)) with `link_capsules` (URDF robots;
+        without `opw` the IK is numerical). With both, the chain must have the same flange
+        kinematics as the OPW parameters (checked by `robocell.kinematics.urdf`)."""
         self.name = name
         self.model_name = model_name
         self.opw = opw
@@ -96,11 +98,12 @@ class RobotModel:
         self.T_flange_tcp = _frozen(_check_rigid(T_flange_tcp, f"robots.{name}.tool.tcp"))
         self._T_base_world = _frozen(np.linalg.inv(self.T_world_base))
         self._T_tcp_flange = _frozen(np.linalg.inv(self.T_flange_tcp))
-        if opw is not None:
+        if chain is None:
             M, axes, T6f = opw_chain(opw)
-            link_capsules = opw_link_capsules(opw)
         else:
             M, axes, T6f = (np.asarray(a, float) for a in chain)
+        if link_capsules is None:
+            link_capsules = opw_link_capsules(opw)
         self._M = np.ascontiguousarray(M)
         self._axes = np.ascontiguousarray(axes)
         self._T6f = np.ascontiguousarray(T6f)

@@ -11,8 +11,12 @@ exactly (`model.urdf.meshes`: vertices in the link frames) and also bounded by c
 (`robocell.kinematics.capsules`), so the capsule-based checks work unchanged. A link without
 collision geometry gets a capsule along its chain segment (radius 5 % of the arm length).
 
-IK is numerical (`robocell.kinematics.numeric_ik`): damped least squares from many seeds; it can
-miss branches, unlike the analytic OPW solver of the catalog robots.
+IK: when the URDF's joint chain is one of the catalog robots (same joint zeros and directions, the
+same flange kinematics up to a constant flange rotation: `match_catalog`, e.g. the ROS-Industrial
+URDF of a catalog arm with its meshes), the model keeps the URDF's links and meshes but uses that
+robot's analytic OPW IK, and its flange frame becomes the catalog flange (ROS-I `tool0`).
+Otherwise IK is numerical (`robocell.kinematics.numeric_ik`): damped least squares from many
+seeds; it can miss branches, unlike the analytic solver.
 """
 from __future__ import annotations
 
@@ -39,6 +43,7 @@ class UrdfInfo:
     flange_frame: str
     joint_names: tuple[str, ...]
     meshes: tuple                        # (link, vertices (n,3) in the link frame, faces (m,3))
+    catalog_match: str | None = None     # catalog robot with the same kinematics (analytic IK)
 
 
 def _err(msg, path, key=None, value=None, fix=None):
@@ -153,6 +158,28 @@ def _mesh_arrays(go, path: Path):
                value=type(g).__name__, fix="use box, cylinder, sphere, capsule or a mesh file")
 
 
+def match_catalog(M, axes, T6f, q_min, q_max, num: int = 12, tol: float = 1e-9):
+    """(spec, R_off) of the catalog robot whose flange kinematics equal this chain's, or None.
+
+    Checked at q = 0 and `num` random configurations within the limits:
+    T_chain_flange(q) @ T_off == T_catalog_flange(q) with a constant T_off that is a pure
+    rotation (flange axes convention) -- joint zeros, directions and all lengths must agree."""
+    from robocell.kinematics.opw import chain_poses, opw_fk
+    from robocell.robots import catalog
+    rng = np.random.default_rng(0)
+    lo, hi = np.maximum(q_min, -np.pi), np.minimum(q_max, np.pi)
+    Q = rng.uniform(lo, hi, (num, 6))
+    F0 = chain_poses(M, axes, np.zeros(6))[5] @ T6f
+    for spec in catalog.load_catalog().values():
+        T_off = np.linalg.inv(F0) @ opw_fk(spec.opw, np.zeros(6))
+        if np.linalg.norm(T_off[:3, 3]) > tol:
+            continue
+        if all(np.abs(chain_poses(M, axes, q)[5] @ T6f @ T_off - opw_fk(spec.opw, q)).max() <= tol
+               for q in Q):
+            return spec, T_off[:3, :3]
+    return None
+
+
 def build_urdf_model(setup):
     """RobotModel of a RobotSetup whose model is a URDF file (`setup.urdf_path` or `setup.model`)."""
     from robocell.kinematics.model import RobotModel
@@ -174,9 +201,18 @@ def build_urdf_model(setup):
                    value=[q_min.round(4).tolist(), q_max.round(4).tolist()],
                    fix=f"stay within {lo.round(4).tolist()} .. {hi.round(4).tolist()} rad")
     tool = setup.tool
+    match = match_catalog(M, axes, T6f, lo, hi)
+    opw, spec = None, None
+    if match is not None:
+        spec, R_off = match
+        opw = spec.opw
+        T6f = T6f.copy()
+        T6f[:3, :3] = T6f[:3, :3] @ R_off          # flange frame = the catalog's (tool0)
     info = UrdfInfo(path=str(path), pin_model=model, geom_model=geom, flange_frame=flange,
-                    joint_names=tuple(model.names[j] for j in range(1, 7)), meshes=meshes)
-    return RobotModel(name=setup.name, model_name=path.stem, q_min=q_min, q_max=q_max,
+                    joint_names=tuple(model.names[j] for j in range(1, 7)), meshes=meshes,
+                    catalog_match=spec.name if spec is not None else None)
+    return RobotModel(name=setup.name, model_name=path.stem, opw=opw, spec=spec,
+                      q_min=q_min, q_max=q_max,
                       qd_max=setup.qd_max, qdd_max=setup.qdd_max, q_home=setup.q_home,
                       T_world_base=setup.T_world_base,
                       T_flange_tcp=np.eye(4) if tool is None else tool.T_flange_tcp,
