@@ -159,21 +159,6 @@ def _fix_lit(lit, fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, 
 
 
 @njit(cache=True)
-def _undo(mark, active, head, tail, tr_kind, tr_node, tr_val, tr_len):
-    n = tr_len[0]
-    while n > mark:
-        n -= 1
-        k = tr_kind[n]
-        if k == 0:
-            head[tr_node[n]] = tr_val[n]
-        elif k == 1:
-            tail[tr_node[n]] = tr_val[n]
-        else:
-            active[tr_node[n]] = False
-    tr_len[0] = n
-
-
-@njit(cache=True)
 def _bound(head, ends):
     b = 0.0
     for e in ends:

@@ -188,30 +188,19 @@ def pair_makespan(da, db, zones, fixed=None) -> float:
 
 
 def _path_starts(X, Y, dist, pi, pj):
-    """Start times of both robots' segments along the DP path (earliest moves, waits at via-points)."""
+    """Start times of both robots' segments along the DP path: on each transition from grid point
+    (i, j) to (i2, j2) both robots run their segments back to back from time dist[i, j]."""
     n, m = len(X) - 1, len(Y) - 1
-    pts = [(n, m)]
-    while pts[-1] != (0, 0):
-        i, j = pts[-1]
-        pts.append((int(pi[i, j]), int(pj[i, j])))
-    pts.reverse()
-    sa, sb = [None] * n, [None] * m
-    for (i, j), (i2, j2) in zip(pts, pts[1:]):
-        t = dist[i, j]
-        # from the grid point both robots start moving at once, except the one that only waits
-        if i2 > i:
-            tau_a = X[i2] - X[i]
-            moving_b = j2 > j
-            # a runs segments i..i2-1 back to back from time t
-            for k in range(i, i2):
-                sa[k] = t + X[k] - X[i]
-            if moving_b:
-                for k in range(j, j2):
-                    sb[k] = t + Y[k] - Y[j]
-            del tau_a
-        elif j2 > j:
-            for k in range(j, j2):
-                sb[k] = t + Y[k] - Y[j]
+    sa, sb = [0.0] * n, [0.0] * m
+    i, j = n, m
+    while i > 0 or j > 0:
+        i0, j0 = int(pi[i, j]), int(pj[i, j])
+        t = float(dist[i0, j0])
+        for k in range(i0, i):
+            sa[k] = t + X[k] - X[i0]
+        for k in range(j0, j):
+            sb[k] = t + Y[k] - Y[j0]
+        i, j = i0, j0
     return sa, sb
 
 
