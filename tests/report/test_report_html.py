@@ -82,3 +82,16 @@ def test_report_renders_in_chromium(report, artifacts):
     assert snap.values["plc_rows"] > 0
     std, colours = image_stats(png)
     assert std > 10 and colours > 50, (std, colours)   # a blank page has std ~0 and a few colours
+
+
+def test_example_plan_matches_the_plan_schema(plan):
+    export = pytest.importorskip("robocell.export.plan")
+    assert export.validate_plan(plan) == []
+    assert export.check_plan(plan) == []
+
+
+def test_report_shows_robot_language_programs(report, plan):
+    pytest.importorskip("robocell.export.programs")
+    text = report.read_text()
+    assert text.count('class="exported"') == 2 * len(plan["robots"]) + 1   # .mod + .src each, csv
+    assert "MODULE" in text and "interlocks.csv" in text

@@ -144,6 +144,7 @@ def program_listing(plan: dict, robot: dict) -> str:
 
 
 def plc_rows(plan: dict) -> list[list[str]]:
+    io_names = _io_names(plan)
     rows = []
     for sp in plan.get("sync_points", []):
         a = next((r for r in plan["robots"] if r["name"] == sp["set_by"]), None)
@@ -153,7 +154,8 @@ def plc_rows(plan: dict) -> list[list[str]]:
         rows.append([f"<b>{html.escape(sp['signal'])}</b>", html.escape(sp["set_by"]),
                      f"after segment {sp['after_segment']} ({html.escape(after)})",
                      html.escape(sp["waited_by"]), f"before segment {sp['before_segment']} ({html.escape(before)})",
-                     ", ".join(f"Z{z + 1}" for z in sp.get("zones", []))])
+                     ", ".join(f"Z{z + 1}" for z in sp.get("zones", [])),
+                     html.escape(io_names.get(sp["signal"], "–"))])
     return rows
 
 
@@ -170,6 +172,35 @@ def _exported_programs(out_dir: Path) -> list[tuple[str, str]]:
                 text = text[:MAX_PROGRAM_CHARS] + "\n... (truncated)"
             found.append((str(p.relative_to(out_dir)), text))
     return found[:40]
+
+
+def _generated_programs(plan: dict) -> list[tuple[str, str]]:
+    """RAPID and KRL programs and the interlock CSV made in memory by robocell.export, when the
+    directory has none (e.g. a plan written by hand or by another tool)."""
+    try:
+        from robocell.export.programs import identifier, interlock_table, krl_program, rapid_module
+    except ImportError:
+        return []
+    out = []
+    try:
+        for r in plan["robots"]:
+            base = identifier(r["name"], "R")
+            out.append((f"programs/{base}.mod", rapid_module(plan, r["name"])))
+            out.append((f"programs/{base}.src", krl_program(plan, r["name"])))
+        out.append(("programs/interlocks.csv", interlock_table(plan)))
+    except Exception as exc:   # an exporter that cannot handle this plan must not sink the report
+        return [("programs (not generated)", f"robocell.export failed on this plan: {exc}")]
+    return out
+
+
+def _io_names(plan: dict) -> dict[str, str]:
+    """signal -> 'I/O n: do_x / di_x, $OUT[n] / $IN[n]' from robocell.export, if available."""
+    try:
+        from robocell.export.programs import identifier, signal_numbers
+        nums = signal_numbers(plan)
+    except Exception:
+        return {}
+    return {s: f"{n}: do_{identifier(s)} / di_{identifier(s)}; $OUT[{n}] / $IN[{n}]" for s, n in nums.items()}
 
 
 CSS = """
@@ -302,16 +333,22 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
         prog += (f'<details open><summary>{html.escape(r["name"])}</summary>'
                  f'<pre class="program">{html.escape(program_listing(plan, r))}</pre></details>')
     exported = _exported_programs(out_dir) if out_dir is not None else []
+    if not exported:
+        exported = _generated_programs(plan)
     if exported:
-        prog += "<h3>Exported files</h3>"
+        prog += ("<h3>Robot programs (ABB RAPID, KUKA KRL) and the interlock table</h3>"
+                 '<p class="help">The same programs in the robots\' languages, as written by '
+                 "robocell.export (click to open).</p>")
         for name, text in exported:
-            prog += f'<details><summary>{html.escape(name)}</summary><pre>{html.escape(text)}</pre></details>'
+            prog += (f'<details class="exported"><summary>{html.escape(name)}</summary>'
+                     f"<pre>{html.escape(text)}</pre></details>")
     section("programs", "Programs with interlocks", prog)
     plc = plc_rows(plan)
     section("plc", "PLC interlock table",
             '<p class="help">One row per synchronization signal: who sets it and when, who waits for it and '
             "where, and the zones it protects.</p>"
-            + (_table(["signal", "set by", "when", "waited by", "where", "zones"], plc, "plc")
+            + (_table(["signal", "set by", "when", "waited by", "where", "zones",
+                       "I/O (RAPID out / in; KRL out / in)"], plc, "plc")
                if plc else "<p>No synchronization points.</p>")
             + "<h3>Zones</h3>"
             + _table(["zone", "robot A", "A segments", "robot B", "B segments", "first"],
