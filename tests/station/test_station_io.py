@@ -103,6 +103,16 @@ def test_json_station_and_mesh(example_dir, doc):
     assert np.allclose(np.ptp(jig.vertices, axis=0), [0.2, 0.1, 0.05])
 
 
+@pytest.mark.parametrize("ext", ["obj", "glb"])
+def test_mesh_formats(doc, example_dir, ext):
+    import trimesh
+    trimesh.creation.icosphere(subdivisions=1, radius=0.1).export(example_dir / f"ball.{ext}")
+    doc["environment"].append({"name": "ball", "kind": "mesh", "file": f"ball.{ext}",
+                               "pose": {"xyz": [2, 0, 0.5]}})
+    ball = next(s for s in load(doc, example_dir).environment if s.name == "ball")
+    assert len(ball.faces) == 80 and np.allclose(np.linalg.norm(ball.vertices, axis=1), 0.1)
+
+
 def test_inspection_task_standoff_places_camera(doc, example_dir):
     doc["tasks"] = [{"name": "F1", "kind": "inspect", "feature": [1, 0, 1], "approach": [0, 0, -1],
                      "standoff": 0.3, "cone_angle_deg": 15, "cone_step_deg": 5,

@@ -275,3 +275,15 @@ def test_example_station_every_task_reachable():
     assert plan.reachable.any(axis=1).all()
     assert plan.robots_for("S03") == ("R2",)                      # allowed_robots respected
     assert plan.misses[("S03", "R1")].reason == "not_allowed"
+
+
+def test_builtin_reachability_as_documented(cell):
+    """docs/station.md: cell-2r plate studs by both robots, bracket studs B01 only by R2 and B02
+    only by R1; inspection-3r every feature by at least one robot (stud-welding-4r: >= 2, above)."""
+    st, models, plan = cell
+    for t in plan.tasks:
+        expected = {"B01": ("R2",), "B02": ("R1",)}.get(t, ("R1", "R2"))
+        assert plan.robots_for(t) == expected, t
+    insp = plan_tasks(load_station("inspection-3r"))
+    assert insp.reachable.sum(axis=1).min() >= 1
+    assert (insp.reachable.sum(axis=1) >= 2).sum() >= len(insp.tasks) // 2
