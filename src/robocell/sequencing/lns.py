@@ -25,6 +25,7 @@ from numba import njit
 from robocell.sequencing.problem import GTSPProblem
 
 EPS = 1e-9
+TEMP0 = 0.0002  # initial annealing temperature, relative to the best objective
 
 
 @njit(cache=True)
@@ -79,14 +80,16 @@ def _removal_saving(seq_v, L, i, cost, closed):
 
 
 @njit(cache=True)
-def _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, closed,
+def _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed,
                     noise):
     """Cheapest (delta, position, node) to insert cluster c; position p = insert before index p."""
     lo = 0
-    if start_fixed or (closed and L > 0):
-        lo = 1
     hi = L
-    if has_prec:
+    if c == start:
+        hi = 0                      # the start cluster only goes back to the front
+    elif L > 0 and ((closed and start < 0) or seq_c[0] == start):
+        lo = 1
+    if has_prec and c != start:
         for i in range(L):
             x = seq_c[i]
             if prec[x, c] and i + 1 > lo:
@@ -118,7 +121,7 @@ def _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, star
             if b >= 0:
                 d += cost[v, b]
             if noise > 0.0:
-                d += noise * abs(d) * (2.0 * np.random.random() - 1.0)
+                d += noise * (2.0 * np.random.random() - 1.0)
             if d < best:
                 best = d
                 bp = p
@@ -127,10 +130,10 @@ def _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, star
 
 
 @njit(cache=True)
-def _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, closed, max_passes):
+def _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, max_passes):
     """Remove/reinsert each cluster at its best place and node until no improvement."""
     any_imp = False
-    first = 1 if start_fixed else 0
+    first = 0
     for _ in range(max_passes):
         improved = False
         for i in range(first, L):
@@ -139,7 +142,7 @@ def _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, clo
             sav = _removal_saving(seq_v, L, i, cost, closed)
             L = _remove(seq_c, seq_v, L, i)
             d, p, u = _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec,
-                                      start_fixed, closed, 0.0)
+                                      start, closed, 0.0)
             if d < sav - 1e-7 * (1.0 + abs(sav)):
                 L = _insert(seq_c, seq_v, L, p, c, u)
                 improved = True
@@ -268,10 +271,10 @@ def _cluster_opt(seq_c, seq_v, L, cost, cptr, cnodes, closed, dist, par, newv):
 
 
 @njit(cache=True)
-def _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, closed, sym,
+def _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, sym,
                   dist, par, newv):
     for _ in range(20):
-        ch = _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, closed, 10)
+        ch = _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, 10)
         if sym and not has_prec:
             ch = _two_opt(seq_c, seq_v, L, cost, closed, 10) or ch
         ch = _cluster_opt(seq_c, seq_v, L, cost, cptr, cnodes, closed, dist, par, newv) or ch
@@ -285,8 +288,7 @@ def _construct(seq_c, seq_v, m, start, cost, cptr, cnodes, prec, has_prec, npred
     """Random-order cheapest insertion (topological when precedences), then local search."""
     np.random.seed(seed)
     L = 0
-    start_fixed = start >= 0
-    if start_fixed:
+    if start >= 0:
         L = _insert(seq_c, seq_v, L, 0, start, cnodes[cptr[start]])
     keys = np.empty(m)
     for c in range(m):
@@ -298,9 +300,9 @@ def _construct(seq_c, seq_v, m, start, cost, cptr, cnodes, prec, has_prec, npred
         if c == start:
             continue
         d, p, u = _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec,
-                                  start_fixed, closed, 0.0)
+                                  start, closed, 0.0)
         L = _insert(seq_c, seq_v, L, p, c, u)
-    _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, closed, sym,
+    _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, sym,
                   dist, par, newv)
     return _tour_cost(seq_v, L, cost, closed)
 
@@ -312,8 +314,7 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
     np.random.seed(seed)
     m = cur_c.shape[0]
     n = cost.shape[0]
-    start_fixed = start >= 0
-    first = 1 if start_fixed else 0
+    first = 0
     tmp_c = np.empty(m, dtype=np.int64)
     tmp_v = np.empty(m, dtype=np.int64)
     dist = np.empty(n)
@@ -358,13 +359,14 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
             if has_prec:
                 keys[j] += npred[removed[j]]
         order = np.argsort(keys[:k])
-        noise = 0.0 if np.random.random() < 0.5 else 0.1 * np.random.random()
+        # insertion noise: absolute, in units of the mean arc cost of the current tour
+        noise = 0.0 if np.random.random() < 0.5 else 0.3 * np.random.random() * abs(state[0]) / m
         for j in order:
             c = removed[j]
             d, p, u = _best_insertion(c, tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec,
-                                      start_fixed, closed, noise)
+                                      start, closed, noise)
             L = _insert(tmp_c, tmp_v, L, p, c, u)
-        _local_search(tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec, start_fixed, closed,
+        _local_search(tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec, start, closed,
                       sym, dist, par, newv)
         new = _tour_cost(tmp_v, L, cost, closed)
         cur = state[0]
@@ -444,7 +446,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     state = np.array([cur, cur, 0.0, 0.0])
     if max_stall is None:
         max_stall = max(2000, 50 * m)
-    kmax = max(2, min(m - (start >= 0), max(4, m // 4), 60))
+    kmax = max(2, min(m, max(4, m // 4), 60))
     reset_after = max(200, 5 * m)
     batch = 10
     b = 0
@@ -461,7 +463,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             time_hit = True
             break
         frac = el / time_limit if time_limit > 0 else 1.0
-        temp = 0.0005 * abs(state[1]) / max(m, 1) * max(0.0, 1.0 - frac) * 10
+        temp = TEMP0 * abs(state[1]) * max(0.0, 1.0 - frac) ** 2
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[3]))
         tb = time.perf_counter()
         _lns_batch(cost, cptr, cnodes, P, has_prec, npred, start, closed, sym, cur_c, cur_v,

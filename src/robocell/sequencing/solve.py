@@ -4,6 +4,8 @@ Methods (``METHODS``):
   auto       Held-Karp when the DP is small (about < 0.5 s), otherwise lns
   held_karp  exact dynamic programming (numba); refuses instances with > 2^25 DP states
   cpsat      exact CP-SAT circuit model (hinted by a short lns run); optimal when proven in time
+  milp       exact HiGHS MILP with lazy cluster subtour cuts (closed tours without precedences;
+             others go to cpsat); the strongest exact method for GTSP-LIB instances
   lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
 
 A custom method is a callable ``f(problem, time_limit=..., seed=...) -> list[int]`` (a tour); its
@@ -70,6 +72,25 @@ def _m_cpsat(problem, kind, time_limit, seed, t0):
                    None if proven else "time")
 
 
+def _m_milp(problem, kind, time_limit, seed, t0):
+    if problem.precedences or not problem.closed:
+        return _m_cpsat(problem, kind, time_limit, seed, t0)
+    if problem.num_clusters <= 3:
+        return _m_held_karp(problem, kind, time_limit, seed, t0)
+    from robocell.sequencing.lns import lns
+    from robocell.sequencing.milp import solve_milp
+    hint, hobj, _ = lns(problem, time_limit=min(2.0, 0.1 * time_limit), seed=seed)
+    rest = max(0.1, time_limit - (time.perf_counter() - t0))
+    tour, obj, bound, proven, stats = solve_milp(problem, time_limit=rest, seed=seed)
+    if proven:
+        return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "milp", stats=stats)
+    if bound is not None and hobj - bound <= 1e-6 * max(1.0, abs(hobj)):
+        return _result(kind, Status.OPTIMAL, hint, hobj, bound, t0, "milp", stats=stats)
+    if tour is None or obj > hobj:
+        tour, obj = hint, hobj
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", "time", stats)
+
+
 def _m_auto(problem, kind, time_limit, seed, t0):
     from robocell.sequencing.held_karp import held_karp_size
     states, work = held_karp_size(problem)
@@ -82,6 +103,7 @@ METHODS: dict[str, Callable] = {
     "auto": _m_auto,
     "held_karp": _m_held_karp,
     "cpsat": _m_cpsat,
+    "milp": _m_milp,
     "lns": _m_lns,
 }
 

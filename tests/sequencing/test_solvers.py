@@ -1,0 +1,141 @@
+"""Solvers vs brute force on small random instances; tours checked independently."""
+import itertools
+
+import numpy as np
+import pytest
+
+from robocell.errors import StationError
+from robocell.result import Status
+from robocell.sequencing import GTSPProblem, check_tour, solve_gtsp, solve_sop, solve_tsp
+
+
+def brute_force(cost, clusters, precs, start, closed):
+    """Enumerate every cluster order and node choice (independent of the solvers' code)."""
+    m = len(clusters)
+    best = np.inf
+    for perm in itertools.permutations(range(m)):
+        if start is not None and perm[0] != start:
+            continue
+        pos = {c: i for i, c in enumerate(perm)}
+        if any(pos[a] >= pos[b] for a, b in precs):
+            continue
+        for nodes in itertools.product(*[clusters[c] for c in perm]):
+            c = sum(cost[nodes[i], nodes[i + 1]] for i in range(m - 1))
+            if closed:
+                c += cost[nodes[-1], nodes[0]]
+            best = min(best, c)
+    return best
+
+
+def recompute(cost, tour, closed):
+    c = sum(cost[tour[i], tour[i + 1]] for i in range(len(tour) - 1))
+    return c + (cost[tour[-1], tour[0]] if closed else 0.0)
+
+
+def random_instance(rng):
+    m = int(rng.integers(2, 6))
+    sizes = rng.integers(1, 3, size=m)
+    n = int(sizes.sum())
+    perm = rng.permutation(n)
+    clusters, k = [], 0
+    for s in sizes:
+        clusters.append([int(v) for v in perm[k:k + s]])
+        k += s
+    cost = rng.uniform(0, 10, (n, n))
+    if rng.random() < 0.3:
+        cost = np.round(cost)
+    closed = bool(rng.integers(2))
+    start = int(rng.integers(m)) if rng.random() < 0.6 else None
+    precs = []
+    if (start is not None or not closed) and rng.random() < 0.5:
+        order = rng.permutation(m)
+        for _ in range(2):
+            i, j = sorted(rng.choice(m, 2, replace=False))
+            precs.append((int(order[i]), int(order[j])))
+    return cost, clusters, precs, start, closed
+
+
+@pytest.mark.parametrize("method", ["held_karp", "lns", "cpsat", "milp", "auto"])
+def test_exact_and_heuristic_match_brute_force(method):
+    rng = np.random.default_rng(7)
+    for _ in range(25):
+        cost, clusters, precs, start, closed = random_instance(rng)
+        p = GTSPProblem(cost, clusters, precs, start, closed)
+        opt = brute_force(cost, clusters, precs, start, closed)
+        r = solve_gtsp(p, method=method, time_limit=2.0, seed=1)
+        if not np.isfinite(opt):
+            assert r.status == Status.INFEASIBLE
+            continue
+        tour = r.solution["tour"]
+        assert check_tour(p, tour) == []
+        assert recompute(cost, tour, closed) == pytest.approx(r.objective)
+        # small instances: the heuristic must also find the optimum
+        assert r.objective == pytest.approx(opt, abs=1e-9)
+        if method in ("held_karp", "auto") or r.status == Status.OPTIMAL:
+            assert r.status == Status.OPTIMAL
+            # a valid lower bound, tight up to the CP-SAT integer scaling of float costs (1e-6)
+            assert opt - 1e-5 * max(1.0, opt) <= r.bound <= opt + 1e-9
+
+
+def test_held_karp_vs_cpsat_on_medium_random():
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        m, per = 9, 3
+        n = m * per
+        cost = np.round(rng.uniform(0, 100, (n, n)))
+        clusters = [list(range(k * per, (k + 1) * per)) for k in range(m)]
+        p = GTSPProblem(cost, clusters, [(1, 4), (4, 7)], start_cluster=0, closed=False)
+        a = solve_gtsp(p, method="held_karp")
+        b = solve_gtsp(p, method="cpsat", time_limit=10)
+        assert a.status == b.status == Status.OPTIMAL
+        assert a.objective == pytest.approx(b.objective)
+
+
+def test_station_sized_instance_is_fast_and_valid():
+    """The pipeline's case: 20 clusters x 5 configurations, home cluster, open path."""
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(0, 1, (101, 6))
+    cost = np.abs(pts[:, None, :] - pts[None, :, :]).max(axis=2)      # PTP-like max-joint times
+    clusters = [[0]] + [list(range(1 + 5 * k, 6 + 5 * k)) for k in range(20)]
+    p = GTSPProblem(cost, clusters, [(3, 5), (5, 9)], start_cluster=0, closed=False)
+    r = solve_gtsp(p, time_limit=5.0)
+    assert r.seconds < 1.0
+    assert check_tour(p, r.solution["tour"]) == []
+    assert r.solution["tour"][0] == 0
+
+
+def test_seed_determinism_with_iteration_limit():
+    from robocell.sequencing.lns import lns
+    rng = np.random.default_rng(5)
+    cost = rng.uniform(0, 10, (60, 60))
+    p = GTSPProblem(cost, [list(range(k, k + 3)) for k in range(0, 60, 3)])
+    a = lns(p, time_limit=30, seed=4, max_iterations=300, max_stall=0)
+    b = lns(p, time_limit=30, seed=4, max_iterations=300, max_stall=0)
+    assert a[0] == b[0] and a[1] == b[1]
+
+
+def test_tsp_and_sop_wrappers():
+    rng = np.random.default_rng(2)
+    cost = rng.uniform(0, 10, (7, 7))
+    r = solve_tsp(cost)
+    assert r.problem == "atsp" and r.status == Status.OPTIMAL
+    assert r.objective == pytest.approx(brute_force(cost, [[i] for i in range(7)], [], 0, True))
+    r = solve_sop(cost, [(3, 1), (5, 2)], start=0, end=6)
+    precs = [(3, 1), (5, 2)] + [(v, 6) for v in range(6)]
+    assert r.objective == pytest.approx(brute_force(cost, [[i] for i in range(7)], precs, 0, False))
+    t = r.solution["tour"]
+    assert t[0] == 0 and t[-1] == 6 and t.index(3) < t.index(1)
+
+
+def test_infeasible_and_bad_input():
+    cost = np.ones((3, 3))
+    r = solve_gtsp(GTSPProblem(cost, [[0], [1], [2]], [(1, 0)], start_cluster=0, closed=False))
+    assert r.status == Status.INFEASIBLE
+    with pytest.raises(StationError, match="cycle"):
+        solve_gtsp(GTSPProblem(cost, [[0], [1], [2]], [(1, 2), (2, 1)], closed=False))
+    with pytest.raises(StationError, match="partition"):
+        GTSPProblem(cost, [[0, 1], [1, 2]])
+    with pytest.raises(StationError, match="start_cluster"):
+        GTSPProblem(cost, [[0], [1], [2]], [(1, 2)])
+    with pytest.raises(ValueError, match="choose one of"):
+        solve_gtsp(GTSPProblem(cost, [[0], [1], [2]]), method="nope")
