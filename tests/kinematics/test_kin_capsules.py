@@ -145,3 +145,15 @@ def test_motion_bound_batch(models):
     out = m.motion_bound_batch(A, B)
     for a, b, o in zip(A, B, out):
         np.testing.assert_allclose(o, m.motion_bound(a, b), rtol=1e-14)
+
+
+def test_no_copy_views_share_the_data_buffers(models):
+    m = models["abb_irb2400"]
+    d = m.create_data()
+    q1, q2 = np.zeros(6), m.q_home
+    a1, _, _ = m.capsules_world(q1, d, copy=False)
+    ref1 = m.capsules_world(q1)[0]
+    np.testing.assert_array_equal(a1, ref1)
+    m.capsules_world(q2, d, copy=False)
+    np.testing.assert_array_equal(a1, m.capsules_world(q2)[0])      # the view was overwritten
+    np.testing.assert_array_equal(m.link_poses(q2, d, copy=False), m.link_poses(q2))

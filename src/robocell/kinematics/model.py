@@ -203,12 +203,13 @@ class RobotModel:
         data.q[0] = q
         return data.q
 
-    def link_poses(self, q, data: RobotData | None = None) -> np.ndarray:
-        """(8, 4, 4) world pose of each link frame at q (a new array)."""
+    def link_poses(self, q, data: RobotData | None = None, copy: bool = True) -> np.ndarray:
+        """(8, 4, 4) world pose of each link frame at q. copy=False returns a view of the buffer
+        in `data` (valid until the next call with that data; saves an allocation)."""
         data = data or self.create_data()
         _fk.link_poses_kernel(self._q1(q, data), self._M, self._axes, self._Twb, self._T6f,
                               data.poses)
-        return data.poses[0].copy()
+        return data.poses[0].copy() if copy else data.poses[0]
 
     def fk(self, q, data: RobotData | None = None) -> np.ndarray:
         """(4, 4) T_world_tcp at q (rad)."""
@@ -224,14 +225,17 @@ class RobotModel:
                               data.poses)
         return data.poses[0, 7].copy()
 
-    def capsules_world(self, q, data: RobotData | None = None):
+    def capsules_world(self, q, data: RobotData | None = None, copy: bool = True):
         """Capsules at q in the world: (a (k, 3), b (k, 3), radii (k,)); capsule i is on link
-        `capsule_links[i]`. Arrays a, b are new."""
+        `capsule_links[i]`. copy=False returns views of the buffers in `data` (valid until the
+        next call with that data)."""
         data = data or self.create_data()
         _fk.capsules_kernel(self._q1(q, data), self._M, self._axes, self._Twb, self._T6f,
                             self.capsule_links, self.capsule_p0, self.capsule_p1, data.poses,
                             data.cap_a, data.cap_b)
-        return data.cap_a[0].copy(), data.cap_b[0].copy(), self.capsule_radii
+        if copy:
+            return data.cap_a[0].copy(), data.cap_b[0].copy(), self.capsule_radii
+        return data.cap_a[0], data.cap_b[0], self.capsule_radii
 
     # ---------------------------------------------------------------- batch versions
     def _Q(self, Q) -> np.ndarray:
