@@ -84,6 +84,9 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
     fig = Figure(figsize=(width, 1.0 + 1.1 * len(names)), layout="constrained")
     ax = fig.add_subplot()
     row = {n: len(names) - 1 - i for i, n in enumerate(names)}   # first robot on top
+    span = float(plan.get("cycle_time") or max((s["start"] + s["duration"] for r in plan["robots"]
+                                                for s in r["segments"]), default=1.0))
+    label_min = span * 0.35 / width          # a task name fits in a bar of about 0.35 inch
     h = 0.42
     for r in plan["robots"]:
         y = row[r["name"]]
@@ -91,7 +94,7 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
         for s in r["segments"]:
             if s["kind"] == "process":
                 ax.barh(y + 0.12, s["duration"], left=s["start"], height=h, color=c, edgecolor="k", lw=0.4)
-                if s.get("task") and s["duration"] > 0.35:
+                if s.get("task") and s["duration"] > label_min:
                     ax.text(s["start"] + s["duration"] / 2, y + 0.12, s["task"], ha="center",
                             va="center", fontsize=6.5, color="white")
             else:
@@ -411,6 +414,12 @@ POLICY_LABELS = {"fixed_order": "fixed order (the optimized order, kept)",
                  "fifo": "FIFO (first come, first served)"}
 
 
+def _finite(values) -> np.ndarray:
+    """Cycle times as floats, without None/NaN/inf (runs that deadlocked may be recorded so)."""
+    t = np.array([v for v in values if v is not None], dtype=float)
+    return t[np.isfinite(t)]
+
+
 def plot_robustness(plan: dict, *, width: float = 9.0) -> Figure:
     """Cycle-time distributions when motion times vary (plan["robustness"]): a histogram per
     interlocking policy, with the nominal cycle time; deadlocked runs counted in the legend."""
@@ -418,10 +427,12 @@ def plot_robustness(plan: dict, *, width: float = 9.0) -> Figure:
     policies = rob.get("policies") or {}
     fig = Figure(figsize=(width, 3.8), layout="constrained")
     ax = fig.add_subplot()
-    all_t = np.concatenate([np.asarray(p.get("cycle_times", []), float) for p in policies.values()] or [[0.0]])
+    all_t = np.concatenate([_finite(p.get("cycle_times", [])) for p in policies.values()] or [[0.0]])
+    if all_t.size == 0:
+        all_t = np.zeros(1)
     bins = np.linspace(all_t.min(), all_t.max() + 1e-9, 30) if all_t.size > 1 else 10
     for k, (name, p) in enumerate(policies.items()):
-        t = np.asarray(p.get("cycle_times", []), float)
+        t = _finite(p.get("cycle_times", []))
         label = POLICY_LABELS.get(name, name)
         if t.size:
             label += f": mean {t.mean():.2f} s, max {t.max():.2f} s"

@@ -91,7 +91,9 @@ class Viewer:
         self._add_environment(station)
         self.colors = {n: ROBOT_COLORS[i % len(ROBOT_COLORS)] for i, n in enumerate(self.replay.names)}
         self._add_robots(station)
-        self.volumes = shared_volumes(self.replay, voxel=voxel)
+        from robocell.progress import stage
+        with stage("viewer: shared volumes of the zones"):
+            self.volumes = shared_volumes(self.replay, voxel=voxel)
         self._add_volumes()
         self._add_gui()
         self.show(0.0)
