@@ -304,3 +304,15 @@ def test_docs_show_the_shipped_example():
     doc = (Path(__file__).resolve().parents[2] / "docs" / "station.md").read_text()
     block = doc.split("## Annotated example", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
     assert block == (EXAMPLES / "station.yaml").read_text()
+
+
+def test_inspection_kind_from_defaults(doc, example_dir):
+    doc["task_defaults"] = {"kind": "inspect", "standoff": 0.25, "process_time": 0.5}
+    doc["tasks"] = [{"name": "F1", "feature": [0, 0, 1], "approach": [0, 0, -1]}]
+    doc.pop("task_files")
+    doc.pop("precedences")
+    t = load(doc, example_dir).task("F1")
+    assert t.kind == "inspect" and np.allclose(t.position, [0, 0, 1.25])
+    doc["task_defaults"] = {"process_time": 0.5}
+    with pytest.raises(StationError, match="'feature' is only for inspection tasks"):
+        load(doc, example_dir)

@@ -447,7 +447,7 @@ class _Builder:
                 v = dv if dv is not None else v
             return default if v is None else v
 
-        kind = t.kind if "kind" in t.model_fields_set else pick("kind", "weld")
+        kind = t.kind if "kind" in t.model_fields_set else (defaults.kind or "weld")
         standoff = float(pick("standoff", 0.0))
         if t.frame is not None:
             T = pose_matrix(t.frame)

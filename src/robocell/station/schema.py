@@ -168,10 +168,10 @@ class TaskFile(_Strict):
                 raise ValueError("an inspection task with a standoff takes 'feature' + 'approach', "
                                  "not 'frame'")
         else:
-            if self.kind == "inspect":
-                _one_of(self, "feature", "position", required=True)
-            elif self.position is None:
-                raise ValueError("'position' (or 'frame') is required")
+            # kind may also come from task_defaults: the builder checks 'feature' vs kind
+            _one_of(self, "feature", "position")
+            if self.position is None and self.feature is None:
+                raise ValueError("'position' (or 'frame'; 'feature' for inspection) is required")
             if self.approach is None and self.normal is None:
                 raise ValueError("'approach' or 'normal' (or 'frame') is required")
         return self
