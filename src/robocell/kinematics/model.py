@@ -62,6 +62,18 @@ def _check_rigid(T, key: str) -> np.ndarray:
 
 
 
+def _nearest_rigid(T: np.ndarray) -> np.ndarray:
+    """T with its rotation projected onto the nearest rotation (SVD) if it is off by > 1e-13
+    (poses read from files with rounded decimals)."""
+    if _fk.rigid_error(np.ascontiguousarray(T)) <= 1e-13:
+        return T
+    T = np.array(T, float)
+    U, _, Vt = np.linalg.svd(T[:3, :3])
+    T[:3, :3] = U @ Vt
+    T[3] = (0.0, 0.0, 0.0, 1.0)
+    return T
+
+
 class RobotModel:
     """One robot with its base pose and tool. Build with `build_robot_model(setup)`.
 
@@ -94,8 +106,10 @@ class RobotModel:
         self.qd_max = _frozen(qd_max, (6,), f"robots.{name}.qd_max")
         self.qdd_max = _frozen(qdd_max, (6,), f"robots.{name}.qdd_max")
         self.q_home = _frozen(q_home, (6,), f"robots.{name}.q_home")
-        self.T_world_base = _frozen(_check_rigid(T_world_base, f"robots.{name}.base"))
-        self.T_flange_tcp = _frozen(_check_rigid(T_flange_tcp, f"robots.{name}.tool.tcp"))
+        self.T_world_base = _frozen(_nearest_rigid(_check_rigid(T_world_base,
+                                                                f"robots.{name}.base")))
+        self.T_flange_tcp = _frozen(_nearest_rigid(_check_rigid(T_flange_tcp,
+                                                                f"robots.{name}.tool.tcp")))
         self._T_base_world = _frozen(np.linalg.inv(self.T_world_base))
         self._T_tcp_flange = _frozen(np.linalg.inv(self.T_flange_tcp))
         if chain is None:
@@ -344,12 +358,7 @@ class RobotModel:
         (SVD), and the solutions are verified against that projection.
         """
         T = _check_rigid(T_world_tcp, f"{self.name}: T_world_tcp")
-        if _fk.rigid_error(T) > 1e-13:
-            # rounded input (e.g. 6 decimals in a file): solve for the nearest rotation
-            T = T.copy()
-            U, _, Vt = np.linalg.svd(T[:3, :3])
-            T[:3, :3] = U @ Vt
-            T[3] = (0.0, 0.0, 0.0, 1.0)
+        T = _nearest_rigid(T)      # rounded input (e.g. 6 decimals in a file)
         T_bf = self._T_base_world @ T @ self._T_tcp_flange
         B = self.ik_branches(T_bf)
         if len(B) == 0:
