@@ -78,7 +78,7 @@ def capsule_function(station=None) -> tuple[CapsuleFn, str]:
 
         def real(name, q):
             a, b, r = models[name].capsules_world(np.asarray(q, dtype=float), datas[name])
-            return np.asarray(a), np.asarray(b), np.asarray(r)
+            return np.array(a), np.array(b), np.array(r)       # copies: callers keep them
         return real, "kinematics"
 
     def schematic(name, q):

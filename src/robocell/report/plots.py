@@ -211,7 +211,9 @@ def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0)
     xa, xb = path_axis(ra), path_axis(rb)
     grid = pair_cells(plan, a, b)
     cmap = ListedColormap(["#ffffff", "#d9efd3", "#e04848"])
-    ax.pcolormesh(xa, xb, grid.T, cmap=cmap, vmin=0, vmax=2, edgecolors="0.85", linewidth=0.3)
+    big = grid.size > 2500                  # many cells: embed the mesh as an image (smaller SVG)
+    ax.pcolormesh(xa, xb, grid.T, cmap=cmap, vmin=0, vmax=2, edgecolors="none" if big else "0.85",
+                  linewidth=0.3, rasterized=big)
     for x, s in zip(xa[:-1], ra["segments"]):
         if s["kind"] == "process":
             ax.axvspan(x, x + s["duration"], ymin=0, ymax=0.012, color="k")
