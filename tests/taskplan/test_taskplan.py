@@ -287,3 +287,27 @@ def test_builtin_reachability_as_documented(cell):
     insp = plan_tasks(load_station("inspection-3r"))
     assert insp.reachable.sum(axis=1).min() >= 1
     assert (insp.reachable.sum(axis=1) >= 2).sum() >= len(insp.tasks) // 2
+
+
+def test_conflicts_match_pair_distances(cell):
+    from robocell.taskplan import find_conflicts
+    st, models, plan = cell
+    world = CollisionWorld(st, models)
+    data = world.create_data()
+    conflicts = find_conflicts(st, plan, models)
+    c = st.requirements.clearance_robot_robot
+    assert conflicts and all(x.task_a != x.task_b and x.robot_a != x.robot_b for x in conflicts)
+    found = {(x.task_a, x.config_a, x.task_b, x.config_b) for x in conflicts}
+    for x in conflicts[::25]:
+        d = world.pair_distance(x.robot_a, plan.configs[(x.task_a, x.robot_a)][x.config_a],
+                                x.robot_b, plan.configs[(x.task_b, x.robot_b)][x.config_b], data)
+        assert d == pytest.approx(x.distance, abs=1e-9) and d < c
+    # brute force over a slice: every close pair is reported (the broad phase is sound)
+    for ta in plan.tasks[:4]:
+        for tb in plan.tasks:
+            if ta == tb:
+                continue
+            for ka, qa in enumerate(plan.configs_for(ta, "R1")):
+                for kb, qb in enumerate(plan.configs_for(tb, "R2")):
+                    d = world.pair_distance("R1", qa, "R2", qb, data)
+                    assert (d < c) == ((ta, ka, tb, kb) in found)

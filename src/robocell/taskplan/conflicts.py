@@ -1,0 +1,70 @@
+"""Conflicting task configurations of different robots (the set D of the thesis, section 3.5).
+
+Two configurations (task i1, robot r1, configuration j1) and (task i2, robot r2, configuration j2)
+with i1 != i2 and r1 != r2 conflict when the two robots, standing at them, are closer than the
+required robot-robot clearance: they cannot both hold their process configuration at the same time.
+A balancing model may forbid choosing both (`robocell.balancing` takes such pairs as conflicts).
+
+Distances are the capsule distances of `robocell.geometry` (links and tools, bases included), in m.
+An AABB broad phase skips pairs whose capsule bounding boxes are farther apart than the clearance;
+the remaining pairs get the exact capsule-capsule distance (compiled loop).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from robocell.geometry.capsules import batched_pair_min
+
+
+@dataclass(frozen=True)
+class Conflict:
+    """(task_a, robot_a, index into plan.configs[(task_a, robot_a)]) vs the same for b;
+    distance: their capsule distance (m), below the clearance."""
+    task_a: str
+    robot_a: str
+    config_a: int
+    task_b: str
+    robot_b: str
+    config_b: int
+    distance: float
+
+
+def find_conflicts(station, plan, models: dict, *, clearance: float | None = None) -> list[Conflict]:
+    """Every pair of task configurations of two different robots at two different tasks that are
+    closer than `clearance` (default: the station's clearance_robot_robot), in a deterministic order
+    (robot pair, task a, config a, task b, config b)."""
+    c = station.requirements.clearance_robot_robot if clearance is None else float(clearance)
+    # capsules of every kept configuration, per robot
+    per_robot = {}
+    for r in plan.robots:
+        keys = [(t, k) for t in plan.tasks for k in range(len(plan.configs_for(t, r)))]
+        if not keys:
+            continue
+        Q = np.array([plan.configs[(t, r)][k] for t, k in keys])
+        a, b, rad = models[r].capsules_world_batch(Q)
+        lo = np.minimum(a, b) - rad[None, :, None]
+        hi = np.maximum(a, b) + rad[None, :, None]
+        per_robot[r] = (keys, a, b, np.asarray(rad, float), lo.min(axis=1), hi.max(axis=1))
+    out: list[Conflict] = []
+    names = [r for r in plan.robots if r in per_robot]
+    for ia, ra in enumerate(names):
+        ka, A0, A1, rad_a, lo_a, hi_a = per_robot[ra]
+        for rb in names[ia + 1:]:
+            kb, B0, B1, rad_b, lo_b, hi_b = per_robot[rb]
+            gap = np.maximum(np.maximum(lo_b[None] - hi_a[:, None], lo_a[:, None] - hi_b[None]), 0)
+            near = np.sqrt((gap * gap).sum(axis=2)) < c
+            task_a = np.array([t for t, _ in ka])
+            task_b = np.array([t for t, _ in kb])
+            near &= task_a[:, None] != task_b[None, :]
+            I, J = np.nonzero(near)
+            if len(I) == 0:
+                continue
+            pa, pb = np.meshgrid(np.arange(len(rad_a)), np.arange(len(rad_b)), indexing="ij")
+            d = batched_pair_min(A0[I], A1[I], rad_a, B0[J], B1[J], rad_b,
+                                 pa.ravel().astype(np.int64), pb.ravel().astype(np.int64))
+            for i, j, dist in zip(I, J, d):
+                if dist < c:
+                    out.append(Conflict(ka[i][0], ra, ka[i][1], kb[j][0], rb, kb[j][1], float(dist)))
+    return out
