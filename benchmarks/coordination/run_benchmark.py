@@ -31,6 +31,8 @@ FAMILIES = [
     (8, (40, 50), 0.25, 100),
     (10, (50, 60), 0.25, 150),
     (12, (50, 60), 0.30, 260),
+    (6, (20, 30), 0.00, 150),    # uniformly spread zones only
+    (12, (40, 50), 0.00, 500),   # uniformly spread zones only, 500 zones
 ]
 METHODS = ["bnb", "cpsat", "milp"]
 
@@ -81,7 +83,9 @@ def write_markdown(runs, args):
              f"1000*family + (0..{args.seeds - 1}), solver seed 0. Script: "
              "`benchmarks/coordination/run_benchmark.py` (all runs: `coordination_runs.json`).", "",
              "Instances: `random_instance(robots, segments, seed, near_width, num_random_zones)` "
-             "(docs/coordination.md). Every returned schedule was verified by `check_schedule`.", "",
+             "(docs/coordination.md). Families (robots, segments per robot, near_width, random zones): "
+             + "; ".join(f"{i}: {f[0]}, {f[1][0]}-{f[1][1]}, {f[2]}, {f[3]}" for i, f in enumerate(FAMILIES))
+             + ". Every returned schedule was verified by `check_schedule`.", "",
              "| robots | segments | zones | seed | bnb | cpsat | milp | agree |",
              "|---:|---:|---:|---:|---|---|---|---|"]
     for r in runs:
@@ -106,11 +110,15 @@ def write_markdown(runs, args):
                  f"vs CP-SAT, {statistics.median(ratios_m):.1f}x vs HiGHS MILP "
                  f"(min {min(ratios_m):.2f}x, max {max(ratios_m):.1f}x vs MILP). Times of "
                  "instances a method did not finish are its time limit, so these ratios understate.")
-    big = [r for r in runs if r["robots"] == 12]
-    if big:
-        lines.append(f"- 12 robots ({min(r['zones'] for r in big)}-{max(r['zones'] for r in big)} zones): bnb "
+    for fam_id in (5, 7):
+        big = [r for r in runs if r["family"] == fam_id]
+        if not big:
+            continue
+        lines.append(f"- 12 robots, family {fam_id} ({min(r['zones'] for r in big)}-{max(r['zones'] for r in big)} zones): bnb "
                      f"optimal on {sum(r['methods']['bnb']['status'] == 'optimal' for r in big)}/{len(big)}, "
-                     f"max {max(r['methods']['bnb']['seconds'] for r in big):.2f} s.")
+                     f"max {max(r['methods']['bnb']['seconds'] for r in big):.2f} s; CP-SAT optimal on "
+                     f"{sum(r['methods']['cpsat']['status'] == 'optimal' for r in big)}/{len(big)}, MILP on "
+                     f"{sum(r['methods']['milp']['status'] == 'optimal' for r in big)}/{len(big)}.")
     disagree = [r for r in runs if r["agree"] is False]
     lines.append(f"- disagreements among proven optima: {len(disagree)}; invalid schedules: "
                  f"{sum(v['valid'] is False for r in runs for v in r['methods'].values())}; runs without "
