@@ -28,7 +28,7 @@ def main() -> None:
     from robocell.geometry import CollisionWorld
     from robocell.kinematics import build_robot_model
     from robocell.station import builtin, load_station
-    from robocell.taskplan import plan_tasks
+    from robocell.taskplan import find_conflicts, plan_tasks
     t_import = time.perf_counter() - t0
 
     rows = []
@@ -44,6 +44,9 @@ def main() -> None:
             t0 = time.perf_counter()
             plan = plan_tasks(st, models, world=world)
             times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        conflicts = find_conflicts(st, plan, models)
+        t_conf = time.perf_counter() - t0
         per_pair = np.array([len(q) for q in plan.configs.values()])
         cands = np.array(list(plan.num_candidates.values()))
         robots_per_task = plan.reachable.sum(axis=1)
@@ -59,18 +62,19 @@ def main() -> None:
             "rpt": f"{robots_per_task.min()}-{robots_per_task.max()} "
                    f"(hist {dict(sorted(collections.Counter(robots_per_task.tolist()).items()))})",
             "misses": ", ".join(f"{k} {v}" for k, v in sorted(reasons.items())),
+            "conflicts": f"{len(conflicts)} ({t_conf:.2f} s)",
         })
         print(rows[-1], flush=True)
 
     head = ("| station | tasks x robots | frames/task | taskplan s (median) | setup s | IK calls | "
             "collision checks | reachable pairs | configs | configs/pair | IK candidates/pair | "
-            "robots/task | unreachable pairs |")
-    lines = [head, "|" + "---|" * 13]
+            "robots/task | unreachable pairs | conflicts (find_conflicts s) |")
+    lines = [head, "|" + "---|" * 14]
     for r in rows:
         lines.append(f"| {r['station']} | {r['tasks']} x {r['robots']} | {r['frames']} | "
                      f"{r['seconds']:.2f} | {r['setup']:.2f} | {r['ik']} | {r['checks']} | "
                      f"{r['pairs']} | {r['configs']} | {r['per_pair']} | {r['cands']} | "
-                     f"{r['rpt']} | {r['misses']} |")
+                     f"{r['rpt']} | {r['misses']} | {r['conflicts']} |")
     table = "\n".join(lines)
     print(table)
     if args.out:
