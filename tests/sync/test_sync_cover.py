@@ -178,3 +178,19 @@ def test_with_coordination_solver():
     assert check_sync(durations, prob.zones, orders, starts, plan) == []
     assert plan.cycle_time >= res.objective - 1e-6
     assert plan.num_points <= len(prob.zones)
+
+
+def test_zero_durations_rejected():
+    with pytest.raises(StationError, match="> 0"):
+        synchronize({"A": [1.0, 0.0], "B": [1.0]}, [("A", 1, 1, "B", 0, 0)], {0: "A"},
+                    {"A": [0.0, 1.0], "B": [1.0]})
+
+
+def test_from_plan_round_trip():
+    from robocell.export.fixtures import make_plan
+    from robocell.sync import from_plan
+    plan = make_plan(seed=2, num_robots=3, num_tasks=2, num_zones=4, runs=5)
+    data = from_plan(plan)
+    # the executed starts of the plan satisfy its own synchronization and zone orders
+    assert check_sync(data["durations"], data["zones"], data["orders"], data["starts"],
+                      plan["sync_points"]) == []

@@ -194,9 +194,18 @@ def _parse_starts(names, durations, starts):
     return tuple(arrays)
 
 
-def normalize(durations, zones, orders=None, starts=None) -> SyncInput:
-    """Check the plain-data input and return a :class:`SyncInput` (StationError on bad input)."""
+def normalize(durations, zones, orders=None, starts=None, *, positive: bool = False) -> SyncInput:
+    """Check the plain-data input and return a :class:`SyncInput` (StationError on bad input).
+
+    ``positive``: require every duration > 0 (synchronization needs it: with zero-length segments
+    signals set and waited at the same instant could form a cycle)."""
     names, durs = _parse_durations(durations)
+    if positive:
+        for n, d in zip(names, durs):
+            if d.size and d.min() <= 0:
+                raise StationError("segment durations must be > 0", key=f"durations[{n}]",
+                                   value=float(d.min()),
+                                   fix="merge zero-length segments with a neighbour")
     raw_zones = list(zones)
     zs = tuple(_parse_zone(names, zone, k) for k, zone in enumerate(raw_zones))
     for k, (a, af, al, b, bf, bl) in enumerate(zs):
@@ -210,3 +219,16 @@ def normalize(durations, zones, orders=None, starts=None) -> SyncInput:
         first = _parse_first(names, zs, raw_zones, orders)
     st = None if starts is None else _parse_starts(names, durs, starts)
     return SyncInput(names, durs, zs, first, st)
+
+
+def from_plan(plan: dict) -> dict:
+    """Plain-data arguments from a plan.json dict: ``{"durations", "kinds", "zones", "orders",
+    "starts"}`` (starts = the executed segment starts of the plan)."""
+    robots = plan["robots"]
+    durations = {r["name"]: [float(s["duration"]) for s in r["segments"]] for r in robots}
+    kinds = {r["name"]: [s["kind"] for s in r["segments"]] for r in robots}
+    starts = {r["name"]: [float(s["start"]) for s in r["segments"]] for r in robots}
+    zones = list(plan.get("zones", []))
+    orders = {z: zone["first"] for z, zone in enumerate(zones) if zone.get("first") is not None}
+    return {"durations": durations, "kinds": kinds, "zones": zones,
+            "orders": orders if len(orders) == len(zones) else None, "starts": starts}

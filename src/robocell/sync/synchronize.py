@@ -142,7 +142,7 @@ def synchronize(durations, zones, orders, starts, *, stop_time: float = 0.0,
     model (s) used to compute the synchronized cycle time.
     """
     t0 = time.perf_counter()
-    inp = normalize(durations, zones, orders, starts)
+    inp = normalize(durations, zones, orders, starts, positive=True)
     if inp.first is None or inp.starts is None:
         raise StationError("synchronize needs zone orders and segment starts", key="orders")
     if stop_time < 0 or comm_time < 0:
