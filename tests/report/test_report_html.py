@@ -1,8 +1,6 @@
 """The HTML report: content, offline-ness, the CLI, and a real headless Chromium rendering it."""
 import json
 import re
-import subprocess
-import sys
 
 import pytest
 
@@ -51,14 +49,15 @@ def test_report_without_station_still_written(tmp_path, plan):
     assert "Station views not drawn" in text and 'id="fig-gantt"' in text
 
 
-def test_cli_report_and_missing_plan(tmp_path):
-    env_cmd = [sys.executable, "-m", "robocell.cli"]
-    r = subprocess.run(env_cmd + ["report", str(tmp_path / "x"), "--example"], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+def test_cli_report_and_missing_plan(tmp_path, capsys):
+    from robocell.cli import main
+    assert main(["report", str(tmp_path / "x"), "--example"]) == 0
+    assert capsys.readouterr().out.strip() == str(tmp_path / "x" / "report.html")
     assert (tmp_path / "x" / "report.html").exists()
     assert json.loads((tmp_path / "x" / "plan.json").read_text())["robots"]
-    r = subprocess.run(env_cmd + ["report", str(tmp_path / "empty")], capture_output=True, text=True)
-    assert r.returncode == 2 and "no plan.json" in r.stderr and "Traceback" not in r.stderr
+    assert main(["report", str(tmp_path / "empty")]) == 2
+    err = capsys.readouterr().err
+    assert "no plan.json" in err and "Traceback" not in err
     with pytest.raises(StationError):
         read_plan(tmp_path / "empty")
 
