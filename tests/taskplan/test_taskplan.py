@@ -311,3 +311,22 @@ def test_conflicts_match_pair_distances(cell):
                 for kb, qb in enumerate(plan.configs_for(tb, "R2")):
                     d = world.pair_distance("R1", qa, "R2", qb, data)
                     assert (d < c) == ((ta, ka, tb, kb) in found)
+
+
+@pytest.mark.parametrize("name", builtin.builtin_names())
+def test_builtin_homes_keep_clearance(name):
+    from robocell.station.cli import home_problems
+    st = load_station(name)
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    assert home_problems(st, CollisionWorld(st, models)) == []
+
+
+def test_home_problems_reported():
+    from robocell.station.cli import home_problems
+    doc = builtin.cell_2r()
+    doc["robots"][1]["base"]["xyz"] = [-0.2, 0.0, 0.0]        # R2 inside the table and near R1
+    st = station_from_dict(doc, file="x.yaml")
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    problems = home_problems(st, CollisionWorld(st, models))
+    assert any("home of R2" in p for p in problems)
+    assert any("homes of R1 and R2" in p for p in problems)

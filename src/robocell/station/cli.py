@@ -88,6 +88,28 @@ def reach_table(station, plan) -> str:
     return "\n".join(lines)
 
 
+def home_problems(station, world) -> list[str]:
+    """Clearance violations of the home configurations (environment, self, robot-robot)."""
+    req = station.requirements
+    out = []
+    data = world.create_data()
+    for r in station.robots:
+        d = world.env_distance(r.name, r.q_home, data)
+        if d < req.clearance_robot_env:
+            out.append(f"home of {r.name} is {d:.3f} m from the environment "
+                       f"(required {req.clearance_robot_env} m)")
+        if world.self_distance(r.name, r.q_home, data) <= 0:
+            out.append(f"home of {r.name} self-collides")
+    robots = station.robots
+    for i, a in enumerate(robots):
+        for b in robots[i + 1:]:
+            d = world.pair_distance(a.name, a.q_home, b.name, b.q_home, data)
+            if d < req.clearance_robot_robot:
+                out.append(f"homes of {a.name} and {b.name} are {d:.3f} m apart "
+                           f"(required {req.clearance_robot_robot} m)")
+    return out
+
+
 def cmd_check(args) -> int:
     from robocell.station.io import load_station
     station = load_station(args.station)
@@ -97,8 +119,14 @@ def cmd_check(args) -> int:
         return 0
     from robocell.errors import UnreachableError
     from robocell.taskplan import DEFAULT_MAX_CONFIGS, plan_tasks
-    plan = plan_tasks(station, max_configs=args.max_configs or DEFAULT_MAX_CONFIGS,
-                      raise_unreachable=False)
+    from robocell.geometry import CollisionWorld
+    from robocell.kinematics import build_robot_model
+    models = {r.name: build_robot_model(r) for r in station.robots}
+    world = CollisionWorld(station, models)
+    for line in home_problems(station, world):
+        print(f"warning: {line}", file=sys.stderr)
+    plan = plan_tasks(station, models, world=world,
+                      max_configs=args.max_configs or DEFAULT_MAX_CONFIGS, raise_unreachable=False)
     print(reach_table(station, plan))
     print(plan.summary())
     none = [i for i in range(len(plan.tasks)) if not plan.reachable[i].any()]
