@@ -15,12 +15,14 @@ pytestmark = pytest.mark.skipif(DATA is None, reason="../shared/data/robot_kinem
                                                      "found (set ROBOCELL_DATA)")
 
 
-def write_urdf(tmp_path, with_meshes=True, dx4=0.0):
-    """The IRB 2400 joint chain as a URDF; dx4 lengthens the forearm (joint_4 origin x)."""
+def write_urdf(tmp_path, with_meshes=True, dx4=0.0, dy5=0.0, robot="irb2400"):
+    """A URDF joint chain from the table; dx4 lengthens the forearm (joint_4 origin x), dy5
+    shifts joint 5 sideways (the wrist is then no longer spherical)."""
     import trimesh
     from dataclasses import replace
-    joints = arm_joints(load_urdf_joints(DATA / "urdf_joints.csv")["irb2400"])
+    joints = arm_joints(load_urdf_joints(DATA / "urdf_joints.csv")[robot])
     joints[3] = replace(joints[3], xyz=joints[3].xyz + [dx4, 0, 0])
+    joints[4] = replace(joints[4], xyz=joints[4].xyz + [0, dy5, 0])
     mesh = tmp_path / "meshes" / "upper_arm.stl"
     mesh.parent.mkdir()
     trimesh.creation.box(extents=(0.12, 0.14, 0.8)).apply_translation((0, 0, 0.35)).export(mesh)
@@ -91,33 +93,74 @@ def test_urdf_robot_matches_catalog(tmp_path):
         m.motion_bound(qa, qb)[2]
 
 
-def test_urdf_numeric_ik(tmp_path):
-    """A URDF that is no catalog robot (forearm 1 cm longer) gets the numerical IK; its solutions
-    are compared with the analytic set of the same geometry (OPW with c3 + 0.01)."""
+def test_urdf_opw_structure_gets_analytic_ik(tmp_path):
+    """A URDF that is no catalog robot (IRB 2400 chain, forearm 1 cm longer) still has an
+    ortho-parallel base and spherical wrist: its OPW parameters are read off the axes (c3 + 0.01)
+    and its IK is the analytic one, equal to an OPW model built from those parameters."""
     from dataclasses import replace
     from robocell.kinematics.model import RobotModel
     path = write_urdf(tmp_path, with_meshes=False, dx4=0.01)
     spec = catalog.get_spec("abb_irb2400")
     m = build_robot_model(setup_for(path, spec))
-    assert m.opw is None and m.urdf.catalog_match is None
+    assert m.urdf.catalog_match is None and m.urdf.opw_fitted
+    assert abs(m.opw.c3 - 0.765) < 1e-12 and abs(m.opw.a2 + 0.135) < 1e-12
     ref = RobotModel(name="ref", model_name="irb2400_long", opw=replace(spec.opw, c3=0.765),
                      q_min=spec.q_min, q_max=spec.q_max, qd_max=spec.qd_max,
                      qdd_max=spec.qdd_max, q_home=spec.q_home, T_world_base=np.eye(4),
                      T_flange_tcp=np.eye(4))
     rng = np.random.default_rng(3)
-    found = total = 0
-    for _ in range(5):
+    for _ in range(10):
+        q = rng.uniform(m.q_min, m.q_max)
+        T = m.fk(q)
+        np.testing.assert_allclose(T, ref.fk(q), atol=1e-12)
+        np.testing.assert_allclose(m.ik(T), ref.ik(T), atol=1e-9)
+
+
+@pytest.mark.parametrize("robot,name", [("kr6r900_2", "kuka_kr6_r900_2"),
+                                        ("m20ia", "fanuc_m20ia"), ("tx2_90", "staubli_tx2_90")])
+def test_fit_opw_recovers_catalog_parameters(tmp_path, robot, name):
+    """fit_opw on the bare URDF chains of other vendors (signs, offsets, lateral offset b)
+    reproduces the catalog geometry; the flange kinematics then agree."""
+    from robocell.kinematics.opw import opw_fk
+    from robocell.kinematics.urdf import fit_opw, load_urdf_chain
+    path = write_urdf(tmp_path, with_meshes=False, robot=robot)
+    model, M, axes, T6f, _ = load_urdf_chain(path)
+    p, R_off = fit_opw(M, axes, T6f, model.lowerPositionLimit, model.upperPositionLimit)
+    c = catalog.get_spec(name).opw
+    for k in ("a1", "a2", "b", "c1", "c2", "c3", "c4"):
+        assert abs(getattr(p, k) - getattr(c, k)) < 1e-12, k
+    # same flange up to a constant turn about the flange axis (the choice of the J6 zero)
+    C = np.linalg.inv(opw_fk(p, np.zeros(6))) @ opw_fk(c, np.zeros(6))
+    assert abs(C[2, 2] - 1) < 1e-12 and np.abs(C[:3, 3]).max() < 1e-12
+    for q in np.random.default_rng(0).uniform(-1, 1, (5, 6)):
+        np.testing.assert_allclose(opw_fk(p, q) @ C, opw_fk(c, q), atol=1e-12)
+
+
+def test_urdf_numeric_ik(tmp_path):
+    """No spherical wrist (joint 5 shifted 1 cm sideways): numerical IK. Every solution verifies;
+    on the OPW chain, the numerical solver finds the analytic solutions."""
+    from robocell.kinematics.numeric_ik import numeric_ik
+    spec = catalog.get_spec("abb_irb2400")
+    m = build_robot_model(setup_for(write_urdf(tmp_path, with_meshes=False, dy5=0.01), spec))
+    assert m.opw is None and not m.urdf.opw_fitted
+    rng = np.random.default_rng(3)
+    for _ in range(3):
         q = rng.uniform(m.q_min, m.q_max)
         T = m.fk(q)
         S = m.ik(T)
-        assert len(S) >= 1
+        assert len(S) >= 1 and np.abs(S - q).max(axis=1).min() < 1e-6
         for s in S:
-            assert m.within_limits(s)
-            assert np.abs(m.fk(s) - T).max() <= 1e-9
-        R = ref.ik(T)          # analytic: the complete set
-        for s in S:
-            assert np.abs(R - s).max(axis=1).min() < 1e-6
-        found += len(S)
+            assert m.within_limits(s) and np.abs(m.fk(s) - T).max() <= 1e-9
+    ref = build_robot_model(catalog.default_setup("abb_irb2400"))
+    found = total = 0
+    for _ in range(5):
+        T = ref.fk(rng.uniform(ref.q_min, ref.q_max))
+        R = ref.ik(T)                                  # analytic: the complete set
+        B = numeric_ik(ref, T)                         # numerical branches, (-pi, pi]
+        for b in B:
+            assert np.abs(ref.fk(b) - T).max() <= 1e-9
+        wrapped = np.pi - (np.pi - R) % (2 * np.pi)
+        found += sum(np.abs(B - r).max(axis=1).min() < 1e-6 for r in wrapped) if len(B) else 0
         total += len(R)
     assert found >= 0.9 * total        # 100 % in practice (20/20 poses checked by hand)
 

@@ -15,8 +15,10 @@ IK: when the URDF's joint chain is one of the catalog robots (same joint zeros a
 same flange kinematics up to a constant flange rotation: `match_catalog`, e.g. the ROS-Industrial
 URDF of a catalog arm with its meshes), the model keeps the URDF's links and meshes but uses that
 robot's analytic OPW IK, and its flange frame becomes the catalog flange (ROS-I `tool0`).
-Otherwise IK is numerical (`robocell.kinematics.numeric_ik`): damped least squares from many
-seeds; it can miss branches, unlike the analytic solver.
+Any other arm with an ortho-parallel base and a spherical wrist gets OPW parameters read off its
+joint axes (`fit_opw`, verified by FK) and the same analytic IK. Only other structures use the
+numerical IK (`robocell.kinematics.numeric_ik`): damped least squares from many seeds, which can
+miss branches.
 """
 from __future__ import annotations
 
@@ -44,6 +46,7 @@ class UrdfInfo:
     joint_names: tuple[str, ...]
     meshes: tuple                        # (link, vertices (n,3) in the link frame, faces (m,3))
     catalog_match: str | None = None     # catalog robot with the same kinematics (analytic IK)
+    opw_fitted: bool = False             # OPW parameters read off the chain (analytic IK)
 
 
 def _err(msg, path, key=None, value=None, fix=None):
@@ -201,19 +204,119 @@ def build_urdf_model(setup):
                    value=[q_min.round(4).tolist(), q_max.round(4).tolist()],
                    fix=f"stay within {lo.round(4).tolist()} .. {hi.round(4).tolist()} rad")
     tool = setup.tool
+    opw, spec, fitted = None, None, None
     match = match_catalog(M, axes, T6f, lo, hi)
-    opw, spec = None, None
     if match is not None:
         spec, R_off = match
         opw = spec.opw
+    else:
+        fitted = fit_opw(M, axes, T6f, lo, hi)
+        if fitted is not None:
+            opw, R_off = fitted
+    if opw is not None and np.abs(R_off - np.eye(3)).max() > 1e-12:
         T6f = T6f.copy()
-        T6f[:3, :3] = T6f[:3, :3] @ R_off          # flange frame = the catalog's (tool0)
+        T6f[:3, :3] = T6f[:3, :3] @ R_off          # flange frame = the OPW flange (z out)
     info = UrdfInfo(path=str(path), pin_model=model, geom_model=geom, flange_frame=flange,
                     joint_names=tuple(model.names[j] for j in range(1, 7)), meshes=meshes,
-                    catalog_match=spec.name if spec is not None else None)
+                    catalog_match=spec.name if spec is not None else None,
+                    opw_fitted=fitted is not None)
     return RobotModel(name=setup.name, model_name=path.stem, opw=opw, spec=spec,
                       q_min=q_min, q_max=q_max,
                       qd_max=setup.qd_max, qdd_max=setup.qdd_max, q_home=setup.q_home,
                       T_world_base=setup.T_world_base,
                       T_flange_tcp=np.eye(4) if tool is None else tool.T_flange_tcp,
                       chain=(M, axes, T6f), link_capsules=caps, tool=tool, urdf=info)
+
+
+def fit_opw(M, axes, T6f, q_min, q_max, tol: float = 1e-9, num: int = 12):
+    """OPW parameters of a URDF chain with an ortho-parallel base and a spherical wrist, or None.
+
+    Read off the joint axes at q = 0 (base frame): axis 1 must be the base z axis, axes 2 and 3
+    parallel and perpendicular to it, axis 4 perpendicular to axis 3, axes 4, 5, 6 through one
+    point (the wrist centre) with 4 _|_ 5 _|_ 6, and the flange on axis 6. The offsets put the
+    paper zero (arm straight up) where the URDF's zero is; signs follow the URDF axes. Returns
+    (OPWParameters, R_off) with T_chain_flange(q) @ R_off == T_opw_flange(q), verified at q = 0
+    and `num` random configurations (else None).
+    """
+    from robocell.kinematics.opw import OPWParameters, chain_poses, opw_fk
+    P = chain_poses(M, axes, np.zeros(6))
+    d = np.array([P[j, :3, :3] @ axes[j] for j in range(6)])
+    o = P[:, :3, 3]
+    F0 = P[5] @ T6f
+    z = np.array([0.0, 0.0, 1.0])
+    par = lambda u, v: np.linalg.norm(np.cross(u, v)) < 1e-9          # noqa: E731
+    perp = lambda u, v: abs(float(np.dot(u, v))) < 1e-9               # noqa: E731
+    if not (par(d[0], z) and np.linalg.norm(o[0][:2]) < tol and perp(d[1], z) and par(d[1], d[2])
+            and perp(d[3], d[2]) and perp(d[3], d[4]) and perp(d[4], d[5])):
+        return None
+    # wrist centre: closest point of axes 4 and 5; axis 6 must pass through it
+    A = np.array([d[3], -d[4]]).T
+    t = np.linalg.lstsq(A, o[4] - o[3], rcond=None)[0]
+    W = o[3] + t[0] * d[3]
+    for j in (3, 4, 5):
+        r = W - o[j]
+        if np.linalg.norm(r - np.dot(r, d[j]) * d[j]) > tol:
+            return None
+    s1 = 1 if d[0] @ z > 0 else -1
+    # J2 axis: foot of the common perpendicular with the z axis gives a1 and c1
+    t2 = -np.dot(o[1][:2], d[1][:2]) / np.dot(d[1][:2], d[1][:2])
+    F2 = o[1] + t2 * d[1]
+    a1 = float(np.linalg.norm(F2[:2]))
+    if a1 > tol:
+        x1 = np.array([F2[0], F2[1], 0.0]) / a1
+        y1 = np.cross(z, x1)
+    else:
+        a1, y1 = 0.0, d[1].copy()
+        x1 = np.cross(y1, z)
+    s2 = 1 if d[1] @ y1 > 0 else -1
+    s3 = 1 if d[2] @ y1 > 0 else -1
+    c1 = float(F2[2])
+    plane = lambda p: np.array([p @ x1, p @ y1, p[2]])               # noqa: E731
+    J3 = plane(o[2])
+    Wp = plane(W)
+    th2 = np.arctan2(J3[0] - a1, J3[2] - c1)
+    c2 = float(np.hypot(J3[0] - a1, J3[2] - c1))
+    u = plane(d[3])
+    if (Wp - J3)[[0, 2]] @ u[[0, 2]] < 0:
+        u = -u
+    th23 = np.arctan2(u[0], u[2])
+    fx = np.array([np.cos(th23), 0.0, -np.sin(th23)])
+    c3 = float((Wp - J3)[[0, 2]] @ u[[0, 2]])
+    a2 = float((Wp - J3) @ fx)
+    b = float(Wp[1])
+    s4 = 1 if plane(d[3]) @ u > 0 else -1
+    # wrist angles from the axis directions in the forearm frame (X, Y, Z) = (fx, y, u)
+    Y = np.array([0.0, 1.0, 0.0])
+    d5 = plane(d[4])
+    th4 = np.arctan2(-(d5 @ fx), d5 @ Y)
+    X5 = np.cos(th4) * fx + np.sin(th4) * Y
+    d6 = plane(d[5])
+    flange_dist = float(plane(F0[:3, 3] - W) @ d6)
+    s6 = 1
+    # axis 6 points out of the flange; with the flange on the wrist centre (c4 = 0), use the
+    # flange frame's z axis to tell which way is out
+    if flange_dist < -tol or (abs(flange_dist) <= tol and plane(F0[:3, 2]) @ d6 < 0):
+        d6, s6, flange_dist = -d6, -1, abs(flange_dist)
+    th5 = np.arctan2(d6 @ X5, d6 @ u)
+    c4 = flange_dist
+    theta0 = np.array([np.arctan2(x1[1], x1[0]), th2, th23 - th2, th4, th5, 0.0])
+    signs = (s1, s2, s3, s4, 1, s6)
+    p = OPWParameters(a1, a2, b, c1, c2, c3, c4, offsets=tuple(float(v) for v in -theta0),
+                      signs=signs)
+    R0 = opw_fk(p, np.zeros(6))[:3, :3]
+    R_off = F0[:3, :3].T @ R0
+    # choose theta6 so that the flange x axes agree when the URDF flange z is along axis 6
+    if abs(R_off[2, 2] - 1.0) < 1e-9:
+        ang = np.arctan2(R_off[1, 0], R_off[0, 0])
+        p = OPWParameters(a1, a2, b, c1, c2, c3, c4,
+                          offsets=tuple(float(v) for v in -theta0[:5]) + (float(ang) * s6,),
+                          signs=signs)
+        R_off = F0[:3, :3].T @ opw_fk(p, np.zeros(6))[:3, :3]
+    T_off = np.eye(4)
+    T_off[:3, :3] = R_off
+    rng = np.random.default_rng(1)
+    lo, hi = np.maximum(q_min, -np.pi), np.minimum(q_max, np.pi)
+    for q in [np.zeros(6), *rng.uniform(lo, hi, (num, 6))]:
+        if np.abs(chain_poses(M, axes, q)[5] @ T6f @ T_off - opw_fk(p, q)).max() > tol:
+            return None
+    return p, R_off
