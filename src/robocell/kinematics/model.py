@@ -1,8 +1,8 @@
 """RobotModel: kinematics, link capsules and IK of one robot placed in a cell (immutable).
 
 Frames: world (cell floor, z up) -> robot base (`T_world_base`, the manufacturer's base frame)
--> link frames 1..6 (see `robocell.kinematics.opw`) -> flange (z out of the flange, the
-manufacturer's / ROS-I `tool0` up to a constant rotation listed in docs/robots.md) -> TCP
+-> link frames 1..6 (see `robocell.kinematics.opw`) -> flange (z out of the flange; for every
+catalog robot exactly the ROS-Industrial `tool0` frame, see docs/robots.md) -> TCP
 (`T_flange_tcp`). Link 7 is the tool: its frame is the flange frame, its capsules bound the tool
 shapes. Units m, rad.
 
@@ -58,8 +58,6 @@ def _check_rigid(T, key: str) -> np.ndarray:
                            value=np.round(T, 6).tolist(),
                            fix="orthonormalize the rotation (det +1), last row 0 0 0 1")
     return T
-
-
 
 
 def _nearest_rigid(T: np.ndarray) -> np.ndarray:
