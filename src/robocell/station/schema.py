@@ -243,7 +243,6 @@ def json_schema() -> dict:
     """The JSON Schema of the station file (draft 2020-12), as shipped in the package."""
     schema = StationFile.model_json_schema()
     schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
-    schema["$id"] = "https://robocell.dev/schemas/station.schema.json"
     schema["title"] = "robocell station"
     return schema
 
