@@ -316,3 +316,9 @@ def test_inspection_kind_from_defaults(doc, example_dir):
     doc["task_defaults"] = {"process_time": 0.5}
     with pytest.raises(StationError, match="'feature' is only for inspection tasks"):
         load(doc, example_dir)
+
+
+def test_cli_bad_option_exit_2(capsys):
+    assert main(["taskplan", "cell-2r", "--max-configs", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "--max-configs" in err and len(err.strip().splitlines()) == 1
