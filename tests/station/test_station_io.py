@@ -322,3 +322,14 @@ def test_cli_bad_option_exit_2(capsys):
     assert main(["taskplan", "cell-2r", "--max-configs", "0"]) == 2
     err = capsys.readouterr().err
     assert "--max-configs" in err and len(err.strip().splitlines()) == 1
+
+
+def test_cli_stations_yaml_round_trip(tmp_path, capsys):
+    assert main(["stations", "--yaml", "cell-2r"]) == 0
+    f = tmp_path / "cell.yaml"
+    f.write_text(capsys.readouterr().out)
+    st, ref = load_station(f), load_station("cell-2r")
+    assert st.task_names == ref.task_names and st.robot_names == ref.robot_names
+    for a, b in zip(st.tasks, ref.tasks):
+        assert np.allclose(a.T_world_task, b.T_world_task) and a.process_time == b.process_time
+    assert main(["stations", "--yaml", "nope"]) == 2

@@ -11,6 +11,8 @@ REASON_CODES = {"out_of_reach": "x", "joint_limits": "L", "collision": "C", "not
 
 def register(commands) -> None:
     p = commands.add_parser("stations", help="list the built-in stations")
+    p.add_argument("--yaml", metavar="NAME", default=None,
+                   help="print built-in station NAME as a station file (a starting point)")
     p.set_defaults(func=cmd_stations)
 
     p = commands.add_parser("robots", help="list the robot catalog")
@@ -27,6 +29,18 @@ def register(commands) -> None:
 
 def cmd_stations(args) -> int:
     from robocell.station.builtin import BUILTINS, DEFAULT_STATION
+    if args.yaml is not None:
+        if args.yaml not in BUILTINS:
+            from robocell.errors import StationError
+            raise StationError("no such built-in station", key="--yaml", value=args.yaml,
+                               fix="use one of: " + ", ".join(BUILTINS))
+        import yaml
+        from robocell.station.builtin import builtin_document
+        print(f"# built-in station {args.yaml} (robocell stations --yaml {args.yaml}); "
+              "see docs/station.md")
+        print(yaml.safe_dump(builtin_document(args.yaml), sort_keys=False,
+                             default_flow_style=None, width=100), end="")
+        return 0
     width = max(len(n) for n in BUILTINS)
     for name, (_, line) in BUILTINS.items():
         mark = " *" if name == DEFAULT_STATION else "  "
