@@ -30,7 +30,7 @@ from numba import njit
 from robocell.result import SolveResult, Status
 
 from .problem import CoordinationProblem, earliest_starts, makespan, solution_dict
-from .twobot import pair_dp, pair_rectangles, path_sides
+from .twobot import pair_rectangles, path_sides, solve_diagram
 
 
 # ------------------------------------------------------------------ compiled kernels
@@ -230,9 +230,10 @@ def _undo_all(mark, active, head, tail, fixed, tr_kind, tr_node, tr_val, tr_len)
 @njit(cache=True)
 def _greedy_complete(fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, out_arc, in_ptr,
                      in_arc, head, tail, tr_kind, tr_node, tr_val, tr_len, stack, on_stack, ends,
-                     limit, eps):
-    """Fix every free zone by an order keeping the bound <= limit (smaller increase first).
-    True if all were fixed; the caller undoes the trail either way after reading the schedule."""
+                     limit, eps, pref):
+    """Fix every free zone by an order keeping the bound <= limit: the preferred order pref[z]
+    (+1 a first, -1 b first: from the optimal two-robot paths) first if set, else the smaller
+    increase first. True if all were fixed; the caller undoes the trail either way."""
     for z in range(fixed.shape[0]):
         if fixed[z] != 0:
             continue
@@ -240,8 +241,11 @@ def _greedy_complete(fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_pt
         a1 = a0 + 1
         e0 = head[src[a0]] + w[a0] + tail[dst[a0]]
         e1 = head[src[a1]] + w[a1] + tail[dst[a1]]
-        first = a0 if e0 <= e1 else a1
-        second = a1 if e0 <= e1 else a0
+        take_a = e0 <= e1
+        if pref[z] != 0:
+            take_a = pref[z] > 0
+        first = a0 if take_a else a1
+        second = a1 if take_a else a0
         ok = False
         for lit in (first, second):
             e = head[src[lit]] + w[lit] + tail[dst[lit]]
@@ -397,9 +401,9 @@ class _Search:
         X, Y = self.cum[ra], self.cum[rb]
         R = pair_rectangles(X, Y, tuples, f * signs)
         self.pair_calls += 1
-        dist, pi, pj = pair_dp(X, Y, R)
-        sides = path_sides(X, Y, dist, pi, pj, tuples) * signs
-        return float(dist[-1, -1]), sides
+        value, dist, pi, pj, I, J = solve_diagram(X, Y, R)
+        sides = path_sides(X, Y, I, J, dist, pi, pj, tuples) * signs
+        return value, sides
 
     def lits(self):
         return (self.fixed, self.imp_ptr, self.imp_lit, self.queue)
@@ -417,11 +421,20 @@ class _Search:
             self.ub = value
             self.best_fixed = self.fixed.copy()
 
-    def greedy_initial(self):
-        """Full greedy completion (smallest bound increase first) for the first incumbent."""
+    def preferred(self, pairs: dict) -> np.ndarray:
+        """Orders of the optimal two-robot paths known at a node (0 where none)."""
+        pref = np.zeros(self.Z, dtype=np.int64)
+        for key, (_, sides) in pairs.items():
+            pref[self.pair_arrays[key][0]] = sides
+        return pref
+
+    def greedy_initial(self, pref=None):
+        """Full greedy completion (preferred order, else smallest bound increase) for an incumbent."""
+        if pref is None:
+            pref = np.zeros(self.Z, dtype=np.int64)
         g = self.g
         mark = g.tr_len[0]
-        ok = _greedy_complete(*self.lits(), *self.args(), g.ends, np.inf, self.eps)
+        ok = _greedy_complete(*self.lits(), *self.args(), g.ends, np.inf, self.eps, pref)
         if ok:
             self.record(self.lb())
         _undo_all(mark, g.active, g.head, g.tail, self.fixed, g.tr_kind, g.tr_node, g.tr_val, g.tr_len)
@@ -447,7 +460,7 @@ class _Search:
             return True
         # try to fix all remaining zones without raising the bound
         m2 = g.tr_len[0]
-        if _greedy_complete(*self.lits(), *self.args(), g.ends, lb, self.eps):
+        if _greedy_complete(*self.lits(), *self.args(), g.ends, lb, self.eps, self.preferred(lb_pairs)):
             self.record(self.lb())
             _undo_all(mark, g.active, g.head, g.tail, self.fixed, g.tr_kind, g.tr_node, g.tr_val, g.tr_len)
             return True
@@ -490,12 +503,18 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
     """Exact branch and bound (deterministic; `seed` unused). See the module docstring."""
     t0 = time.perf_counter()
     s = _Search(problem, time_limit, pair_bounds=pair_bounds)
+    s.greedy_initial()
     root_pairs = {}
     if pair_bounds:
-        for key in s.pairs:
+        # pairs with the longest programs first; stop once the bound meets the incumbent
+        keys = sorted(s.pairs, key=lambda k: -max(s.cum[k[0]][-1], s.cum[k[1]][-1]))
+        for key in keys:
+            if max(s.lb(), max((v[0] for v in root_pairs.values()), default=0.0)) >= s.ub - s.eps:
+                break
             root_pairs[key] = s.pair_bound(key)
     root_lb = max(s.lb(), max((v[0] for v in root_pairs.values()), default=0.0))
-    s.greedy_initial()
+    if root_pairs and s.ub > root_lb + s.eps:
+        s.greedy_initial(s.preferred(root_pairs))
     old = sys.getrecursionlimit()
     sys.setrecursionlimit(max(old, 4 * problem.num_zones + 1000))
     try:

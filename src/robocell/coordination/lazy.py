@@ -99,12 +99,15 @@ def path_pieces(sa: Sequence[float], da: Sequence[float], sb: Sequence[float], d
 def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
                     candidates: Iterable[tuple[str, int, str, int]] | None = None, *,
                     method: str | Callable = "bnb", time_limit: float = 30.0, seed: int = 0,
-                    max_iterations: int = 1000) -> LazyResult:
+                    max_iterations: int = 1000,
+                    known: Mapping[tuple[str, int, str, int], bool] | None = None) -> LazyResult:
     """Lazy loop: ask `oracle` only about segment pairs the schedule needs (see module docstring).
 
     durations: robot -> segment durations (s), in a fixed robot order; pairs are (earlier, later).
     candidates: the segment pairs that may collide; all others are known free (never asked).
     time_limit: total seconds for all solves.
+    known: oracle answers already known (True = colliding); their colliding cells are zones from
+    the first solve on, and they are never asked again.
     """
     robots = list(durations)
     rindex = {r: k for k, r in enumerate(robots)}
@@ -118,6 +121,14 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
             cand[(ra, rb)].add((int(i), int(j)))
     checked: dict[tuple[str, str], dict[tuple[int, int], bool]] = {p: {} for p in pairs}
     zones_by_pair: dict[tuple[str, str], list[Zone]] = {p: [] for p in pairs}
+    for (ra, i, rb, j), coll in (known or {}).items():
+        if rindex[ra] > rindex[rb]:
+            ra, i, rb, j = rb, j, ra, i
+        checked[(ra, rb)][(int(i), int(j))] = bool(coll)
+    for pair in pairs:
+        coll = [c for c, v in checked[pair].items() if v]
+        if coll:
+            zones_by_pair[pair] = zones_from_cells(pair[0], pair[1], coll)
     deadline = time.perf_counter() + time_limit
     base = [(r, list(durations[r])) for r in robots]
 

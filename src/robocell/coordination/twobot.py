@@ -133,23 +133,24 @@ def pair_dp(X, Y, R):
 
 
 @njit(cache=True)
-def path_sides(X, Y, dist, pi, pj, Z):
+def path_sides(X, Y, I, J, dist, pi, pj, Z):
     """Order of every zone Z[k] = (af, al, bf, bl) along the DP's optimal path: +1 a first, -1 b first.
-    On each DP transition both robots run their segments back to back from the grid point."""
+    dist/pi/pj live on the compressed grid I x J (original via-point indices); on each transition
+    both robots run their segments back to back from the grid point."""
     n = X.shape[0] - 1
     m = Y.shape[0] - 1
     sa = np.zeros(n)
     sb = np.zeros(m)
-    i = n
-    j = m
+    i = I.shape[0] - 1
+    j = J.shape[0] - 1
     while i > 0 or j > 0:
         i0 = pi[i, j]
         j0 = pj[i, j]
         t = dist[i0, j0]
-        for k in range(i0, i):
-            sa[k] = t + X[k] - X[i0]
-        for k in range(j0, j):
-            sb[k] = t + Y[k] - Y[j0]
+        for k in range(I[i0], I[i]):
+            sa[k] = t + X[k] - X[I[i0]]
+        for k in range(J[j0], J[j]):
+            sb[k] = t + Y[k] - Y[J[j0]]
         i = i0
         j = j0
     out = np.empty(Z.shape[0], dtype=np.int64)
@@ -157,6 +158,32 @@ def path_sides(X, Y, dist, pi, pj, Z):
         a_end = sa[Z[k, 1]] + X[Z[k, 1] + 1] - X[Z[k, 1]]
         out[k] = 1 if a_end <= sb[Z[k, 2]] + 1e-7 else -1
     return out
+
+
+def compress(X, Y, R):
+    """Restrict the diagram to the via-points where an earliest-start schedule can wait or end a
+    wait: every rectangle boundary plus both ends (a robot waits only before the first segment of
+    a zone it enters second, and that wait ends when the other leaves the zone). Returns
+    (Xc, Yc, Rc, I, J) with I, J the kept original indices."""
+    n, m = len(X) - 1, len(Y) - 1
+    I = np.unique(np.concatenate(([0, n], R[:, 0], R[:, 1])))
+    I = I[(I >= 0) & (I <= n)]
+    J = np.unique(np.concatenate(([0, m], R[:, 2], R[:, 3])))
+    J = J[(J >= 0) & (J <= m)]
+    Rc = np.empty_like(R)
+    for col, (idx, top) in enumerate(((I, n), (I, n), (J, m), (J, m))):
+        v = R[:, col]
+        c = np.searchsorted(idx, v)
+        c = np.where(v < 0, -1, np.where(v > top, len(idx), c))
+        Rc[:, col] = c
+    return X[I], Y[J], Rc, I, J
+
+
+def solve_diagram(X, Y, R):
+    """Compressed DP: (makespan, dist, pi, pj, I, J)."""
+    Xc, Yc, Rc, I, J = compress(X, Y, R)
+    dist, pi, pj = pair_dp(Xc, Yc, Rc)
+    return float(dist[-1, -1]), dist, pi, pj, I, J
 
 
 def pair_rectangles(X, Y, zones, fixed=None):
@@ -183,23 +210,22 @@ def pair_makespan(da, db, zones, fixed=None) -> float:
     Y = np.concatenate(([0.0], np.cumsum(db)))
     if not zones:
         return float(max(X[-1], Y[-1]))
-    dist, _, _ = pair_dp(X, Y, pair_rectangles(X, Y, zones, fixed))
-    return float(dist[-1, -1])
+    return solve_diagram(X, Y, pair_rectangles(X, Y, zones, fixed))[0]
 
 
-def _path_starts(X, Y, dist, pi, pj):
-    """Start times of both robots' segments along the DP path: on each transition from grid point
-    (i, j) to (i2, j2) both robots run their segments back to back from time dist[i, j]."""
+def _path_starts(X, Y, I, J, dist, pi, pj):
+    """Start times of both robots' segments along the DP path (compressed grid I x J): on each
+    transition both robots run their segments back to back from the grid point's time."""
     n, m = len(X) - 1, len(Y) - 1
     sa, sb = [0.0] * n, [0.0] * m
-    i, j = n, m
+    i, j = len(I) - 1, len(J) - 1
     while i > 0 or j > 0:
         i0, j0 = int(pi[i, j]), int(pj[i, j])
         t = float(dist[i0, j0])
-        for k in range(i0, i):
-            sa[k] = t + X[k] - X[i0]
-        for k in range(j0, j):
-            sb[k] = t + Y[k] - Y[j0]
+        for k in range(I[i0], I[i]):
+            sa[k] = t + X[k] - X[I[i0]]
+        for k in range(J[j0], J[j]):
+            sb[k] = t + Y[k] - Y[J[j0]]
         i, j = i0, j0
     return sa, sb
 
@@ -217,14 +243,13 @@ def solve_pair(problem, *, time_limit: float = 10.0, seed: int = 0, **_) -> Solv
              (z.b_first, z.b_last, z.a_first, z.a_last) for z in problem.zones]
     X = np.concatenate(([0.0], np.cumsum(da)))
     Y = np.concatenate(([0.0], np.cumsum(db)))
-    dist, pi, pj = pair_dp(X, Y, pair_rectangles(X, Y, zones))
-    sa, sb = _path_starts(X, Y, dist, pi, pj)
+    value, dist, pi, pj, I, J = solve_diagram(X, Y, pair_rectangles(X, Y, zones))
+    sa, sb = _path_starts(X, Y, I, J, dist, pi, pj)
     path = {A: sa, B: sb}
     # the path's orders, then the canonical earliest-start schedule for them
     orders = orders_of(problem, path)
     starts = earliest_starts(problem, [first == z.a for (_, first), z in zip(orders, problem.zones)])
     obj = makespan(problem, starts)
-    value = float(dist[-1, -1])
     assert abs(obj - value) <= 1e-6 * max(1.0, value), (obj, value)
     return SolveResult("coordination", Status.OPTIMAL, obj, obj, time.perf_counter() - t0,
                        solution_dict(problem, starts), "pair", None, {"dp_value": value})
