@@ -21,7 +21,8 @@ import numpy as np
 
 from robocell.report.arm import schematic_capsules, schematic_points, segment_distance
 
-EXAMPLE_NAME = "robocell-example-3r"
+EXAMPLE_NAME = "robocell-example-3r"   # the default; others: robocell-example-<n>r[-seed<k>]
+EXAMPLE_PREFIX = "robocell-example-"
 CLEARANCE = 0.03        # m, required distance between two robots' capsules
 DELAY_PER_POINT = 0.2   # s, stop + restart + PLC communication at a synchronization point
 
@@ -71,9 +72,12 @@ def example_station(num_robots: int = 3, seed: int = 0, tasks_per_robot: int = 5
         Shape("fixture_rear", "box", _pose(1.2, 0, 0.19), size=(0.3, 1.1, 0.38), role="fixture"),
         Shape("clamp", "cylinder", _pose(0, 0.75, 0.3), radius=0.06, length=0.6, role="clamp"),
     )
-    station = Station(name=EXAMPLE_NAME, robots=tuple(robots), environment=env, tasks=tuple(tasks),
+    name = f"{EXAMPLE_PREFIX}{num_robots}r" + (f"-seed{seed}" if seed else "")
+    station = Station(name=name, robots=tuple(robots), environment=env, tasks=tuple(tasks),
                       description="Example cell made by robocell.report.fixture (schematic arms)",
-                      source=f"builtin:{EXAMPLE_NAME}")
+                      source=f"builtin:{name}")
+    # the joint configurations of the welds travel with the station (example_plan needs them; a
+    # real plan gets them from task planning)
     object.__setattr__(station, "_example_configs", configs)
     return station
 
@@ -325,3 +329,12 @@ def _strictly_increasing(rows: list[list[float]]) -> list[list[float]]:
         if not out or row[0] > out[-1][0]:
             out.append(row)
     return out
+
+
+def example_station_from_name(name: str):
+    """The example station a plan names (robocell-example-<n>r[-seed<k>]), or None."""
+    import re
+    m = re.fullmatch(r"robocell-example-(\d)r(?:-seed(\d+))?", name)
+    if not m:
+        return None
+    return example_station(num_robots=int(m.group(1)), seed=int(m.group(2) or 0))

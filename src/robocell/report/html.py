@@ -42,10 +42,10 @@ def resolve_station(plan: dict, station=None):
     if station is not None:
         return station, ""
     name = str(plan.get("station") or "")
-    from robocell.report.fixture import EXAMPLE_NAME, example_station
-    if name.startswith(EXAMPLE_NAME):
-        seed = int(name.rsplit("-seed", 1)[1]) if "-seed" in name else 0
-        return example_station(num_robots=len(plan["robots"]), seed=seed), ""
+    from robocell.report.fixture import example_station_from_name
+    example = example_station_from_name(name)
+    if example is not None:
+        return example, ""
     try:
         from robocell.station import load_station
     except ImportError:
@@ -113,7 +113,6 @@ def _segment_label(robot: dict, k: int) -> str:
 
 def program_listing(plan: dict, robot: dict) -> str:
     """A robot-neutral listing of one robot's program with its interlocks, one line per instruction."""
-    zones = plan.get("zones", [])
     sps = {sp["signal"]: sp for sp in plan.get("sync_points", [])}
     waits = {w["before_segment"]: w for w in robot.get("waits", [])}
     lines = [f"! program of {robot['name']} ({robot.get('model', '?')}): {len(robot['segments'])} segments, "
@@ -139,7 +138,6 @@ def program_listing(plan: dict, robot: dict) -> str:
         for e in robot.get("sync", []):
             if e["kind"] == "signal" and e["segment"] == k:
                 lines.append(f"       SET_SIGNAL  {e['signal']:<8} ! {why(e['signal'])}")
-    del zones
     return "\n".join(lines)
 
 
