@@ -64,6 +64,7 @@ def test_cli_report_and_missing_plan(tmp_path, capsys):
 
 @pytest.mark.skipif(find_chromium() is None, reason="chromium not installed (run .ci/browser.sh)")
 def test_report_renders_in_chromium(report, artifacts):
+    pytest.importorskip("websockets", reason="the DevTools client needs websockets (pip install websockets)")
     png = artifacts / "report.png"
     snap = snapshot(report.as_uri(), png, expressions={
         "svgs": "document.querySelectorAll('svg').length",
