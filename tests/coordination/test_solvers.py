@@ -97,3 +97,21 @@ def test_plot_returns_figure():
     r = solve_coordination(p)
     fig = plot_coordination_diagram(p, "R1", "R2", starts=r.solution["starts"], cells={(0, 0): False})
     assert fig.axes and len(fig.axes[0].patches) >= 1 + p.num_zones
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_compressed_diagram_equals_full_grid(seed):
+    """Keeping only the via-points where earliest-start schedules wait loses nothing."""
+    import numpy as np
+    from robocell.coordination.twobot import pair_dp, pair_rectangles, solve_diagram
+    rng = np.random.default_rng(seed)
+    p = random_instance(2, (5, 20), 500 + seed, near_width=0.3, num_random_zones=4)
+    X = np.concatenate(([0.0], np.cumsum(p.durations[0])))
+    Y = np.concatenate(([0.0], np.cumsum(p.durations[1])))
+    zones = [(z.a_first, z.a_last, z.b_first, z.b_last) if z.a == "R1" else
+             (z.b_first, z.b_last, z.a_first, z.a_last) for z in p.zones]
+    fixed = rng.integers(-1, 2, len(zones))      # also with some orders fixed
+    for f in (None, fixed):
+        R = pair_rectangles(X, Y, zones, f)
+        full = pair_dp(X, Y, R)[0][-1, -1]
+        assert solve_diagram(X, Y, R)[0] == pytest.approx(full, abs=1e-9)
