@@ -6,16 +6,44 @@ required robot-robot clearance: they cannot both hold their process configuratio
 A balancing model may forbid choosing both (`robocell.balancing` takes such pairs as conflicts).
 
 Distances are the capsule distances of `robocell.geometry` (links and tools, bases included), in m.
-An AABB broad phase skips pairs whose capsule bounding boxes are farther apart than the clearance;
-the remaining pairs get the exact capsule-capsule distance (compiled loop).
+An AABB broad phase skips configuration pairs whose bounding boxes are farther apart than the
+clearance; the remaining pairs get the exact minimum capsule-capsule distance (compiled loop that
+skips capsule pairs whose AABB gap cannot beat the best distance found).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from robocell.geometry.capsules import batched_pair_min
+from robocell.geometry.capsules import _segment_distance
+
+
+@numba.njit(cache=True)
+def _pair_min_pruned(A0, A1, ra, loA, hiA, B0, B1, rb, loB, hiB, I, J):
+    """Exact minimum capsule distance (m) of configuration pairs (I[k] of A, J[k] of B), skipping
+    capsule pairs whose AABB gap (a lower bound) is not below the best distance found so far."""
+    n = I.shape[0]
+    out = np.empty(n)
+    for k in range(n):
+        i = I[k]
+        j = J[k]
+        best = np.inf
+        for p in range(ra.shape[0] - 1, -1, -1):       # tool and wrist first: close pairs early
+            for q in range(rb.shape[0] - 1, -1, -1):
+                g2 = 0.0
+                for x in range(3):
+                    g = max(loB[j, q, x] - hiA[i, p, x], loA[i, p, x] - hiB[j, q, x], 0.0)
+                    g2 += g * g
+                # the AABB gap bounds the distance from below (distance >= gap > 0 if apart)
+                if (best > 0 and g2 >= best * best) or (best <= 0 and g2 > 0):
+                    continue
+                d = _segment_distance(A0[i, p], A1[i, p], B0[j, q], B1[j, q]) - ra[p] - rb[q]
+                if d < best:
+                    best = d
+        out[k] = best
+    return out
 
 
 @dataclass(frozen=True)
@@ -44,15 +72,18 @@ def find_conflicts(station, plan, models: dict, *, clearance: float | None = Non
             continue
         Q = np.array([plan.configs[(t, r)][k] for t, k in keys])
         a, b, rad = models[r].capsules_world_batch(Q)
-        lo = np.minimum(a, b) - rad[None, :, None]
+        rad = np.asarray(rad, float)
+        lo = np.minimum(a, b) - rad[None, :, None]        # (n, k, 3) capsule AABBs
         hi = np.maximum(a, b) + rad[None, :, None]
-        per_robot[r] = (keys, a, b, np.asarray(rad, float), lo.min(axis=1), hi.max(axis=1))
+        per_robot[r] = (keys, a, b, rad, lo, hi)
     out: list[Conflict] = []
     names = [r for r in plan.robots if r in per_robot]
     for ia, ra in enumerate(names):
-        ka, A0, A1, rad_a, lo_a, hi_a = per_robot[ra]
+        ka, A0, A1, rad_a, cl_a, ch_a = per_robot[ra]
+        lo_a, hi_a = cl_a.min(axis=1), ch_a.max(axis=1)          # (n, 3) robot AABBs
         for rb in names[ia + 1:]:
-            kb, B0, B1, rad_b, lo_b, hi_b = per_robot[rb]
+            kb, B0, B1, rad_b, cl_b, ch_b = per_robot[rb]
+            lo_b, hi_b = cl_b.min(axis=1), ch_b.max(axis=1)
             gap = np.maximum(np.maximum(lo_b[None] - hi_a[:, None], lo_a[:, None] - hi_b[None]), 0)
             near = np.sqrt((gap * gap).sum(axis=2)) < c
             task_a = np.array([t for t, _ in ka])
@@ -61,9 +92,8 @@ def find_conflicts(station, plan, models: dict, *, clearance: float | None = Non
             I, J = np.nonzero(near)
             if len(I) == 0:
                 continue
-            pa, pb = np.meshgrid(np.arange(len(rad_a)), np.arange(len(rad_b)), indexing="ij")
-            d = batched_pair_min(A0[I], A1[I], rad_a, B0[J], B1[J], rad_b,
-                                 pa.ravel().astype(np.int64), pb.ravel().astype(np.int64))
+            d = _pair_min_pruned(A0, A1, rad_a, cl_a, ch_a, B0, B1, rad_b, cl_b, ch_b,
+                                 I.astype(np.int64), J.astype(np.int64))
             for i, j, dist in zip(I, J, d):
                 if dist < c:
                     out.append(Conflict(ka[i][0], ra, ka[i][1], kb[j][0], rb, kb[j][1], float(dist)))
