@@ -9,9 +9,9 @@ configurations q (rad) such that
   the camera at the stand-off distance (see `task_frames`);
 - q lies within the robot's joint limits (every analytic IK branch, one per turn for joints with
   more than 360 deg of range);
-- the robot (links 1.. and tool) keeps the required clearance `clearance_robot_env` to the
-  environment and its non-adjacent links do not touch (distance > 0), with coal distance queries
-  through `robocell.geometry.CollisionWorld`.
+- the robot (links 1.. and tool, as the capsules of `robocell.kinematics`) keeps the required
+  clearance `clearance_robot_env` to the environment (coal distance queries) and its non-adjacent
+  links do not touch (capsule distance > 0), both through `robocell.geometry.CollisionWorld`.
 
 Configurations equal on a grid of `dedup_tol` rad are duplicates. Among the remaining ones at
 most `max_configs` are kept, chosen deterministically for diversity: the first is the candidate
