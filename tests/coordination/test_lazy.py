@@ -6,7 +6,7 @@ import pytest
 
 from robocell.coordination import CoordinationProblem, Zone, check_schedule, solve_coordination
 from robocell.coordination.cells import maximal_rectangles, zones_from_cells
-from robocell.coordination.lazy import coordinate_lazy, path_pieces
+from robocell.coordination.lazy import coordinate_lazy, path_pieces, zones_from_oracle
 
 
 
@@ -66,6 +66,9 @@ def test_lazy_loop_certified_optimal_and_collision_free(seed, line_world):
         all_cells[(a, b)] = [(i, j) for i in range(8) for j in range(8) if w.oracle(a, i, b, j)]
     full = CoordinationProblem(list(w.D.items()),
                                [z for (a, b), c in all_cells.items() for z in zones_from_cells(a, b, c)])
+    eager_zones, eager_checked = zones_from_oracle(w.D, w.oracle)
+    assert set(eager_zones) == set(full.zones)
+    assert sum(len(c) for c in eager_checked.values()) == lazy.num_segment_pairs
     ref = solve_coordination(full, method="cpsat")
     starts = lazy.result.solution["starts"]
     assert lazy.num_checked < lazy.num_segment_pairs

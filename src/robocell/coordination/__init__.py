@@ -11,13 +11,16 @@ from .solve import METHODS, solve_coordination
 
 
 def __getattr__(name):  # heavy parts on demand
-    if name in ("coordinate_lazy", "LazyResult", "zones_from_cells"):
+    if name in ("coordinate_lazy", "LazyResult", "zones_from_oracle"):
         from . import lazy
         return getattr(lazy, name)
+    if name == "zones_from_cells":
+        from .cells import zones_from_cells
+        return zones_from_cells
     if name == "plot_coordination_diagram":
         from .plot import plot_coordination_diagram
         return plot_coordination_diagram
-    if name in ("random_instance",):
+    if name == "random_instance":
         from .generate import random_instance
         return random_instance
     raise AttributeError(name)
@@ -25,5 +28,5 @@ def __getattr__(name):  # heavy parts on demand
 
 __all__ = ["CoordinationProblem", "Zone", "check_schedule", "earliest_starts", "makespan",
            "orders_of", "problem_from_json", "read_problem", "write_problem", "METHODS",
-           "solve_coordination", "coordinate_lazy", "LazyResult", "zones_from_cells",
+           "solve_coordination", "coordinate_lazy", "LazyResult", "zones_from_cells", "zones_from_oracle",
            "plot_coordination_diagram", "random_instance"]

@@ -183,3 +183,33 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
     assert not certified or check_schedule(full, starts) == []
     num_pairs = sum(len(durations[a]) * len(durations[b]) for a, b in pairs)
     return LazyResult(res, zones, checked, it, certified, uncertified, num_pairs, full)
+
+
+def zones_from_oracle(durations: Mapping[str, Sequence[float]], oracle: Oracle,
+                      candidates: Iterable[tuple[str, int, str, int]] | None = None):
+    """The eager alternative to the lazy loop: ask `oracle` about every (candidate) segment pair.
+
+    Returns (zones, checked) in the formats of LazyResult: zones from maximal rectangles of the
+    colliding cells, checked = {(ra, rb): {(i, j): colliding}}.
+    """
+    robots = list(durations)
+    rindex = {r: k for k, r in enumerate(robots)}
+    checked: dict[tuple[str, str], dict[tuple[int, int], bool]] = {}
+    if candidates is None:
+        todo = [(a, i, b, j) for x, a in enumerate(robots) for b in robots[x + 1:]
+                for i in range(len(durations[a])) for j in range(len(durations[b]))]
+    else:
+        todo = []
+        for ra, i, rb, j in candidates:
+            if rindex[ra] > rindex[rb]:
+                ra, i, rb, j = rb, j, ra, i
+            todo.append((ra, int(i), rb, int(j)))
+    for x, a in enumerate(robots):
+        for b in robots[x + 1:]:
+            checked[(a, b)] = {}
+    for ra, i, rb, j in todo:
+        if (i, j) not in checked[(ra, rb)]:
+            checked[(ra, rb)][(i, j)] = bool(oracle(ra, i, rb, j))
+    zones = [z for (a, b), cells in checked.items()
+             for z in zones_from_cells(a, b, [c for c, v in cells.items() if v])]
+    return zones, checked
