@@ -184,24 +184,37 @@ def _uncovered(inp, precs, arcs):
     return R, [z for z, pr in enumerate(precs) if not enforced(R, pr)]
 
 
-def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 10.0):
-    """Greedy construction + redundancy removal + 2-for-1 replacement (stops improving after
-    ``time_limit`` s). Returns the chosen candidates."""
-    t_end = time.perf_counter() + time_limit
+def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 10.0,
+                 restarts: int = 50, seed: int = 0):
+    """Greedy construction + redundancy removal, repeated ``restarts`` times with randomized
+    choices (the first run deterministic), then 2-for-1 replacement on the best; stops improving
+    after ``time_limit`` s (restarts use at most half of it).  Returns the chosen candidates."""
+    t0 = time.perf_counter()
+    t_end = t0 + time_limit
+    t_restarts = t0 + time_limit / 2
     precs = inp.precedences()
     arr = tuple(np.array([getattr(c, f) for c in cands], dtype=np.int64) for f in "aibj")
     slack = np.array([c.slack for c in cands])
-    chosen: list[int] = []
-    R, unc = _uncovered(inp, precs, [])
-    while unc:
-        gain = _gains(R, precs, arr, unc).sum(axis=0)
-        best = int(gain.max()) if gain.size else 0
-        if best == 0:
-            raise RuntimeError("a zone cannot be enforced by admissible synchronization points")
-        ties = np.flatnonzero(gain == best)
-        c = int(ties[np.argmax(slack[ties])])   # most slack: least sensitive to timing
-        chosen.append(c)
-        R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in chosen])
+    rng = np.random.default_rng(seed)
+
+    def construct(noise):
+        chosen: list[int] = []
+        R, unc = _uncovered(inp, precs, [])
+        while unc:
+            gain = _gains(R, precs, arr, unc).sum(axis=0)
+            best = int(gain.max()) if gain.size else 0
+            if best == 0:
+                raise RuntimeError("a zone cannot be enforced by admissible synchronization points")
+            if noise:
+                # randomized: near-best points (within 1.5 zones) may win
+                score = gain + rng.uniform(0.0, 1.5, gain.size) * (gain > 0)
+                c = int(np.argmax(score))
+            else:
+                ties = np.flatnonzero(gain == best)
+                c = int(ties[np.argmax(slack[ties])])   # most slack: least sensitive to timing
+            chosen.append(c)
+            R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in chosen])
+        return prune(chosen)
 
     def prune(ch):
         for c in sorted(ch, key=lambda k: slack[k]):          # drop tight points first
@@ -210,7 +223,13 @@ def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 
                 ch = rest
         return ch
 
-    chosen = prune(chosen)
+    chosen = construct(False)
+    for _ in range(restarts):
+        if time.perf_counter() > t_restarts or len(chosen) <= 1:
+            break
+        other = construct(True)
+        if len(other) < len(chosen):
+            chosen = other
     improved = True
     while improved and len(chosen) >= 2:
         improved = False

@@ -114,11 +114,11 @@ class SyncPlan:
 
 
 def _greedy(inp, cands, time_limit, seed):
-    return cover.cover_greedy(inp, cands, time_limit=time_limit), "feasible", None
+    return cover.cover_greedy(inp, cands, time_limit=time_limit, seed=seed), "feasible", None
 
 
 def _milp(inp, cands, time_limit, seed):
-    warm = cover.cover_greedy(inp, cands, time_limit=min(time_limit, 5.0))
+    warm = cover.cover_greedy(inp, cands, time_limit=min(time_limit, 5.0), seed=seed)
     chosen, status, obj, bound = cover.cover_milp(inp, cands, time_limit=time_limit, seed=seed)
     if chosen is None or len(chosen) > len(warm):
         chosen, status = warm, "feasible"
@@ -129,14 +129,15 @@ METHODS = {"greedy": _greedy, "milp": _milp}
 
 
 def synchronize(durations, zones, orders, starts, *, stop_time: float = 0.0,
-                comm_time: float = 0.0, method="greedy", time_limit: float = 30.0, seed: int = 0,
+                comm_time: float = 0.0, method="greedy", time_limit: float = 10.0, seed: int = 0,
                 exact_time_limit: float | None = None) -> SyncPlan:
     """Fewest synchronization points that keep every zone order of the schedule.
 
     Parameters are plain data (see :mod:`robocell.sync.problem`): per robot segment
     ``durations``, ``zones``, zone ``orders`` (first robot per zone) and segment ``starts`` of a
-    schedule that respects the orders.  ``method``: "greedy" (heuristic), "milp" (exact, HiGHS,
-    ``time_limit`` s) or a callable ``(SyncInput, candidates, time_limit, seed) -> (chosen,
+    schedule that respects the orders.  ``method``: "greedy" (heuristic with seeded randomized
+    restarts; ``time_limit`` bounds its improvement phase), "milp" (exact, HiGHS, ``time_limit`` s)
+    or a callable ``(SyncInput, candidates, time_limit, seed) -> (chosen,
     status, bound)``.  ``exact_time_limit``: also solve the MILP to record its count
     (``stats["exact_num_points"]``) next to the heuristic's.  ``stop_time``/``comm_time``: the delay
     model (s) used to compute the synchronized cycle time.
