@@ -4,6 +4,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from urllib.parse import urlparse
 
@@ -49,12 +50,21 @@ def test_viewer_renders_in_chromium(viewer, plan, artifacts):
     w = robot["waits"][0]
     viewer.show(w["start"] + w["duration"] / 2)
     png = artifacts / "viewer.png"
-    snap = snapshot(viewer.url, png, webgl=True, full_page=False, settle=3.0, timeout=40,
+    t_start = viewer.t
+    viewer.speed = 0.25
+    loop = threading.Thread(target=viewer.run, kwargs={"fps": 10}, daemon=True)
+    loop.start()
+    click_play = ("[...document.querySelectorAll('button')].find(b => b.textContent.includes('Play'))"
+                  ".click() || true")
+    snap = snapshot(viewer.url, png, webgl=True, full_page=False, settle=3.0, timeout=40, actions=[click_play],
                     wait_for="document.body.innerText.includes('Time (s)') && "
                              "document.body.innerText.includes('WAITS')",
                     expressions={"canvas": "document.querySelectorAll('canvas').length",
                                  "text": "document.body.innerText"})
     print(f"viewer screenshot: {png}")
+    # the Play button clicked in the browser reached the server over the websocket: the replay runs
+    assert viewer.playing and viewer.t > t_start, (viewer.playing, viewer.t, t_start)
+    viewer.playing = False
     assert snap.waited, "the GUI panel with the replay state never appeared"
     network = [u for u in snap.requests if urlparse(u).scheme not in ("data", "blob")]
     hosts = {urlparse(u).hostname for u in network}

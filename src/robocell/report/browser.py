@@ -93,7 +93,10 @@ class _Cdp:
 
 def snapshot(url: str, png, *, width: int = 1280, height: int = 900, wait_for: str | None = None,
              timeout: float = 30.0, settle: float = 0.5, expressions: dict[str, str] | None = None,
-             full_page: bool = True, webgl: bool = False, chromium: str | None = None) -> Snapshot:
+             full_page: bool = True, webgl: bool = False, chromium: str | None = None,
+             actions: list[str] | None = None) -> Snapshot:
+    """Load `url`, wait, run `actions` (JavaScript, e.g. clicks), wait `settle` s, evaluate
+    `expressions`, save the screenshot to `png`; see the module docstring."""
     chromium = chromium or find_chromium()
     if chromium is None:
         raise FileNotFoundError("chromium not found (Debian: apt-get install -y chromium)")
@@ -138,6 +141,8 @@ def snapshot(url: str, png, *, width: int = 1280, height: int = 900, wait_for: s
                 except RuntimeError:
                     pass
                 cdp.pump(0.2)
+        for js in actions or []:
+            cdp.evaluate(js)
         cdp.pump(settle)
         values = {k: cdp.evaluate(expr) for k, expr in (expressions or {}).items()}
         params = {"format": "png"}
