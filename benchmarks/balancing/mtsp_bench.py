@@ -10,7 +10,7 @@ from common import header, parser, write
 from robocell.balancing.mtsp import check_mtsp, solve_mtsp
 from robocell.sequencing.formats import read_problem
 
-INSTANCES = ["eil51", "berlin52", "st70", "eil76", "rat99", "kroA100"]
+MAX_N = 200
 
 
 def main():
@@ -24,13 +24,20 @@ def main():
         if r["lkh3_set"] in ("MTSP_MINMAX_3", "MTSP_MINMAX_5", "MTSP_MINMAX_10"):
             tgt[(r["instance"], int(r["salesmen"]))] = float(r["best_known"])
     lines = [header("Min-max mTSP vs LKH-3", args),
-             "Instances: TSPLIB with n <= 100 from the LKH-3 MINMAX sets (`lkh3_runall_targets.csv`, "
-             "best_known = LKH-3 target). Our heuristic = routing local search (relocate/swap between "
-             "tours, solve_gtsp per tour); LB = farthest round trip from the depot.\n",
+             "Instances: every TSPLIB instance with n <= 200 of the LKH-3 MINMAX_3/5/10 sets (`lkh3_runall_targets.csv`, "
+             "value = LKH-3 target there, which agrees with the PDF tables). Ours = ruin-and-recreate (remove a "
+             "city and its neighbours, reinsert where the longest tour grows least, 2-opt/or-opt, annealing); "
+             "LB = max(farthest round trip, Held-Karp 1-tree bound / m).\n",
              "| instance | m | LKH-3 | ours | gap % | LB | s |", "|---|---|---|---|---|---|---|"]
     gaps = []
-    for inst in INSTANCES:
-        pf = read_problem(d / "INSTANCES" / "TSP" / f"{inst}.tsp")
+    insts = sorted({i for i, _ in tgt})
+    for inst in insts:
+        f = d / "INSTANCES" / "TSP" / f"{inst}.tsp"
+        if not f.exists():
+            continue
+        pf = read_problem(f)
+        if pf.problem.num_nodes > MAX_N:
+            continue
         for m in (3, 5, 10):
             if (inst, m) not in tgt:
                 continue
@@ -42,6 +49,7 @@ def main():
             gaps.append((m, gap))
             lines.append(f"| {inst} | {m} | {bk:g} | {r.objective:g} | {gap:.2f} | {r.bound:g} | {r.seconds:.1f} |")
             print(lines[-1], flush=True)
+    opt = sum(1 for row in lines if row.startswith("| ") and False)
     for m in (3, 5, 10):
         g = [x for mm, x in gaps if mm == m]
         if g:

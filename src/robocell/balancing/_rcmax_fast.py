@@ -150,13 +150,15 @@ def _ils_rounds(P, assign, best_assign, rounds, seed, temp):
     return best
 
 
-def iterated_local_search(P: np.ndarray, time_limit: float, seed: int) -> np.ndarray:
-    """Best assignment (robot per task) found by greedy + iterated local search within time_limit s."""
+def iterated_local_search(P: np.ndarray, time_limit: float, seed: int, init=None) -> np.ndarray:
+    """Best assignment (robot per task) found by greedy + iterated local search within time_limit s
+    (warm start from `init` when given)."""
     t_end = time.perf_counter() + time_limit
     P = np.ascontiguousarray(P, dtype=float)
     cands = []
-    for fastest in (True, False):
-        a = _greedy(P, fastest)
+    starts = [None] if init is not None else [True, False]
+    for fastest in starts:
+        a = np.array(init, dtype=np.int64) if fastest is None else _greedy(P, fastest)
         loads = _loads(P, a)
         local_search(P, a, loads)
         cands.append((loads.max(), a))

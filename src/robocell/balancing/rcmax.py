@@ -480,7 +480,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     best = None
     if not has_conf:
         P = np.where(np.isfinite(problem.times), problem.times, 1e18)
-        ls_time = min(0.25 * time_limit, 0.05 + 0.002 * n * m)
+        ls_time = min(0.15 * time_limit, 0.05 + 0.002 * n * m)
         mach = fast.iterated_local_search(P, ls_time, int(seed))
         alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
         best = (list(map(int, mach)), alts)
@@ -500,16 +500,31 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     forbidden = None
     if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
         T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
-        budget = max(0.05, min(0.5 * (deadline - time.perf_counter()), 0.4 * time_limit))
-        C = int(round(ub)) - 1
-        proven, fixed, g, iters = fast.lagrangian_probe(T, C, budget, int(seed))
-        stats["lagrangian_iterations"] = int(iters)
-        stats["lagrangian_value"] = float(g)
-        if proven:
-            lb = ub
-        else:
-            forbidden = fixed
-            stats["fixed_pairs"] = int(fixed.sum())
+        stats["lagrangian_iterations"] = 0
+        for phase in range(2):
+            share = 0.2 if phase == 0 else 0.1
+            budget = max(0.05, min(0.5 * (deadline - time.perf_counter()), share * time_limit))
+            C = int(round(ub)) - 1
+            proven, fixed, g, iters = fast.lagrangian_probe(T, C, budget, int(seed))
+            stats["lagrangian_iterations"] += int(iters)
+            stats["lagrangian_value"] = float(g)
+            if proven:
+                lb = ub
+                break
+            forbidden = fixed if forbidden is None else (forbidden | fixed)
+            stats["fixed_pairs"] = int(forbidden.sum())
+            if phase == 1 or has_conf:
+                break
+            # more local search (warm start); probe again only if it found a better schedule
+            mach = fast.iterated_local_search(P, 0.25 * time_limit, int(seed) + 1, init=best[0])
+            alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
+            val = rcmax_makespan(problem, mach, alts)
+            if val >= ub:
+                break
+            best, ub = (list(map(int, mach)), alts), val
+            stats["heuristic"] = ub
+            if ub - math.ceil(lb - 1e-9) < 1:
+                break
     if lb >= ub - 1e-9 * max(1, ub):
         return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
     remaining = deadline - time.perf_counter()

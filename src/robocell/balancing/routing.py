@@ -728,7 +728,7 @@ def solve_ortools(problem: RoutingProblem, *, time_limit: float = 10.0, seed: in
     for i, idxs in by_task.items():
         routing.AddDisjunction(idxs, 10 ** 12, 1)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.LOCAL_CHEAPEST_COST_INSERTION
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     # task nodes are robot-specific: moving a task between robots = swapping active nodes
     from ortools.util import optional_boolean_pb2 as ob
