@@ -99,3 +99,26 @@ def test_check_plan_finds_inconsistencies(plan):
     bad = copy.deepcopy(plan)
     bad["robots"][0]["segments"][1]["start"] = 0.0
     assert any("starts before" in e for e in check_plan(bad))
+
+
+def test_robot_entry_trajectory_consistent(plan):
+    import numpy as np
+    for r in plan["robots"]:
+        traj = np.array(r["trajectory"])
+        t = traj[:, 0]
+        assert np.all(np.diff(t) >= -1e-12)
+
+        def q_at(x):
+            return np.array([np.interp(x, t, traj[:, 1 + j]) for j in range(traj.shape[1] - 1)])
+
+        for s in r["segments"]:
+            assert np.allclose(q_at(s["start"] + 1e-12), s["q_start"], atol=1e-6)
+            assert np.allclose(q_at(s["start"] + s["duration"] - 1e-12), s["q_end"], atol=1e-6)
+            for wp in s.get("waypoints", []):        # the path passes its waypoints
+                inside = (t >= s["start"]) & (t <= s["start"] + s["duration"])
+                assert np.min(np.abs(traj[inside, 1:] - wp).max(axis=1)) < 1e-9
+        for w in r["waits"]:                           # standing still while waiting
+            k = w["before_segment"]
+            q = r["segments"][k]["q_start"]
+            for x in np.linspace(w["start"], w["start"] + w["duration"], 5):
+                assert np.allclose(q_at(x), q, atol=1e-9)

@@ -50,11 +50,12 @@ class ProgramText:
 
 
 def identifier(name: str, prefix: str = "x") -> str:
-    """A RAPID/KRL identifier from a name: letters, digits, underscore; starts with a letter."""
+    """A RAPID/KRL identifier from a name: letters, digits, underscore; starts with a letter;
+    at most 24 characters (KRL's limit; RAPID allows 32)."""
     s = re.sub(r"[^A-Za-z0-9_]", "_", str(name))
     if not s or not s[0].isalpha():
         s = prefix + s
-    return s[:32]
+    return s[:24]
 
 
 def _robot(plan, name):
@@ -151,7 +152,8 @@ def rapid_module(plan, name, *, tool: str = "tool0", home_speed: str = "v500") -
             lines.append(f"    MoveAbsJ {next(tgt)}, v1000\\T:={st[2]:.6f}, fine, {tool};")
         elif st[0] == "process":
             last_v = None
-            lines.append(f'    Process "{st[1]}", {st[2]:.6f};')
+            task = str(st[1]).replace('"', "'")[:80]          # RAPID string: no quotes, <= 80
+            lines.append(f'    Process "{task}", {st[2]:.6f};')
         elif st[0] == "set":
             last_v = None
             lines.append(f"    SetDO do_{identifier(st[1])}, 1;")
