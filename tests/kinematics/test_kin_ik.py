@@ -128,3 +128,26 @@ def test_rounded_target_still_solves(models):
     assert len(S) >= 1 and np.abs(S - q).max(axis=1).min() < 1e-4
     for s in S:
         assert np.abs(m.fk(s) - T).max() < 2e-6
+
+
+@pytest.mark.parametrize("name", ["abb_irb2400", "kuka_kr16_2", "fanuc_m20ia10l", "staubli_tx2_60"])
+def test_ik_many_equals_single(name, placed_models):
+    m = placed_models[name]
+    rng = np.random.default_rng(11)
+    Ts = m.fk_batch(rng.uniform(m.q_min, m.q_max, (6, 6)))
+    far = np.eye(4)
+    far[:3, 3] = [50.0, 0, 0]
+    Ts = np.concatenate([Ts, far[None]])
+    many = m.ik_many(Ts)
+    assert len(many) == 7 and many[-1].shape == (0, 6)
+    for T, S in zip(Ts, many):
+        np.testing.assert_array_equal(S, m.ik(T))
+
+
+def test_every_turn_fits_the_buffer(models):
+    """Fanuc M-20iA: J3 range 458 deg, J4 400, J6 540: many turns per branch, none lost."""
+    m = models["fanuc_m20ia"]
+    q = np.radians([0, 10, -100, 170, 40, 250])
+    S = m.ik(m.fk(q))
+    assert np.abs(S - q).max(axis=1).min() < 1e-7
+    assert len(S) > 16

@@ -115,14 +115,18 @@ def capsules_kernel(Q, M, axes, T_wb, T_6f, cap_link, P0, P1, poses, out_a, out_
 
 
 @nb.njit(cache=True, nogil=True)
-def ik_expand_verify(B, q_min, q_max, M, axes, T_wb, T_6f, T_ft, T_target, tol, dedupe_eps,
-                     out, near):
-    """Expand analytic branches B (k, 6) (angles in (-pi, pi]) to every turn q + 2 pi n inside
-    [q_min, q_max], verify each candidate's T_world_tcp against T_target (position and rotation
-    entries within tol), drop duplicates (max joint difference < dedupe_eps).
+def ik_expand_verify(B, owner, q_min, q_max, M, axes, T_wb, T_6f, T_ft, T_targets, tol,
+                     dedupe_eps, out, out_owner, near, near_owner):
+    """Expand analytic branches B (k, 6) (angles in (-pi, pi]; row i solves target owner[i],
+    rows grouped by owner) to every turn q + 2 pi n inside [q_min, q_max], verify each
+    candidate's T_world_tcp against T_targets[owner] (position and rotation entries within tol),
+    drop duplicates of the same target (max joint difference < dedupe_eps).
 
-    Writes accepted configurations to out (cap, 6) in branch order, turns ascending, and
-    candidates that miss by less than 1e-4 to near (cap, 6). Returns (num_out, num_near).
+    Configurations 2 pi apart have the same pose: the FK check runs once per branch (and again
+    for a candidate that had to be clipped into the limits by <= 1e-9 rad).
+    Writes accepted configurations to out (cap, 6) / out_owner in branch order, turns ascending,
+    and candidates that miss by less than 1e-4 to near / near_owner. Returns (num_out, num_near);
+    the capacity must be at least the number of candidates.
     """
     two_pi = 2.0 * np.pi
     Q1 = np.empty((1, 6))
@@ -133,8 +137,13 @@ def ik_expand_verify(B, q_min, q_max, M, axes, T_wb, T_6f, T_ft, T_target, tol, 
     idx = np.empty(6, np.int64)
     n_out = 0
     n_near = 0
-    cap = out.shape[0]
+    start = 0                      # first accepted row of the current owner
+    cur = -1
     for b in range(B.shape[0]):
+        o = owner[b]
+        if o != cur:
+            cur = o
+            start = n_out
         total = 1
         for j in range(6):
             lo[j] = np.int64(np.ceil((q_min[j] - 1e-9 - B[b, j]) / two_pi))
@@ -144,41 +153,52 @@ def ik_expand_verify(B, q_min, q_max, M, axes, T_wb, T_6f, T_ft, T_target, tol, 
                 cnt[j] = 0
             total *= cnt[j]
             idx[j] = 0
+        err_branch = -1.0          # FK error of the branch (turns 2 pi apart share it)
         for _ in range(total):
+            clipped = False
             for j in range(6):
                 v = B[b, j] + two_pi * (lo[j] + idx[j])
-                Q1[0, j] = min(max(v, q_min[j]), q_max[j])
-            # next index (mixed radix, last joint fastest)
-            j = 5
+                w = min(max(v, q_min[j]), q_max[j])
+                if w != v:
+                    clipped = True
+                Q1[0, j] = w
+            j = 5                  # next index (mixed radix, last joint fastest)
             while j >= 0:
                 idx[j] += 1
                 if idx[j] < cnt[j]:
                     break
                 idx[j] = 0
                 j -= 1
-            tcp_kernel(Q1, M, axes, T_wb, T_6f, T_ft, poses, tcp)
-            err = 0.0
-            for r in range(3):
-                for c in range(4):
-                    e = abs(tcp[0, r, c] - T_target[r, c])
-                    if e > err:
-                        err = e
+            if clipped or err_branch < 0.0:
+                tcp_kernel(Q1, M, axes, T_wb, T_6f, T_ft, poses, tcp)
+                err = 0.0
+                for r in range(3):
+                    for c in range(4):
+                        e = abs(tcp[0, r, c] - T_targets[o, r, c])
+                        if e > err:
+                            err = e
+                if not clipped:
+                    err_branch = err
+            else:
+                err = err_branch
             if err <= tol:
                 dup = False
-                for k in range(n_out):
+                for k in range(start, n_out):
                     d = 0.0
                     for j2 in range(6):
                         d = max(d, abs(out[k, j2] - Q1[0, j2]))
                     if d < dedupe_eps:
                         dup = True
                         break
-                if not dup and n_out < cap:
+                if not dup:
                     for j2 in range(6):
                         out[n_out, j2] = Q1[0, j2]
+                    out_owner[n_out] = o
                     n_out += 1
-            elif err < 1e-4 and n_near < near.shape[0]:
+            elif err < 1e-4:
                 for j2 in range(6):
                     near[n_near, j2] = Q1[0, j2]
+                near_owner[n_near] = o
                 n_near += 1
     return n_out, n_near
 

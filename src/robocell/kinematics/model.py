@@ -138,6 +138,9 @@ class RobotModel:
         self.pin_model = self._build_pinocchio(M, axes, T6f)
         self._opw_robot = None
         self.adjacent_pairs = frozenset(self._adjacent_pairs())
+        # upper bound on the configurations one analytic branch expands to (turns per joint)
+        span = self.q_max - self.q_min
+        self._turns_cap = int(np.prod(np.floor(span / TWO_PI + 1e-9) + 1))
         self._frozen = True
 
     def __setattr__(self, key, value):
@@ -355,21 +358,62 @@ class RobotModel:
         orthonormal only to ~1e-6 (rounded input) is first projected onto the nearest rotation
         (SVD), and the solutions are verified against that projection.
         """
-        T = _check_rigid(T_world_tcp, f"{self.name}: T_world_tcp")
-        T = _nearest_rigid(T)      # rounded input (e.g. 6 decimals in a file)
-        T_bf = self._T_base_world @ T @ self._T_tcp_flange
-        B = self.ik_branches(T_bf)
+        T = _nearest_rigid(_check_rigid(T_world_tcp, f"{self.name}: T_world_tcp"))
+        B = self.ik_branches(self._T_base_world @ T @ self._T_tcp_flange)
         if len(B) == 0:
             return np.zeros((0, 6))
-        out = np.empty((max(64, 8 * len(B)), 6))
-        near = np.empty_like(out)
-        n, n_near = _fk.ik_expand_verify(np.ascontiguousarray(B), self.q_min, self.q_max, self._M,
-                                         self._axes, self._Twb, self._T6f, self._Tft,
-                                         np.ascontiguousarray(T), tol, 1e-7, out, near)
-        Q = out[:n]
+        cap = len(B) * self._turns_cap
+        out = np.empty((cap, 6))
+        near = np.empty((cap, 6))
+        owner = np.zeros(len(B), np.int64)
+        out_owner = np.empty(cap, np.int64)
+        near_owner = np.empty(cap, np.int64)
+        n, n_near = _fk.ik_expand_verify(B, owner, self.q_min, self.q_max, self._M, self._axes,
+                                         self._Twb, self._T6f, self._Tft, T[None], tol, 1e-7,
+                                         out, out_owner, near, near_owner)
         if n_near:
-            Q = _dedupe(np.vstack([Q, self._polish(near[:n_near], T, tol, data)]))
-        return Q.copy()
+            return _dedupe(np.vstack([out[:n], self._polish(near[:n_near], T, tol, data)]))
+        return out[:n].copy()
+
+    def ik_many(self, T_world_tcp, tol: float = 1e-9, data: RobotData | None = None):
+        """`ik` for m targets (m, 4, 4) at once: a list of m arrays (k_i, 6). Faster than a loop
+        of `ik` (one compiled call expands and verifies all branches of all targets)."""
+        Ts = np.asarray(T_world_tcp, float)
+        if Ts.ndim != 3 or Ts.shape[1:] != (4, 4):
+            raise ValueError(f"{self.name}: targets must have shape (m, 4, 4), got {Ts.shape}")
+        Ts = np.array([_nearest_rigid(_check_rigid(T, f"{self.name}: T_world_tcp[{i}]"))
+                       for i, T in enumerate(Ts)]).reshape(-1, 4, 4)
+        T_bf = self._T_base_world @ Ts @ self._T_tcp_flange
+        if self.opw is None:
+            Bs = [self.ik_branches(T) for T in T_bf]
+        else:
+            inv = self._opw().inverse
+            Bs = [np.array(inv(T, None, None), dtype=float).reshape(-1, 6) for T in T_bf]
+        counts = [len(B) for B in Bs]
+        if sum(counts) == 0:
+            return [np.zeros((0, 6)) for _ in Ts]
+        B = np.concatenate(Bs, axis=0)
+        owner = np.repeat(np.arange(len(Ts)), counts)
+        finite = np.isfinite(B).all(axis=1)
+        B = np.ascontiguousarray(np.pi - (np.pi - B[finite]) % TWO_PI)
+        owner = np.ascontiguousarray(owner[finite])
+        cap = len(B) * self._turns_cap
+        out = np.empty((cap, 6))
+        out_owner = np.empty(cap, np.int64)
+        near = np.empty((cap, 6))
+        near_owner = np.empty(cap, np.int64)
+        n, n_near = _fk.ik_expand_verify(B, owner, self.q_min, self.q_max, self._M, self._axes,
+                                         self._Twb, self._T6f, self._Tft,
+                                         np.ascontiguousarray(Ts), tol, 1e-7, out, out_owner,
+                                         near, near_owner)
+        # rows come grouped by target, in target order
+        bounds = np.searchsorted(out_owner[:n], np.arange(len(Ts) + 1))
+        result = [out[bounds[i]:bounds[i + 1]].copy() for i in range(len(Ts))]
+        if n_near:
+            for i in sorted(set(near_owner[:n_near].tolist())):
+                fixed = self._polish(near[:n_near][near_owner[:n_near] == i], Ts[i], tol, data)
+                result[i] = _dedupe(np.vstack([result[i], fixed]))
+        return result
 
     def _polish(self, Q, T, tol, data) -> np.ndarray:
         """Up to three Gauss-Newton steps (Pinocchio Jacobian) on near-miss solutions (near
