@@ -51,7 +51,7 @@ def test_viewer_renders_in_chromium(viewer, plan, artifacts):
     viewer.show(w["start"] + w["duration"] / 2)
     png = artifacts / "viewer.png"
     t_start = viewer.t
-    viewer.speed = 0.25
+    viewer.speed = 0.02           # slow: the screenshot still shows the wait
     loop = threading.Thread(target=viewer.run, kwargs={"fps": 10}, daemon=True)
     loop.start()
     click_play = ("[...document.querySelectorAll('button')].find(b => b.textContent.includes('Play'))"
