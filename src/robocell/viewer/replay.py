@@ -57,9 +57,9 @@ class Replay:
         return None
 
     def segment(self, name: str, t: float) -> int | None:
-        for s in self.robots[name]["segments"]:
+        for k, s in enumerate(self.robots[name]["segments"]):
             if s["start"] <= t < s["start"] + s["duration"]:
-                return s["index"]
+                return k
         return None
 
     def zones_held(self, t: float) -> dict[int, str]:
