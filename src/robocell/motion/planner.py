@@ -1,0 +1,203 @@
+"""Collision-free point-to-point motions: straight if certified free, else OMPL, shortcut, certified.
+
+plan_motion(world, robot, q0, q1):
+1. both end configurations must keep the clearances (else NoPathError: no motion can start or end
+   in collision);
+2. the straight joint-space segment, if check_segment_env certifies it -> synchronized PTP;
+3. otherwise OMPL RRTConnect (or PRM) in joint space within the joint limits: states are valid when
+   they keep the clearances, and every tree edge is accepted only if the CERTIFIED segment check
+   says free (a Python MotionValidator), so the raw path is certified edge by edge;
+4. shortcutting (random pairs of waypoints, deterministic with the seed), each shortcut certified;
+5. timing: PTP on each segment (stop at via points), or TOPP-RA on a spline through the waypoints
+   when that spline is certified too (its chords with the clearance inflated by the bound on the
+   chord deviation); otherwise PTP.
+Failure raises NoPathError naming the robot and both configurations.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from robocell.errors import NoPathError
+from robocell.geometry.continuous import DEFAULT_TOL
+from robocell.motion.motion import Motion, ptp_motion, static_motion
+from robocell.motion.timing import toppra_timing
+
+PLANNERS = ("rrtconnect", "prm")
+
+
+def _fmt(q) -> str:
+    return "[" + ", ".join(f"{x:.4f}" for x in np.asarray(q, float)) + "]"
+
+
+class _Checker:
+    """Counts queries; certified segment and state checks of one robot."""
+
+    def __init__(self, world, robot, clearance, self_clearance, tol, data):
+        self.world, self.robot = world, robot
+        self.c = world.clearance_env if clearance is None else float(clearance)
+        self.sc = float(self_clearance)
+        self.tol = tol
+        self.data = world.create_data() if data is None else data
+        self.num_queries = 0
+
+    def state_ok(self, q) -> bool:
+        self.num_queries += 1
+        w, d = self.world, self.data
+        return bool(w.self_distance(self.robot, q, d) >= self.sc
+                    and w.env_distance(self.robot, q, d, upto=self.c + self.tol) >= self.c + self.tol)
+
+    def segment_ok(self, qa, qb, extra=0.0) -> bool:
+        r = self.world.check_segment_env(self.robot, qa, qb, self.c + extra, self.data, tol=self.tol,
+                                         self_clearance=self.sc + 2 * extra)
+        self.num_queries += r.num_queries
+        return bool(r.free)
+
+
+def _ompl_plan(chk: _Checker, model, q0, q1, planner: str, time_limit: float, seed: int,
+               max_range: float):
+    """Thin wrapper over the OMPL Python bindings (v2, nanobind). Returns waypoints or None."""
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    ou.setLogLevel(ou.LOG_NONE)
+    ou.RNG.setSeed(int(seed) + 1)  # OMPL rejects seed 0
+    n = len(q0)
+    space = ob.RealVectorStateSpace(n)
+    bounds = ob.RealVectorBounds(n)
+    for k in range(n):
+        bounds.setLow(k, float(model.q_min[k]))
+        bounds.setHigh(k, float(model.q_max[k]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+
+    def to_np(state):
+        return np.array([state[k] for k in range(n)])
+
+    # the bindings require a Python bool from validity checkers
+    ss.setStateValidityChecker(lambda state: bool(chk.state_ok(to_np(state))))
+    si = ss.getSpaceInformation()
+
+    class CertifiedMotionValidator(ob.MotionValidator):
+        def checkMotion(self, s1, s2, *rest):
+            return bool(chk.segment_ok(to_np(s1), to_np(s2)))
+
+    validator = CertifiedMotionValidator(si)
+    si.setMotionValidator(validator)
+    start, goal = space.allocState(), space.allocState()
+    for k in range(n):
+        start[k] = float(q0[k])
+        goal[k] = float(q1[k])
+    ss.setStartAndGoalStates(start, goal)
+    if planner == "rrtconnect":
+        pl = og.RRTConnect(si)
+        pl.setRange(float(max_range))
+    else:
+        pl = og.PRM(si)
+    ss.setPlanner(pl)
+    ss.setup()  # must precede any checkMotion call
+    status = ss.solve(float(time_limit))
+    if not ss.haveExactSolutionPath():
+        return None, str(status)
+    path = ss.getSolutionPath()
+    W = np.array([to_np(path.getState(i)) for i in range(path.getStateCount())])
+    W[0], W[-1] = q0, q1
+    return W, str(status)
+
+
+def shortcut(chk: _Checker, W: np.ndarray, rng: np.random.Generator, num_tries: int = 60) -> np.ndarray:
+    """Remove waypoints where the direct segment is certified free: first greedily from the start
+    (farthest reachable waypoint), then random pairs."""
+    W = list(np.asarray(W, float))
+    out = [W[0]]
+    i = 0
+    while i < len(W) - 1:
+        j = len(W) - 1
+        while j > i + 1 and not chk.segment_ok(W[i], W[j]):
+            j -= 1
+        out.append(W[j])
+        i = j
+    W = out
+    for _ in range(num_tries):
+        if len(W) <= 2:
+            break
+        i, j = sorted(rng.choice(len(W), 2, replace=False))
+        if j - i < 2:
+            continue
+        if chk.segment_ok(W[i], W[j]):
+            W = W[:i + 1] + W[j:]
+    return np.array(W)
+
+
+def _spline_certified(chk: _Checker, model, path, target: float = 0.002) -> bool:
+    """Certify the spline path s -> q(s), s in [0,1], through its chords: with sample spacing h the
+    chord deviates from the spline by at most h^2/8 max|q''| per joint, which moves any robot point
+    at most extra = max_link radii @ dev; each chord is checked with the clearance + extra."""
+    knots = np.linspace(0, 1, 401)
+    M = np.abs(np.asarray(path(knots, 2))).max(axis=0)  # q'' is piecewise linear: max at knots
+    radii = np.asarray(model.radii, float)
+    lever = float((radii @ M).max())
+    h = 1.0 if lever <= 0 else min(1.0, np.sqrt(8 * target / lever))
+    n = int(np.ceil(1.0 / h))
+    s = np.linspace(0, 1, n + 1)
+    Q = np.asarray(path(s))
+    dev = (1.0 / n) ** 2 / 8 * M
+    extra = float((radii @ dev).max())
+    if (Q < model.q_min - 1e-9).any() or (Q > model.q_max + 1e-9).any():
+        return False
+    # joint limits between samples: the deviation bound also bounds the overshoot of the chords
+    if (Q - dev < model.q_min - 1e-9).any() or (Q + dev > model.q_max + 1e-9).any():
+        return False
+    return all(chk.segment_ok(Q[k], Q[k + 1], extra) for k in range(n))
+
+
+def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
+                self_clearance: float = 0.0, timing: str = "auto", planner: str = "rrtconnect",
+                time_limit: float = 5.0, seed: int = 0, tol: float = DEFAULT_TOL, jerk=None,
+                max_range: float = 0.5, data=None) -> Motion:
+    """Collision-free, certified motion of `robot` from q0 to q1 (rad); see the module docstring.
+
+    clearance: to the environment (m, default the station's); self_clearance between its links;
+    timing: "auto" (PTP for straight motions, TOPP-RA for planned ones when certified), "ptp",
+    "toppra"; planner: "rrtconnect" or "prm"; time_limit: OMPL planning time (s); seed: OMPL and
+    shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3).
+    """
+    if planner not in PLANNERS:
+        raise ValueError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
+    if timing not in ("auto", "ptp", "toppra"):
+        raise ValueError(f"unknown timing {timing!r}; choose one of auto, ptp, toppra")
+    model = world.models[robot]
+    q0 = np.asarray(q0, float)
+    q1 = np.asarray(q1, float)
+    chk = _Checker(world, robot, clearance, self_clearance, tol, data)
+    where = f"robot {robot} from q0={_fmt(q0)} to q1={_fmt(q1)} rad"
+    for name, q in (("q0", q0), ("q1", q1)):
+        if (q < model.q_min - 1e-9).any() or (q > model.q_max + 1e-9).any():
+            raise NoPathError(f"no motion for {where}: {name} is outside the joint limits")
+        d_env = world.env_distance(robot, q, chk.data)
+        d_self = world.self_distance(robot, q, chk.data)
+        if d_env < chk.c or d_self < chk.sc:
+            raise NoPathError(f"no motion for {where}: {name} violates the clearance (environment "
+                              f"{d_env:.4f} m < {chk.c} m or self {d_self:.4f} m < {chk.sc} m)")
+    if np.array_equal(q0, q1):
+        return static_motion(robot, q0)
+    if chk.segment_ok(q0, q1):
+        return ptp_motion(robot, model, [q0, q1], jerk=jerk, num_queries=chk.num_queries)
+    W, status = _ompl_plan(chk, model, q0, q1, planner, time_limit, seed, max_range)
+    if W is None:
+        raise NoPathError(f"no collision-free motion found for {where} by {planner} within "
+                          f"{time_limit} s (OMPL: {status}); raise time_limit or check the cell")
+    W = shortcut(chk, W, np.random.default_rng(seed))
+    if not all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):  # final certificate
+        raise NoPathError(f"planned path for {where} failed its final certification")
+    if timing in ("auto", "toppra") and len(W) > 2:
+        try:
+            traj, duration, path, ss = toppra_timing(W, model.qd_max, model.qdd_max)
+            if _spline_certified(chk, model, path):
+                times = np.interp(ss, traj._ss, traj._ts)
+                times[-1] = duration
+                return Motion(robot, W, times, duration, "toppra", planner, True, chk.num_queries,
+                              (), traj)
+        except RuntimeError:
+            pass
+    return ptp_motion(robot, model, W, jerk=jerk, method=planner, num_queries=chk.num_queries)
