@@ -39,6 +39,9 @@ def _add_arc(arc, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head, t
              tr_kind, tr_node, tr_val, tr_len, stack, on_stack):
     """Activate `arc`, propagate heads forward and tails backward. False if it closes a cycle."""
     n = tr_len[0]
+    if n + 3 >= tr_kind.shape[0]:  # no room for the first entries: report overflow
+        tr_len[1] = 1
+        return False
     tr_kind[n] = 2
     tr_node[n] = arc
     n += 1
@@ -87,6 +90,10 @@ def _add_arc(arc, src, dst, w, active, out_ptr, out_arc, in_ptr, in_arc, head, t
                         on_stack[y] = True
     # tails backward from u
     if tail[v] + w[arc] > tail[u]:
+        if n + 1 >= tr_kind.shape[0]:
+            tr_len[1] = 1
+            tr_len[0] = n
+            return False
         tr_kind[n] = 1
         tr_node[n] = u
         tr_val[n] = tail[u]
@@ -143,6 +150,9 @@ def _fix_lit(lit, fixed, imp_ptr, imp_lit, queue, src, dst, w, active, out_ptr, 
         if fixed[z] == -want:
             return False
         n = tr_len[0]
+        if n + 1 >= tr_kind.shape[0]:
+            tr_len[1] = 1
+            return False
         tr_kind[n] = 3
         tr_node[n] = z
         tr_len[0] = n + 1
@@ -433,6 +443,7 @@ class _Search:
         if pref is None:
             pref = np.zeros(self.Z, dtype=np.int64)
         g = self.g
+        g.ensure_trail((self.Z + 1) * (g.num_nodes + 2))
         mark = g.tr_len[0]
         ok = _greedy_complete(*self.lits(), *self.args(), g.ends, np.inf, self.eps, pref)
         if ok:
@@ -446,7 +457,7 @@ class _Search:
         if self.nodes % 64 == 0 and time.perf_counter() > self.deadline:
             self.open_bounds.append(max(self.lb(), max((v[0] for v in lb_pairs.values()), default=0.0)))
             return False
-        g.ensure_trail(8 * (g.num_nodes + self.Z) + 64)
+        g.ensure_trail((self.Z + 1) * (g.num_nodes + 2))
         mark = g.tr_len[0]
         extra = max((v[0] for v in lb_pairs.values()), default=0.0)
         if _propagate_node(*self.lits(), *self.args(), g.ends, self.ub, self.eps, extra):
@@ -524,6 +535,7 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
             complete = True
     finally:
         sys.setrecursionlimit(old)
+    s.g.ensure_trail(0)  # raises if the trail ever overflowed (never silently wrong)
     seconds = time.perf_counter() - t0
     stats = {"nodes": s.nodes, "pair_dp_calls": s.pair_calls, "pair_reused": s.pair_reused, "root_bound": root_lb, "implications": s.num_implications}
     if s.best_fixed is None:  # cannot happen: greedy always completes with an infinite limit
