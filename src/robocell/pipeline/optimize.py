@@ -213,6 +213,14 @@ def routing_lower_bound(problem, *, time_limit: float = 10.0, seed: int = 0):
     task a robot does at node v is entered by exactly one arc, whose motion time is at least the
     cheapest arc into v from a node of another task or home. Returns (bound, SolveResult)."""
     from robocell.balancing import RcmaxProblem, solve_rcmax
+    alts = _min_in_times(problem)
+    times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
+    res = solve_rcmax(RcmaxProblem(times, alternatives=alts), time_limit=time_limit, seed=seed)
+    return res.bound, res
+
+
+def _min_in_times(problem):
+    """Per task, robot and alternative node: process time + the cheapest arc into the node."""
     R = len(problem.robots)
     alts = []
     for i, row in enumerate(problem.alternatives):
@@ -224,9 +232,100 @@ def routing_lower_bound(problem, *, time_limit: float = 10.0, seed: int = 0):
             mask[nodes] = False
             out.append([float(problem.process_time[i, r] + C[mask, v].min()) for v in nodes])
         alts.append(out)
+    return alts
+
+
+def task_conflicts(ctx: Context, graphs, *, margin: float = 0.05):
+    """Pairs (task i by robot r, task j by robot s), r != s, whose robots come closer than the
+    robot-robot clearance + `margin` for some choice of their configurations: the partitioning
+    conflicts of thesis model 3.3, which keep two robots out of each other's working area."""
+    from robocell.geometry import capsule_distance_matrix
+    st = ctx.station
+    thr = st.requirements.clearance_robot_robot + margin
+    caps = {}
+    for r, g in graphs.items():
+        for n in range(1, len(g.configs)):
+            a, b, rad, _ = ctx.world.capsules(r, g.configs[n])
+            lo = np.minimum(a, b).min(axis=0) - rad.max()
+            hi = np.maximum(a, b).max(axis=0) + rad.max()
+            caps[(r, n)] = (a.copy(), b.copy(), rad, lo, hi)
+    nodes_of = {r: {} for r in graphs}
+    for r, g in graphs.items():
+        for n, t in enumerate(g.node_task):
+            if t is not None:
+                nodes_of[r].setdefault(t, []).append(n)
+    box = {}
+    for r in graphs:
+        for t, ns in nodes_of[r].items():
+            box[(r, t)] = (np.min([caps[(r, n)][3] for n in ns], axis=0),
+                           np.max([caps[(r, n)][4] for n in ns], axis=0))
+    tasks = list(st.task_names)
+    out = []
+    robots = list(st.robot_names)
+    for ri, r in enumerate(robots):
+        for s in robots[ri + 1:]:
+            for i, ti in enumerate(tasks):
+                for j, tj in enumerate(tasks):
+                    if i == j or ti not in nodes_of[r] or tj not in nodes_of[s]:
+                        continue
+                    # resolvable only: both tasks possible for r and for s (same robot does both)
+                    if tj not in nodes_of[r] or ti not in nodes_of[s]:
+                        continue
+                    (alo, ahi), (blo, bhi) = box[(r, ti)], box[(s, tj)]
+                    if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
+                        continue
+                    hit = False
+                    for n in nodes_of[r][ti]:
+                        a0, a1, ra, alo, ahi = caps[(r, n)]
+                        for m in nodes_of[s][tj]:
+                            b0, b1, rb, blo, bhi = caps[(s, m)]
+                            if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
+                                continue
+                            if capsule_distance_matrix(a0, a1, ra, b0, b1, rb).min() < thr:
+                                hit = True
+                                break
+                        if hit:
+                            break
+                    if hit:
+                        out.append((i, r, j, s))
+    return out
+
+
+def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_limit: float):
+    """Load balancing with partitioning conflicts (R||Cmax, thesis 2.2.1 + model 3.3) on motion-
+    time lower bounds, then one GTSP per robot (home fixed, closed, precedences): a routing
+    solution in the layout of solve_routing."""
+    from robocell.balancing import RcmaxProblem, solve_rcmax
+    from robocell.sequencing import GTSPProblem, solve_gtsp
+    robots = list(problem.robots)
+    alts = _min_in_times(problem)
     times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
-    res = solve_rcmax(RcmaxProblem(times, alternatives=alts), time_limit=time_limit, seed=seed)
-    return res.bound, res
+    conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in conflicts]
+    res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
+                      seed=ctx.seed)
+    if res.objective is None:
+        return None, res
+    machine = res.solution["machines"]
+    routes = {}
+    tasks = list(ctx.station.task_names)
+    for ri, r in enumerate(robots):
+        mine = [i for i, m in enumerate(machine) if int(m) == ri]
+        g = graphs[r]
+        clusters = [[0]] + [list(problem.alternatives[i][ri]) for i in mine]
+        nodes = sorted({n for c in clusters for n in c})
+        pos = {n: k for k, n in enumerate(nodes)}
+        C = g.cost[np.ix_(nodes, nodes)]
+        tpos = {i: k + 1 for k, i in enumerate(mine)}
+        prec = [(tpos[a], tpos[b]) for a, b in problem.precedences if a in tpos and b in tpos]
+        if not mine:
+            routes[r] = []
+            continue
+        gres = solve_gtsp(GTSPProblem(C, [[pos[n] for n in c] for c in clusters], precedences=prec,
+                                      start_cluster=0, closed=True),
+                          time_limit=max(0.5, time_limit / len(robots)), seed=ctx.seed)
+        tour = [nodes[k] for k in gres.solution["tour"]]
+        routes[r] = [[tasks.index(g.node_task[n]), n] for n in tour if n != 0]
+    return {"routes": routes}, res
 
 
 def routes_from_solution(ctx, graphs, solution) -> dict[str, list[tuple[str, np.ndarray]]]:
@@ -277,6 +376,12 @@ def concurrent_pairs(names, sizes, arcs):
 # ----------------------------------------------------------------------------------------------
 # coordination of a set of programs (lazy loop + robustness completion + synchronization)
 
+@dataclass(frozen=True)
+class _Candidate:
+    name: str
+    solution: dict
+
+
 @dataclass
 class Coordinated:
     programs: dict
@@ -294,6 +399,7 @@ class Coordinated:
     num_checked_lazy: int
     iterations: int
     rounds: int
+    candidate: str = ""
 
 
 def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exact_sync: bool = True,
@@ -488,8 +594,36 @@ def _repair_precedences(st, seq):
     return seq
 
 
+def _interlock_zones(cells: dict, *, per_pair: bool):
+    from robocell.coordination import Zone
+    zones = []
+    for (ra, rb), c in cells.items():
+        if per_pair:
+            groups = [c]
+        else:
+            left = set(c)
+            groups = []
+            while left:
+                stack = [left.pop()]
+                comp = []
+                while stack:
+                    i, j = stack.pop()
+                    comp.append((i, j))
+                    for di in (-1, 0, 1):
+                        for dj in (-1, 0, 1):
+                            n = (i + di, j + dj)
+                            if n in left:
+                                left.remove(n)
+                                stack.append(n)
+                groups.append(comp)
+        for comp in groups:
+            ii = [i for i, _ in comp]
+            jj = [j for _, j in comp]
+            zones.append(Zone(ra, min(ii), max(ii), rb, min(jj), max(jj)))
+    return zones
+
+
 def run_baseline(ctx: Context, graphs) -> dict:
-    from robocell.coordination import zones_from_cells
     from robocell.sync import simulate
     req = ctx.station.requirements
     routes = baseline_routes(ctx, graphs)
@@ -500,12 +634,19 @@ def run_baseline(ctx: Context, graphs) -> dict:
     for ra, i, rb, j in cands:
         if oracle(ra, i, rb, j):
             cells.setdefault((ra, rb), []).append((i, j))
-    zones = [z for (ra, rb), c in cells.items() for z in zones_from_cells(ra, rb, c)]
+    # interlock zones as a cell programmer sets them up: one per connected block of colliding
+    # segment pairs (its bounding rectangle: the robot holds the shared area from entering to
+    # leaving it); if FIFO allocation deadlocks on them, one zone per robot pair.
     durations = {r: p.durations for r, p in programs.items()}
-    sim = simulate(durations, zones, "fifo", perturbation=0.0, runs=1, seed=ctx.seed,
-                   stop_time=req.sync_stop_time, comm_time=req.sync_comm_time)
-    deadlock = bool(sim.to_json().get("deadlocks", 0))
-    ct = float(sim.nominal)
+    sim = None
+    for coarse in (False, True):
+        zones = _interlock_zones(cells, per_pair=coarse)
+        sim = simulate(durations, zones, "fifo", perturbation=0.0, runs=1, seed=ctx.seed,
+                       stop_time=req.sync_stop_time, comm_time=req.sync_comm_time)
+        if sim.num_deadlocks == 0:
+            break
+    deadlock = sim.num_deadlocks > 0
+    ct = float(sim.nominal_cycle_time)
     return {"cycle_time": None if not np.isfinite(ct) else ct, "method": BASELINE_METHOD,
             "num_zones": len(zones), "deadlock": deadlock, "programs": programs,
             "makespan_no_interlocks": max(sum(p.durations) for p in programs.values())}
@@ -550,21 +691,21 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         t0 = time.perf_counter()
         graphs = build_graphs(ctx)
         problem = routing_problem(ctx, graphs)
-        budget = max(2.0, 0.25 * time_limit)
+        budget = max(2.0, 0.15 * time_limit)
         candidates = []
         first = solve_routing(problem, method="auto", time_limit=budget, seed=seed)
         if first.objective is None:
             raise RobocellError(f"routing found no solution: {first.summary()}")
-        candidates.append(first)
+        candidates.append(_Candidate("routing", first.solution))
         rc_bound, _ = routing_lower_bound(problem, time_limit=max(1.0, budget / 2), seed=seed)
         routing_bound = max(first.bound or 0.0, rc_bound or 0.0)
-        for k in range(1, 3):   # alternative routings for the coordination feedback
-            alt = solve_routing(problem, method="heuristic", time_limit=max(1.0, budget / 4),
-                                seed=seed + k)
-            if alt.objective is not None:
-                candidates.append(alt)
-                if alt.bound is not None:
-                    routing_bound = max(routing_bound or 0.0, alt.bound)
+        # the feedback of coordination into balancing: a partitioned assignment (robots kept out
+        # of each other's working areas) is coordinated too, and the better cycle time wins
+        conflicts = task_conflicts(ctx, graphs)
+        part, _ = balance_with_conflicts(ctx, graphs, problem, conflicts,
+                                         time_limit=max(1.0, budget / 2))
+        if part is not None:
+            candidates.append(_Candidate("partitioned", part))
         log.add("routing", time.perf_counter() - t0, status=first.status.value,
                 objective=first.objective, bound=first.bound, method=first.method)
 
@@ -572,6 +713,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     t_mot = t_coord = 0.0
     coord_budget = max(5.0, 0.5 * time_limit)
     seen = set()
+    tried = []
     with stage("motions and coordination", total=len(candidates)) as advance:
         for k, cand in enumerate(candidates):
             routes = routes_from_solution(ctx, graphs, cand.solution)
@@ -587,6 +729,9 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             co = coordinate_programs(ctx, programs, time_limit=coord_budget / len(candidates),
                                      exact_sync=False)
             t_coord += time.perf_counter() - t0
+            co.candidate = cand.name
+            tried.append({"candidate": cand.name, "schedule_makespan": round(co.makespan, 4),
+                          "cycle_time": round(co.cycle_time, 4), "zones": len(co.zones)})
             if best is None or co.cycle_time < best.cycle_time - 1e-9:
                 best = co
             advance()
@@ -594,7 +739,8 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                 break
     log.add("motions", t_mot, num_motions=len(ctx.motion_cache))
     log.add("coordination", t_coord, status=best.status, iterations=best.iterations,
-            rounds=best.rounds, checked_pairs=best.num_checked, segment_pairs=best.num_segment_pairs)
+            rounds=best.rounds, checked_pairs=best.num_checked, segment_pairs=best.num_segment_pairs,
+            candidates=tried, chosen=best.candidate)
 
     with stage("synchronization"):
         t0 = time.perf_counter()

@@ -34,7 +34,7 @@ def summarize(plan: dict, out_dir: Path) -> str:
     lines.append(f"  {c['tasks']} tasks, {c['zones']} zones, {c['sync_points']} synchronization points")
     rob = plan.get("robustness", {}).get("policies", {})
     for name, r in rob.items():
-        lines.append(f"  {name}: mean cycle {r.get('mean', float('nan')):.2f} s over "
+        lines.append(f"  {name}: mean cycle {r.get('stats', {}).get('mean', float('nan')):.2f} s over "
                      f"{plan['robustness']['runs']} runs, collisions {r.get('collisions')}, "
                      f"deadlocks {r.get('deadlocks')}")
     lines.append(f"  written to {out_dir}/ (plan.json, programs/, report.html) in {plan['seconds']:.1f} s")
@@ -46,7 +46,7 @@ def write_outputs(plan: dict, out_dir: Path, station=None) -> None:
     write_plan(plan, out_dir / "plan.json")
     with stage("programs"):
         from robocell.export import export_programs
-        export_programs(plan, out_dir / "programs")
+        export_programs(plan, out_dir)
     with stage("report"):
         from robocell.report import write_report
         write_report(plan, out_dir, station=station)
