@@ -236,9 +236,12 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
     # summary
     rows = [[f"{k}", v] for k, v in summary_rows(plan)]
     stages = plan.get("stages") or []
-    st = _table(["stage", "seconds", "status"],
-                [[html.escape(s["name"]), f"{s.get('seconds', 0):.2f}", html.escape(str(s.get("status", "")))]
-                 for s in stages], "stages") if stages else "<p>No stage timings in the plan.</p>"
+    def details(s):
+        extra = {k: v for k, v in s.items() if k not in ("name", "seconds", "status")}
+        return html.escape(", ".join(f"{k} {v}" for k, v in extra.items()))
+    st = _table(["stage", "seconds", "status", "details"],
+                [[html.escape(s["name"]), f"{s.get('seconds') or 0:.2f}", html.escape(str(s.get("status", ""))),
+                  details(s)] for s in stages], "stages") if stages else "<p>No stage timings in the plan.</p>"
     section("summary", "Summary",
             '<p class="help">The <b>cycle time</b> is the time from the start of the cycle until the last '
             "robot is back home. The <b>lower bound</b> is a proven value no plan can beat, so the gap says "
@@ -351,7 +354,7 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
             + "<h3>Zones</h3>"
             + _table(["zone", "robot A", "A segments", "robot B", "B segments", "first"],
                      [[f"Z{i + 1}", z["a"], f"{z['a_segments'][0]}–{z['a_segments'][1]}", z["b"],
-                       f"{z['b_segments'][0]}–{z['b_segments'][1]}", z.get("first", "")]
+                       f"{z['b_segments'][0]}–{z['b_segments'][1]}", z.get("first") or "–"]
                       for i, z in enumerate(plan.get("zones", []))], "zones"))
 
     nav = "".join(f'<a href="#{i}">{t}</a>' for i, t in [
