@@ -50,6 +50,11 @@ def main(name="abb_irb2400"):
     m.capsules_world_batch(Q)
     rows.append(("capsules_world_batch, per config (10000)",
                  (time.perf_counter() - t) / len(Q) * 1e6))
+    Ts = m.fk_batch(Q[:2000])
+    m.ik_many(Ts[:2])
+    t = time.perf_counter()
+    m.ik_many(Ts)
+    rows.append(("ik_many, per pose (2000)", (time.perf_counter() - t) / len(Ts) * 1e6))
     print(f"{name}, {len(m.capsules)} capsules")
     for k, v in rows:
         print(f"  {k:42s} {v:8.2f} us")
