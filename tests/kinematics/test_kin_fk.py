@@ -120,3 +120,12 @@ def test_model_is_immutable(models):
     with pytest.raises(ValueError):
         m.capsules[0].p0[0] = 1.0
     _ = pose
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_home_points_the_flange_down(name, models):
+    """The catalog home: flange z axis straight down, flange above the base, in front of it."""
+    m = models[name]
+    T = m.fk(m.q_home)
+    assert T[2, 2] < -0.999
+    assert T[2, 3] > 0.2 and T[0, 3] > 0.2
