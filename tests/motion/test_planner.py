@@ -1,0 +1,120 @@
+"""plan_motion on a toy cell: straight when certified, planned around a wall otherwise, certified
+(re-checked independently by dense sampling), deterministic, clear errors; motion-time matrix."""
+import numpy as np
+import pytest
+
+from robocell.errors import NoPathError
+from robocell.geometry import CollisionWorld
+from robocell.geometry.testing import ToyArm
+from robocell.motion import MotionTimeMatrix, plan_motion, ptp_lower_bound
+from robocell.station.model import Shape
+
+C = 0.01
+
+
+def _T(x, y, z):
+    M = np.eye(4)
+    M[:3, 3] = [x, y, z]
+    return M
+
+
+@pytest.fixture(scope="module")
+def world():
+    env = [Shape("wall", "box", _T(0.75, 0, 0.9), size=(0.1, 1.2, 0.7)),
+           Shape("floor", "box", _T(0, 0, -0.05), size=(4, 4, 0.1))]
+    return CollisionWorld(None, {"A": ToyArm("A")}, environment=env)
+
+
+Q0 = np.array([-0.9, 0.5, 0.2, 0, 0.3, 0])
+Q1 = np.array([0.9, 0.5, 0.2, 0, 0.3, 0])
+
+
+def _dense_min_clearance(world, m, n=600):
+    t = np.linspace(0, m.duration, n)
+    Q = m.q_at_many(t)
+    return min(world.env_distance("A", q) for q in Q), min(world.self_distance("A", q) for q in Q)
+
+
+def test_straight_when_free(world):
+    q1 = Q0 + np.array([-0.3, 0.0, 0.0, 0.2, 0, 0.5])
+    m = plan_motion(world, "A", Q0, q1, clearance=C)
+    assert m.method == "straight" and len(m.waypoints) == 2 and m.timing == "ptp"
+    assert m.duration >= ptp_lower_bound(world.models["A"].qd_max, world.models["A"].qdd_max,
+                                         Q0[None], q1[None])[0, 0]
+
+
+@pytest.mark.parametrize("timing", ["ptp", "auto"])
+def test_planned_around_wall_is_collision_free(world, timing):
+    assert not world.check_segment_env("A", Q0, Q1, C).free
+    m = plan_motion(world, "A", Q0, Q1, clearance=C, timing=timing, seed=3)
+    assert m.method == "rrtconnect" and m.certified and len(m.waypoints) > 2
+    np.testing.assert_allclose(m.q_at(0.0), Q0)
+    np.testing.assert_allclose(m.q_at(m.duration), Q1, atol=1e-9)
+    d_env, d_self = _dense_min_clearance(world, m)
+    assert d_env >= C - 1e-9 and d_self >= -1e-9
+    if m.timing == "ptp":  # the polyline itself is certified segment by segment
+        for a, b in zip(m.waypoints[:-1], m.waypoints[1:]):
+            assert world.check_segment_env("A", a, b, C).free
+    t, Q = m.sample(0.01)
+    assert t[0] == 0 and t[-1] == pytest.approx(m.duration) and np.all(np.diff(t) <= 0.01 + 1e-12)
+
+
+def test_deterministic_with_seed(world):
+    a = plan_motion(world, "A", Q0, Q1, clearance=C, seed=5)
+    b = plan_motion(world, "A", Q0, Q1, clearance=C, seed=5)
+    np.testing.assert_array_equal(a.waypoints, b.waypoints)
+    assert a.duration == b.duration
+
+
+def test_no_path_error_names_robot_and_configurations(world):
+    q_bad = np.array([0.0, 1.0, 0.0, 0, 0, 0])  # upper arm inside the wall
+    assert world.env_distance("A", q_bad) < 0
+    with pytest.raises(NoPathError) as e:
+        plan_motion(world, "A", Q0, q_bad, clearance=C)
+    msg = str(e.value)
+    assert "robot A" in msg and "q0=[-0.9000" in msg and "q1=[0.0000, 1.0000" in msg
+    with pytest.raises(NoPathError, match="joint limits"):
+        plan_motion(world, "A", Q0, Q0 + 10.0, clearance=C)
+
+
+def test_planning_failure_within_limits_is_no_path_error(world):
+    with pytest.raises(NoPathError, match=r"robot A .* within 1e-06 s"):
+        plan_motion(world, "A", Q0, Q1, clearance=C, time_limit=1e-6)
+
+
+def test_motion_time_matrix_lazy_and_symmetric(world):
+    rng = np.random.default_rng(1)
+    configs = [Q0, Q1]
+    while len(configs) < 6:
+        q = rng.uniform(-1, 1, 6) * np.array([1.5, 0.6, 0.6, 1, 1, 1])
+        if world.is_free("A", q, clearance=C):
+            configs.append(q)
+    M = MotionTimeMatrix(world, "A", np.array(configs), clearance=C, time_limit=2.0)
+    assert M.num_planned == 0
+    L = M.matrix()
+    np.testing.assert_allclose(L, M.lower)
+    t01 = M.time(0, 1)
+    assert M.num_planned == 2 and M.is_planned(1, 0)
+    assert t01 >= M.lower[0, 1] - 1e-12
+    back = M.motion(1, 0)
+    assert back.duration == pytest.approx(t01, rel=1e-4)  # TOPP-RA grid: not bit-symmetric
+    np.testing.assert_allclose(back.q_at(0), Q1)
+    M.plan([(i, j) for i in range(6) for j in range(6)])
+    F = M.matrix()
+    assert np.all(F >= M.lower - 1e-9) and np.all(np.isfinite(F))
+    np.testing.assert_allclose(F, F.T, rtol=1e-4)
+
+
+def test_motion_time_matrix_across_processes_matches_serial(world):
+    rng = np.random.default_rng(2)
+    configs = [Q0, Q1]
+    while len(configs) < 5:
+        q = rng.uniform(-1, 1, 6) * np.array([1.5, 0.6, 0.6, 1, 1, 1])
+        if world.is_free("A", q, clearance=C):
+            configs.append(q)
+    pairs = [(i, j) for i in range(5) for j in range(i + 1, 5)]
+    serial = MotionTimeMatrix(world, "A", np.array(configs), clearance=C, seed=1)
+    serial.plan(pairs)
+    par = MotionTimeMatrix(world, "A", np.array(configs), clearance=C, seed=1)
+    par.plan(pairs, processes=2)
+    np.testing.assert_allclose(par.matrix(), serial.matrix())
