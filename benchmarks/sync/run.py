@@ -89,10 +89,16 @@ def write(sync_rows, rob_rows):
                    f"{r['tg']:.2f} | {r['milp']} | {r['mstatus']} | {r['bound']} | {r['tm']:.2f} | "
                    f"{r['ct']:.3f} | {r['ct_all']:.3f} |")
     n = len(sync_rows)
-    same = sum(r["greedy"] == r["milp"] for r in sync_rows)
+    proven = [r for r in sync_rows if r["mstatus"] == "optimal"]
+    hit = sum(r["greedy"] == r["milp"] for r in proven)
+    open_rows = [r for r in sync_rows if r["mstatus"] != "optimal"]
     ratio = np.mean([r["greedy"] / r["zones"] for r in sync_rows]) if n else float("nan")
-    out += ["", f"Greedy equals the MILP count on {same}/{n} instances; mean greedy points / "
-            f"zones = {ratio:.2f}. Every plan passes the independent checker `check_sync`.", "",
+    note = "".join(f" On {r['inst']} the MILP stopped at its time limit: greedy {r['greedy']}, "
+                   f"MILP {r['milp']}, proven bound {r['bound']}." for r in open_rows)
+    out += ["", f"The MILP proved the minimum on {len(proven)}/{n} instances; the greedy found it on "
+            f"{hit}/{len(proven)} of them.{note} Mean greedy points / zones = {ratio:.2f}. Every plan "
+            "passes the independent checker `check_sync`. Greedy time includes numba start-up on "
+            "the first instance.", "",
             "## Robustness: 1,000 perturbed runs per policy", "",
             "Cycle times in s (mean / p95 / max over runs that finished); collisions = zone "
             "occupied by both robots at once (summed over runs); `timed` = no interlocks, the "
