@@ -157,3 +157,33 @@ def test_no_copy_views_share_the_data_buffers(models):
     m.capsules_world(q2, d, copy=False)
     np.testing.assert_array_equal(a1, m.capsules_world(q2)[0])      # the view was overwritten
     np.testing.assert_array_equal(m.link_poses(q2, d, copy=False), m.link_poses(q2))
+
+
+@pytest.mark.parametrize("name", ["abb_irb2400", "kuka_kr210_r3100_2", "fanuc_m20ia",
+                                  "staubli_tx2_90", "abb_irb6700_200_260"])
+def test_local_motion_bound_holds_and_is_tighter(name, placed_models):
+    """motion_bound_local: never below the sampled path length (dense sampling, surface points,
+    tool included), never above motion_bound, and much tighter for short moves."""
+    m = placed_models[name]
+    rng = np.random.default_rng(8)
+    d = m.create_data()
+    ratios = []
+    for trial in range(8):
+        qa = rng.uniform(m.q_min, m.q_max)
+        qb = qa + rng.uniform(-1, 1, 6) * (0.02 if trial % 2 else 0.5)
+        s = np.linspace(0, 1, 201)
+        poses = m.link_poses_batch(qa + s[:, None] * (qb - qa))
+        loc = m.motion_bound_local(qa, qb, d)
+        glob = m.motion_bound(qa, qb)
+        assert np.all(loc <= glob + 1e-12)
+        for i in range(len(m.capsules)):
+            L = m.capsule_links[i]
+            if L == 0:
+                continue
+            pl = surface_points(m.capsule_p0[i], m.capsule_p1[i], m.capsule_radii[i], rng)
+            W = np.einsum("nij,pj->npi", poses[:, L, :3, :3], pl) + poses[:, L, None, :3, 3]
+            length = np.linalg.norm(np.diff(W, axis=0), axis=2).sum(axis=0)
+            assert np.all(length <= loc[L] + 1e-12), (name, L, length.max(), loc[L])
+        if trial % 2:
+            ratios.append((loc[1:] / glob[1:]).mean())
+    assert np.mean(ratios) < 0.9

@@ -242,3 +242,59 @@ def wrap_finite(S):
                 out[n, j] = w
             n += 1
     return out[:n]
+
+
+@nb.njit(cache=True, nogil=True)
+def local_motion_bound(poses, axes, cap_link, P0, P1, cap_r, r_glob, dq, out):
+    """Configuration-dependent certified motion bound (see RobotModel.motion_bound_local).
+
+    poses (8, 4, 4): link poses at the start configuration; dq (6,) = |q_b - q_a|; r_glob (8, 6)
+    the configuration-independent radii. out (8,) receives, per link L,
+    sum_j dq_j * min(r[L, j], D_j + sum_{k > j} r[L, k] dq_k), where D_j is the largest distance
+    of the link's capsules from joint j's axis at the start configuration.
+    """
+    k = cap_link.shape[0]
+    for L in range(8):
+        out[L] = 0.0
+    for L in range(1, 8):
+        jl = min(L, 6) - 1
+        for j in range(jl + 1):
+            ox = poses[j + 1, 0, 3]
+            oy = poses[j + 1, 1, 3]
+            oz = poses[j + 1, 2, 3]
+            ax = (poses[j + 1, 0, 0] * axes[j, 0] + poses[j + 1, 0, 1] * axes[j, 1]
+                  + poses[j + 1, 0, 2] * axes[j, 2])
+            ay = (poses[j + 1, 1, 0] * axes[j, 0] + poses[j + 1, 1, 1] * axes[j, 1]
+                  + poses[j + 1, 1, 2] * axes[j, 2])
+            az = (poses[j + 1, 2, 0] * axes[j, 0] + poses[j + 1, 2, 1] * axes[j, 1]
+                  + poses[j + 1, 2, 2] * axes[j, 2])
+            D = -1.0
+            for i in range(k):
+                if cap_link[i] != L:
+                    continue
+                for e in range(2):
+                    if e == 0:
+                        px, py, pz = P0[i, 0], P0[i, 1], P0[i, 2]
+                    else:
+                        px, py, pz = P1[i, 0], P1[i, 1], P1[i, 2]
+                    wx = (poses[L, 0, 0] * px + poses[L, 0, 1] * py + poses[L, 0, 2] * pz
+                          + poses[L, 0, 3] - ox)
+                    wy = (poses[L, 1, 0] * px + poses[L, 1, 1] * py + poses[L, 1, 2] * pz
+                          + poses[L, 1, 3] - oy)
+                    wz = (poses[L, 2, 0] * px + poses[L, 2, 1] * py + poses[L, 2, 2] * pz
+                          + poses[L, 2, 3] - oz)
+                    t = wx * ax + wy * ay + wz * az
+                    d2 = wx * wx + wy * wy + wz * wz - t * t
+                    d = np.sqrt(max(d2, 0.0)) + cap_r[i]
+                    if d > D:
+                        D = d
+            if D < 0.0:            # no capsule: the link frame origin
+                wx = poses[L, 0, 3] - ox
+                wy = poses[L, 1, 3] - oy
+                wz = poses[L, 2, 3] - oz
+                t = wx * ax + wy * ay + wz * az
+                D = np.sqrt(max(wx * wx + wy * wy + wz * wz - t * t, 0.0))
+            tail = 0.0
+            for kk in range(j + 1, jl + 1):
+                tail += r_glob[L, kk] * dq[kk]
+            out[L] += dq[j] * min(r_glob[L, j], D + tail)

@@ -319,6 +319,30 @@ class RobotModel:
         dq = np.abs(np.asarray(q_b, float) - np.asarray(q_a, float))
         return self.radii @ dq
 
+    def motion_bound_local(self, q_a, q_b, data: RobotData | None = None) -> np.ndarray:
+        """(8,) a tighter certified bound than `motion_bound` for the linear move q_a -> q_b,
+        using the actual start (and end) configuration:
+
+            sum_j |dq_j| * min(r[L, j], D_j(q) + sum_{k > j} r[L, k] |dq_k|)
+
+        with D_j(q) the largest distance of link L's capsules from joint j's axis at q (the
+        distance can grow along the move by at most the motion of the link relative to joint j's
+        frame, which only joints k > j cause). Evaluated from both ends, the smaller is kept. For
+        short moves it approaches the exact first-order displacement.
+        """
+        data = data or self.create_data()
+        dq = np.abs(np.asarray(q_b, float) - np.asarray(q_a, float))
+        out = np.empty(NUM_LINKS)
+        best = None
+        for q in (q_a, q_b):
+            _fk.link_poses_kernel(self._q1(q, data), self._M, self._axes, self._Twb, self._T6f,
+                                  data.poses)
+            _fk.local_motion_bound(data.poses[0], self._axes, self.capsule_links,
+                                   self.capsule_p0, self.capsule_p1, self.capsule_radii,
+                                   self.radii, dq, out)
+            best = out.copy() if best is None else np.minimum(best, out)
+        return best
+
     def motion_bound_batch(self, Q_a, Q_b) -> np.ndarray:
         """(n, 8) motion_bound for n pairs of configurations (n, 6)."""
         dQ = np.abs(np.asarray(Q_b, float) - np.asarray(Q_a, float))
