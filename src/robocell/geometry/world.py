@@ -9,7 +9,9 @@ Geometry:
 - environment shapes (station.environment) are coal shapes: Box, Cylinder, Sphere, Capsule, and
   meshes as BVH (OBBRSS) models;
 - robot links (tool included) are the capsules of the robot model (`model.capsules`).
-  Robot-environment distances are coal capsule-vs-shape queries behind an AABB broad phase;
+  Robot-environment distances: boxes, spheres and capsules go through an exact compiled
+  capsule-vs-primitive path (numba, cross-tested against coal; `use_coal=True` forces coal),
+  cylinders and meshes through coal capsule-vs-shape queries behind an AABB broad phase;
   robot-robot and self distances are capsule-capsule distances compiled with numba
   (`robocell.geometry.capsules`, cross-tested against coal).
 - the fixed base (link 0) is not checked against the environment: it stands on its floor/pedestal
