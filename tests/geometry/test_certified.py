@@ -197,3 +197,28 @@ def test_segment_pair_never_certifies_a_collision():
     assert stats["must_be_free"] == 0, stats
     n = num_scenes * per_scene
     assert stats["free"] > 0.1 * n and stats["not_free"] > 0.1 * n and stats["grazing"] > 0.2 * n, stats
+
+
+def test_simple_cases_and_counts():
+    far = CollisionWorld(None, {"A": ToyArm("A"), "B": ToyArm("B", _T([6.0, 0, 0]))}, environment=[])
+    q0, q1 = np.zeros(6), np.array([1.0, 0.5, -0.3, 0.2, 0.1, 2.0])
+    r = far.check_segment_pair("A", q0, q1, "B", q1, q0, 0.02)
+    assert r.free and r.num_queries == 1 and r.witness is None
+    same = CollisionWorld(None, {"A": ToyArm("A"), "B": ToyArm("B")}, environment=[])
+    r = same.check_segment_pair("A", q0, q1, "B", q0, q1, 0.02)
+    assert not r.free and r.margin < 0 and r.num_queries == 1
+    # a standing robot (q0 == q1): zero motion bound, one query decides
+    r = far.check_segment_env("A", q0, q0, 0.01)
+    assert r.free and r.num_queries <= 2
+    with pytest.raises(ValueError, match="clearance"):
+        far.check_segment_env("A", q0, q1, -0.01)
+
+
+def test_witness_is_a_real_collision_when_deep():
+    shapes = [Shape("wall", "box", _T([0.75, 0, 0.9]), size=(0.1, 1.2, 0.7))]
+    world = CollisionWorld(None, {"A": ToyArm("A")}, environment=shapes)
+    q0 = np.array([-0.9, 0.5, 0.2, 0, 0.3, 0])
+    q1 = np.array([0.9, 0.5, 0.2, 0, 0.3, 0])
+    r = world.check_segment_env("A", q0, q1, 0.01)
+    assert not r.free and r.margin <= 0
+    assert world.env_distance("A", q0 + r.witness * (q1 - q0)) < 0.01
