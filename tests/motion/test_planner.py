@@ -43,7 +43,7 @@ def test_straight_when_free(world):
                                          Q0[None], q1[None])[0, 0]
 
 
-@pytest.mark.parametrize("timing", ["ptp", "auto"])
+@pytest.mark.parametrize("timing", ["ptp", "toppra"])
 def test_planned_around_wall_is_collision_free(world, timing):
     assert not world.check_segment_env("A", Q0, Q1, C).free
     m = plan_motion(world, "A", Q0, Q1, clearance=C, timing=timing, seed=3)
@@ -52,9 +52,11 @@ def test_planned_around_wall_is_collision_free(world, timing):
     np.testing.assert_allclose(m.q_at(m.duration), Q1, atol=1e-9)
     d_env, d_self = _dense_min_clearance(world, m)
     assert d_env >= C - 1e-9 and d_self >= -1e-9
-    if m.timing == "ptp":  # the polyline itself is certified segment by segment
-        for a, b in zip(m.waypoints[:-1], m.waypoints[1:]):
-            assert world.check_segment_env("A", a, b, C).free
+    assert m.timing == timing
+    for a, b in m.segments():  # the executed path's pieces are certified (with the chord margin)
+        assert world.check_segment_env("A", a, b, C + m.chord_margin).free
+    if timing == "toppra":
+        assert 0 < m.chord_margin <= 0.002 and len(m.segments()) > len(m.waypoints)
     t, Q = m.sample(0.01)
     assert t[0] == 0 and t[-1] == pytest.approx(m.duration) and np.all(np.diff(t) <= 0.01 + 1e-12)
 

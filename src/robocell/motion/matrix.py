@@ -28,7 +28,9 @@ def reverse_motion(model, m: Motion) -> Motion:
         traj, duration, _, ss = toppra_timing(W, model.qd_max, model.qdd_max)
         times = np.interp(ss, traj._ss, traj._ts)
         times[-1] = duration
-        return Motion(m.robot, W, times, duration, "toppra", m.method, m.certified, 0, (), traj)
+        chords = None if m.chords is None else m.chords[::-1].copy()
+        return Motion(m.robot, W, times, duration, "toppra", m.method, m.certified, 0, (), traj,
+                      chords, m.chord_margin)
     return ptp_motion(m.robot, model, W, method=m.method, certified=m.certified)
 
 

@@ -31,6 +31,16 @@ class Motion:
     num_queries: int = 0
     profiles: tuple = field(default=(), repr=False)       # ptp: one ScalarProfile per segment
     trajectory: object = field(default=None, repr=False)  # toppra: callable t -> q
+    chords: np.ndarray | None = field(default=None, repr=False)  # toppra: certified chord polyline
+    chord_margin: float = 0.0   # m: bound on how far the executed spline is from its chords
+
+    def segments(self):
+        """Straight joint-space pieces (q_a, q_b) covering the EXECUTED path: the waypoint polyline
+        (ptp), or the spline's certified chords (toppra). Any robot point on the executed path is
+        within `chord_margin` (m) of the same point on the chords, so checks of these pieces must
+        add chord_margin to the clearance (per moving robot)."""
+        P = self.waypoints if self.chords is None else self.chords
+        return [(P[k], P[k + 1]) for k in range(len(P) - 1)]
 
     @property
     def q_start(self) -> np.ndarray:

@@ -8,9 +8,9 @@ plan_motion(world, robot, q0, q1):
    they keep the clearances, and every tree edge is accepted only if the CERTIFIED segment check
    says free (a Python MotionValidator), so the raw path is certified edge by edge;
 4. shortcutting (random pairs of waypoints, deterministic with the seed), each shortcut certified;
-5. timing: PTP on each segment (stop at via points), or TOPP-RA on a spline through the waypoints
-   when that spline is certified too (its chords with the clearance inflated by the bound on the
-   chord deviation); otherwise PTP.
+5. timing: PTP on each segment (stop at via points; default), or on request TOPP-RA on a spline
+   through the waypoints when that spline is certified too (its chords with the clearance inflated
+   by the bound on the chord deviation); otherwise PTP.
 Failure raises NoPathError naming the robot and both configurations.
 """
 from __future__ import annotations
@@ -129,12 +129,13 @@ def shortcut(chk: _Checker, W: np.ndarray, rng: np.random.Generator, num_tries: 
     return np.array(W)
 
 
-def _spline_certified(chk: _Checker, model, path, target: float = 0.002) -> bool:
+def _spline_certified(chk: _Checker, model, path, knots, target: float = 0.002):
     """Certify the spline path s -> q(s), s in [0,1], through its chords: with sample spacing h the
     chord deviates from the spline by at most h^2/8 max|q''| per joint, which moves any robot point
-    at most extra = max_link radii @ dev; each chord is checked with the clearance + extra."""
-    knots = np.linspace(0, 1, 401)
-    M = np.abs(np.asarray(path(knots, 2))).max(axis=0)  # q'' is piecewise linear: max at knots
+    at most extra = max_link radii @ dev; each chord is checked with the clearance + extra.
+    Returns (chords (n+1, 6), extra) if certified, else None."""
+    # q'' of a cubic spline is piecewise linear between its knots: the max |q''| is at a knot
+    M = np.abs(np.asarray(path(np.asarray(knots, float), 2))).max(axis=0)
     radii = np.asarray(model.radii, float)
     lever = float((radii @ M).max())
     h = 1.0 if lever <= 0 else min(1.0, np.sqrt(8 * target / lever))
@@ -143,23 +144,25 @@ def _spline_certified(chk: _Checker, model, path, target: float = 0.002) -> bool
     Q = np.asarray(path(s))
     dev = (1.0 / n) ** 2 / 8 * M
     extra = float((radii @ dev).max())
-    if (Q < model.q_min - 1e-9).any() or (Q > model.q_max + 1e-9).any():
-        return False
     # joint limits between samples: the deviation bound also bounds the overshoot of the chords
     if (Q - dev < model.q_min - 1e-9).any() or (Q + dev > model.q_max + 1e-9).any():
-        return False
-    return all(chk.segment_ok(Q[k], Q[k + 1], extra) for k in range(n))
+        return None
+    if all(chk.segment_ok(Q[k], Q[k + 1], extra) for k in range(n)):
+        return Q, extra
+    return None
 
 
 def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
-                self_clearance: float = 0.0, timing: str = "auto", planner: str = "rrtconnect",
+                self_clearance: float = 0.0, timing: str = "ptp", planner: str = "rrtconnect",
                 time_limit: float = 5.0, seed: int = 0, tol: float = DEFAULT_TOL, jerk=None,
                 max_range: float = 0.5, data=None) -> Motion:
     """Collision-free, certified motion of `robot` from q0 to q1 (rad); see the module docstring.
 
     clearance: to the environment (m, default the station's); self_clearance between its links;
-    timing: "auto" (PTP for straight motions, TOPP-RA for planned ones when certified), "ptp",
-    "toppra"; planner: "rrtconnect" or "prm"; time_limit: OMPL planning time (s); seed: OMPL and
+    timing: "ptp" (synchronized PTP on every segment, stopping at via points: the executed path
+    is exactly the certified polyline) or "toppra"/"auto" (TOPP-RA on the spline through the
+    waypoints when that spline is certified, else PTP; see Motion.segments/chord_margin for
+    checks of the executed path against other robots); planner: "rrtconnect" or "prm"; time_limit: OMPL planning time (s); seed: OMPL and
     shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3).
     """
     if planner not in PLANNERS:
@@ -193,11 +196,12 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     if timing in ("auto", "toppra") and len(W) > 2:
         try:
             traj, duration, path, ss = toppra_timing(W, model.qd_max, model.qdd_max)
-            if _spline_certified(chk, model, path):
+            cert = _spline_certified(chk, model, path, ss)
+            if cert is not None:
                 times = np.interp(ss, traj._ss, traj._ts)
                 times[-1] = duration
                 return Motion(robot, W, times, duration, "toppra", planner, True, chk.num_queries,
-                              (), traj)
+                              (), traj, cert[0], cert[1])
         except RuntimeError:
             pass
     return ptp_motion(robot, model, W, jerk=jerk, method=planner, num_queries=chk.num_queries)
