@@ -13,16 +13,16 @@ RAD = 0.5
 class LineWorld:
     RAD = RAD
 
-    def __init__(self, num_robots, num_segments, seed):
+    def __init__(self, num_robots, num_segments, seed, home_spread=0.3):
         rng = np.random.default_rng(seed)
         self.names = [f"R{r + 1}" for r in range(num_robots)]
         self.P, self.D = {}, {}
         for r, name in enumerate(self.names):
             home = 3.0 * r
-            p = [home, home + rng.uniform(-0.3, 0.3)]
+            p = [home, home + rng.uniform(-home_spread, home_spread)]
             for _ in range(num_segments - 3):
                 p.append(home + rng.uniform(-2.2, 2.2))
-            p += [home + rng.uniform(-0.3, 0.3), home]
+            p += [home + rng.uniform(-home_spread, home_spread), home]
             self.P[name] = np.array(p)
             self.D[name] = np.round(rng.uniform(0.3, 1.5, num_segments), 3).tolist()
         self.calls = 0

@@ -99,3 +99,58 @@ def test_lazy_candidates_are_the_only_questions(line_world):
     lazy = coordinate_lazy(w.D, oracle, candidates=cand)
     assert set(asked) <= {("R1", 3, "R2", 2), ("R1", 4, "R2", 4)}
     assert lazy.certified
+
+
+def test_lazy_border_wait_gets_a_fixed_order():
+    """A standing at its start while B runs segment 1 is covered only by cell (0, 1), which
+    collides: a plain zone allows it (6.5 s, B first, A waits at home); the loop adds the zone
+    with A fixed first and ends certified at 7.0 s."""
+    durations = {"A": [1.0, 1.0], "B": [0.5, 1.0, 5.0]}
+    plain = CoordinationProblem(list(durations.items()), [Zone("A", 0, 0, "B", 1, 1)])
+    assert solve_coordination(plain).objective == pytest.approx(6.5)
+    lazy = coordinate_lazy(durations, lambda a, i, b, j: (i, j) == (0, 1))
+    assert lazy.certified and not lazy.uncertified
+    assert Zone("A", 0, 0, "B", 1, 1, first="A") in lazy.zones
+    assert lazy.result.objective == pytest.approx(7.0)
+    starts = lazy.result.solution["starts"]
+    assert check_schedule(lazy.problem, starts) == []
+    # end borders both ways: whoever finishes first stands at its end configuration while the
+    # other runs its last segment, and cell (1, 2) -- the only cell covering either -- collides:
+    # no certified schedule exists, and the loop says so instead of returning one
+    durations = {"A": [0.2, 3.0], "B": [1.0, 1.0, 1.0]}
+    lazy = coordinate_lazy(durations, lambda a, i, b, j: (i, j) == (1, 2))
+    assert not lazy.certified and lazy.result.status.value == "infeasible"
+    assert {z.first for z in lazy.zones if z.first} == {"A", "B"}
+
+
+@pytest.mark.parametrize("seed", [41, 42, 45, 46, 49, 50, 53, 54])
+def test_lazy_with_border_collisions_matches_full_problem(seed, line_world):
+    """First/last segments reaching the neighbours: border waits matter (these seeds need fixed
+    border orders; 42 and 54 have no certified schedule). The full problem adds, for every
+    colliding cell on a border of a diagram, the zone with the order fixed so that the robot
+    never stands at its start/end during the colliding segment."""
+    w = line_world(3, 8, seed, home_spread=1.2)
+    n = 8
+    lazy = coordinate_lazy(w.D, w.oracle, time_limit=20)
+    zones = []
+    for a, b in itertools.combinations(w.names, 2):
+        cells = [(i, j) for i in range(n) for j in range(n) if w.oracle(a, i, b, j)]
+        zones += zones_from_cells(a, b, cells)
+        for i, j in cells:
+            if i == 0:
+                zones.append(Zone(a, 0, 0, b, j, j, a))
+            if i == n - 1:
+                zones.append(Zone(a, i, i, b, j, j, b))
+            if j == 0:
+                zones.append(Zone(a, i, i, b, 0, 0, b))
+            if j == n - 1:
+                zones.append(Zone(a, i, i, b, j, j, a))
+    full = CoordinationProblem(list(w.D.items()), zones)
+    ref = solve_coordination(full, method="cpsat")
+    if ref.status.value == "infeasible":
+        assert not lazy.certified and lazy.result.status.value == "infeasible"
+        return
+    assert lazy.certified
+    starts = lazy.result.solution["starts"]
+    assert w.min_distance(starts) >= w.RAD - 1e-9          # truly collision-free, exact check
+    assert lazy.result.objective == pytest.approx(ref.objective)

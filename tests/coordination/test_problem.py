@@ -91,3 +91,41 @@ def test_unknown_method_lists_choices():
     p = two([1], [1], [])
     with pytest.raises(ValueError, match="bnb, cpsat, milp"):
         solve_coordination(p, method="nope")
+
+
+def test_fixed_order_zones():
+    # both orders give 4 s here; the fixed one must be respected
+    zs = [Zone("A", 0, 1, "B", 0, 0)]
+    free = two([2, 1], [1], zs)
+    forced = two([2, 1], [1], [Zone("A", 0, 1, "B", 0, 0, first="A")])
+    assert check_schedule(forced, {"A": [1, 3], "B": [0]})[0].startswith("zone 0: A must hold it first")
+    for m in METHODS + ["pair"]:
+        assert solve_coordination(free, method=m).objective == pytest.approx(4.0)
+        r = solve_coordination(forced, method=m)
+        assert r.objective == pytest.approx(4.0) and check_schedule(forced, r.solution["starts"]) == []
+        assert r.solution["orders"] == [[0, "A"]]
+    # fixed orders that deadlock: infeasible for every method
+    dead = two([1, 1, 1], [1, 1, 1], [Zone("A", 1, 1, "B", 0, 2, first="A"), Zone("A", 0, 2, "B", 1, 1, first="B")])
+    for m in METHODS + ["pair"]:
+        assert solve_coordination(dead, method=m).status.value == "infeasible", m
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_fixed_orders_agree_with_brute_force(seed):
+    import itertools
+    import numpy as np
+    from robocell.coordination.generate import random_instance
+    rng = np.random.default_rng(seed)
+    p = random_instance(2 + seed % 3, (3, 6), 50 + seed, near_width=0.3, num_random_zones=3)
+    zones = [Zone(z.a, z.a_first, z.a_last, z.b, z.b_first, z.b_last,
+                  (z.a if rng.random() < 0.5 else z.b) if rng.random() < 0.3 else None) for z in p.zones[:10]]
+    p = p.with_zones(zones)
+    best = min((makespan(p, s) for o in itertools.product([True, False], repeat=p.num_zones)
+                if (s := earliest_starts(p, o)) is not None), default=None)
+    for m in METHODS + (["pair"] if p.num_robots == 2 else []):
+        r = solve_coordination(p, method=m, time_limit=10)
+        if best is None:
+            assert r.status.value == "infeasible", m
+        else:
+            assert r.objective == pytest.approx(best, abs=1e-6), m
+            assert check_schedule(p, r.solution["starts"]) == [], m

@@ -514,6 +514,11 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
     """Exact branch and bound (deterministic; `seed` unused). See the module docstring."""
     t0 = time.perf_counter()
     s = _Search(problem, time_limit, pair_bounds=pair_bounds)
+    for z, f in enumerate(problem.fixed_orders()):  # orders fixed by the problem: permanent
+        if f and not _fix_lit(2 * z + (0 if f > 0 else 1), *s.lits(), *s.args()):
+            s.g.ensure_trail(0)
+            return SolveResult("coordination", Status.INFEASIBLE, None, None, time.perf_counter() - t0,
+                               {}, "bnb", None, {"nodes": 0})
     s.greedy_initial()
     root_pairs = {}
     if pair_bounds:
@@ -538,7 +543,9 @@ def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: i
     s.g.ensure_trail(0)  # raises if the trail ever overflowed (never silently wrong)
     seconds = time.perf_counter() - t0
     stats = {"nodes": s.nodes, "pair_dp_calls": s.pair_calls, "pair_reused": s.pair_reused, "root_bound": root_lb, "implications": s.num_implications}
-    if s.best_fixed is None:  # cannot happen: greedy always completes with an infinite limit
+    if s.best_fixed is None:  # only with fixed orders: exhausted = infeasible
+        if complete:
+            return SolveResult("coordination", Status.INFEASIBLE, None, None, seconds, {}, "bnb", None, stats)
         return SolveResult("coordination", Status.NO_SOLUTION, None, root_lb, seconds, {}, "bnb",
                            "time", stats)
     starts = earliest_starts(problem, [bool(f > 0) for f in s.best_fixed])

@@ -38,7 +38,7 @@ def solve_cpsat(problem: CoordinationProblem, *, time_limit: float = 10.0, seed:
         for k in range(len(d) - 1):
             m.add(s[k + 1] >= s[k] + d[k])
         S.append(s)
-    cmax = m.new_int_var(max(sum(d) for d in D), horizon, "makespan")
+    cmax = m.new_int_var(max(sum(d) for d in D), horizon, "makespan")  # fixed orders: see below
     for s, d in zip(S, D):
         m.add(cmax >= s[-1] + d[-1])
     lits = []
@@ -47,6 +47,8 @@ def solve_cpsat(problem: CoordinationProblem, *, time_limit: float = 10.0, seed:
         x = m.new_bool_var(f"a_first_{i}")
         m.add(S[b][z.b_first] >= S[a][z.a_last] + D[a][z.a_last]).only_enforce_if(x)
         m.add(S[a][z.a_first] >= S[b][z.b_last] + D[b][z.b_last]).only_enforce_if(~x)
+        if z.first is not None:
+            m.add(x == (1 if z.first == z.a else 0))
         lits.append(x)
     m.minimize(cmax)
     solver = cp_model.CpSolver()
@@ -69,6 +71,6 @@ def solve_cpsat(problem: CoordinationProblem, *, time_limit: float = 10.0, seed:
             bound = obj
         return SolveResult("coordination", status, obj, bound, seconds, solution_dict(problem, starts),
                            "cpsat", None if st == cp_model.OPTIMAL else "time", stats)
-    if st == cp_model.INFEASIBLE:  # cannot happen: running robots one after another is feasible
+    if st == cp_model.INFEASIBLE:  # only with fixed orders that deadlock
         return SolveResult("coordination", Status.INFEASIBLE, None, None, seconds, {}, "cpsat", None, stats)
     return SolveResult("coordination", Status.NO_SOLUTION, None, None, seconds, {}, "cpsat", "time", stats)

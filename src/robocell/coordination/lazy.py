@@ -10,8 +10,9 @@
        every piece is certified.
 A piece whose cells are all colliding is impossible inside the diagram (the zones forbid it) but
 can occur on its border: a robot standing at its start before segment 0, or at its end after its
-last segment, while the other runs a segment colliding with that first/last segment. Zones cannot
-forbid those waits; they are returned in ``uncertified`` and ``certified`` is False.
+last segment, while the other runs a segment colliding with that first/last segment. A plain zone
+cannot forbid those waits; a zone with a fixed order does exactly (``_border_zone``), so the loop
+adds one and repeats. ``uncertified`` stays empty unless that ever fails (it would be a bug).
 
 By the relaxation theorem (thesis eq. 2.3/2.4) a certified schedule that is optimal for the relaxed
 problem is optimal for the full one.
@@ -40,8 +41,8 @@ class LazyResult:
     checked: dict[tuple[str, str], dict[tuple[int, int], bool]]  # oracle answers, True = colliding
     iterations: int
     certified: bool = True                               # every piece of the path covered by a free cell
-    uncertified: list[tuple[str, str, int, str, int]] = field(default_factory=list)
-    # (kind, robot standing at its start/end, via-point, other robot, its segment)
+    uncertified: list = field(default_factory=list)
+    # pieces no zone could forbid: ((ra, rb), (side, via-point), cells of ra, cells of rb)
     num_segment_pairs: int = 0
     problem: CoordinationProblem | None = None           # the problem with all zones found
 
@@ -96,6 +97,28 @@ def path_pieces(sa: Sequence[float], da: Sequence[float], sb: Sequence[float], d
     return out
 
 
+def _border_zone(pair, border, ca, cb, na, nb) -> Zone:
+    """Fixed-order zone forbidding a robot to stand at its start (end) while the other runs (or
+    stands before) a segment whose cell with the first (last) segment collides.
+
+    Standing at the start is covered only by the cells of segment 0: the other robot's segment j
+    must then start after segment 0 ends ("first" = the standing robot), exactly what the
+    collision requires. Standing at the end (after segment n-1): the other's segment must end
+    before segment n-1 starts."""
+    side, v = border
+    x, nx, cy = (pair[0], na, cb) if side == "a" else (pair[1], nb, ca)
+    y = pair[1] if side == "a" else pair[0]
+    at_start = v == 0
+    # the other robot runs segment cy[0], or stands between cy[0] and cy[1]: then take the segment
+    # it just finished (start case) or is about to run (end case)
+    j = cy[0] if len(cy) == 1 or at_start else cy[1]
+    i = 0 if at_start else nx - 1
+    first = x if at_start else y
+    if side == "a":
+        return Zone(pair[0], i, i, pair[1], j, j, first)
+    return Zone(pair[0], j, j, pair[1], i, i, first)
+
+
 def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
                     candidates: Iterable[tuple[str, int, str, int]] | None = None, *,
                     method: str | Callable = "bnb", time_limit: float = 30.0, seed: int = 0,
@@ -121,6 +144,7 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
             cand[(ra, rb)].add((int(i), int(j)))
     checked: dict[tuple[str, str], dict[tuple[int, int], bool]] = {p: {} for p in pairs}
     zones_by_pair: dict[tuple[str, str], list[Zone]] = {p: [] for p in pairs}
+    forced: dict[tuple[str, str], set[Zone]] = {p: set() for p in pairs}
     for (ra, i, rb, j), coll in (known or {}).items():
         if rindex[ra] > rindex[rb]:
             ra, i, rb, j = rb, j, ra, i
@@ -145,6 +169,9 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
         problem = CoordinationProblem(base, zones)
         res = solve_coordination(problem, method=method, seed=seed,
                                  time_limit=max(0.1, deadline - time.perf_counter()))
+        if not res.solution:  # infeasible (fixed border orders that deadlock) or no solution in time
+            num_pairs = sum(len(durations[a]) * len(durations[b]) for a, b in pairs)
+            return LazyResult(res, list(problem.zones), checked, it, False, [], num_pairs, problem)
         starts = res.solution["starts"]
         changed, uncertified = set(), []
         for pair in pairs:
@@ -164,17 +191,20 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
                             break
                         changed.add(pair)
                 if not covered and pair not in changed:
-                    # all cells known colliding before this solve: only possible on the border
-                    if border is not None:
-                        side, v = border
-                        who, other = (ra, rb) if side == "a" else (rb, ra)
-                        seg = cb[0] if side == "a" else ca[0]
-                        uncertified.append(("start" if v == 0 else "end", who, v, other, seg))
-                    else:  # pragma: no cover - would be a solver or zone-building bug
+                    # all cells known colliding before this solve: only possible on the border,
+                    # a robot standing at its start / end; fix the order that forbids it
+                    if border is None:  # pragma: no cover - would be a solver or zone bug
                         raise AssertionError(f"schedule violates the zones of {pair}: cells {ca} x {cb}")
+                    z = _border_zone(pair, border, ca, cb, len(durations[ra]), len(durations[rb]))
+                    if z in forced[pair]:  # both robots standing at their starts, say: report it
+                        uncertified.append((pair, border, ca, cb))
+                    else:
+                        forced[pair].add(z)
+                        changed.add(pair)
         for pair in changed:
             coll = [c for c, v in checked[pair].items() if v]
-            zones_by_pair[pair] = zones_from_cells(pair[0], pair[1], coll)
+            zones_by_pair[pair] = zones_from_cells(pair[0], pair[1], coll) + sorted(
+                forced[pair], key=lambda z: (z.a_first, z.b_first))
         if not changed or it >= max_iterations or time.perf_counter() > deadline:
             break
     zones = [z for p in pairs for z in zones_by_pair[p]]

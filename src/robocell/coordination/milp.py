@@ -55,6 +55,9 @@ def solve_milp(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: 
     lb = np.zeros(n_cols)
     ub = np.full(n_cols, inf)
     ub[n_s + 1:] = 1.0
+    for i, f in enumerate(problem.fixed_orders()):  # fixed orders: fix the binary
+        if f:
+            lb[n_s + 1 + i] = ub[n_s + 1 + i] = 1.0 if f > 0 else 0.0
     rows_lo, starts, idx, val = [], [], [], []
 
     def row(lo, cols, coefs):
@@ -98,6 +101,8 @@ def solve_milp(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: 
     info = h.getInfo()
     stats = {"nodes": int(getattr(info, "mip_node_count", 0)), "model_status": str(ms)}
     has_sol = info.primal_solution_status == 2  # kSolutionStatusFeasible
+    if ms == highspy.HighsModelStatus.kInfeasible:  # only with fixed orders that deadlock
+        return SolveResult("coordination", Status.INFEASIBLE, None, None, seconds, {}, "milp", None, stats)
     if not has_sol:
         return SolveResult("coordination", Status.NO_SOLUTION, None, None, seconds, {}, "milp",
                            "time", stats)

@@ -27,7 +27,8 @@ TOL = 1e-6  # s, tolerance of the schedule checker
 @dataclass(frozen=True)
 class Zone:
     """Robot ``a`` holds segments ``a_first..a_last`` (inclusive), robot ``b`` holds ``b_first..b_last``;
-    the two holdings must not overlap in time."""
+    the two holdings must not overlap in time. ``first`` (optional, ``a`` or ``b``'s name) fixes
+    which robot holds it first (used for a robot standing at its start or end, see ``lazy``)."""
 
     a: str
     a_first: int
@@ -35,10 +36,14 @@ class Zone:
     b: str
     b_first: int
     b_last: int
+    first: str | None = None  # optional fixed order: the robot that must hold the zone first
 
     def to_json(self) -> dict:
-        return {"a": self.a, "a_segments": [self.a_first, self.a_last],
-                "b": self.b, "b_segments": [self.b_first, self.b_last]}
+        d = {"a": self.a, "a_segments": [self.a_first, self.a_last],
+             "b": self.b, "b_segments": [self.b_first, self.b_last]}
+        if self.first is not None:
+            d["first"] = self.first
+        return d
 
 
 class CoordinationProblem:
@@ -93,6 +98,9 @@ class CoordinationProblem:
             if z.a == z.b:
                 raise StationError("a zone needs two different robots", file=source, key=f"{key}.b",
                                    value=z.b)
+            if z.first is not None and z.first not in (z.a, z.b):
+                raise StationError("'first' must be one of the zone's two robots", file=source,
+                                   key=f"{key}.first", value=z.first, fix=f"use {z.a!r} or {z.b!r}")
             zs.append(z)
         self.robots: tuple[str, ...] = tuple(names)
         self.durations: tuple[tuple[float, ...], ...] = tuple(durs)
@@ -120,12 +128,17 @@ class CoordinationProblem:
     def num_zones(self) -> int:
         return len(self.zones)
 
+    def fixed_orders(self) -> list[int]:
+        """Per zone: +1 robot a must go first, -1 robot b must, 0 free."""
+        return [0 if z.first is None else (1 if z.first == z.a else -1) for z in self.zones]
+
     def trivial_bound(self) -> float:
         """Longest robot program without any waiting: a lower bound on the makespan."""
         return max(sum(d) for d in self.durations)
 
     def horizon(self) -> float:
-        """Sum of all durations: robots run one after the other never conflict (an upper bound)."""
+        """Sum of all durations: robots running one after the other never conflict (an upper bound
+        of the optimum when no order is fixed; with fixed orders the problem may be infeasible)."""
         return sum(sum(d) for d in self.durations)
 
     def with_zones(self, zones: Iterable[Zone]) -> "CoordinationProblem":
@@ -177,8 +190,11 @@ def problem_from_json(data: Mapping, source: str | None = None) -> CoordinationP
                     or not all(isinstance(x, int) and not isinstance(x, bool) for x in seg)):
                 raise StationError("segments must be [first, last] integers", file=source,
                                    key=f"{key}.{side}_segments", value=seg)
+        first = z.get("first")
+        if first is not None and not isinstance(first, str):
+            raise StationError("'first' must be a robot name", file=source, key=f"{key}.first", value=first)
         zones.append(Zone(z["a"], z["a_segments"][0], z["a_segments"][1],
-                          z["b"], z["b_segments"][0], z["b_segments"][1]))
+                          z["b"], z["b_segments"][0], z["b_segments"][1], first))
     return CoordinationProblem(robots, zones, source=source)
 
 
@@ -249,9 +265,16 @@ def check_schedule(problem: CoordinationProblem, starts: Mapping[str, Sequence[f
         sb, db = starts[z.b], problem.durations_of(z.b)
         a0, a1 = sa[z.a_first], sa[z.a_last] + da[z.a_last]
         b0, b1 = sb[z.b_first], sb[z.b_last] + db[z.b_last]
-        if not (a1 <= b0 + tol or b1 <= a0 + tol):
+        a_before, b_before = a1 <= b0 + tol, b1 <= a0 + tol
+        if not (a_before or b_before):
             out.append(f"zone {i}: {z.a} holds [{a0:.6g}, {a1:.6g}] and {z.b} holds "
                        f"[{b0:.6g}, {b1:.6g}] at the same time")
+        elif z.first == z.a and not a_before:
+            out.append(f"zone {i}: {z.a} must hold it first but {z.b} holds it [{b0:.6g}, {b1:.6g}] "
+                       f"before {z.a} [{a0:.6g}, {a1:.6g}]")
+        elif z.first == z.b and not b_before:
+            out.append(f"zone {i}: {z.b} must hold it first but {z.a} holds it [{a0:.6g}, {a1:.6g}] "
+                       f"before {z.b} [{b0:.6g}, {b1:.6g}]")
     return out
 
 
@@ -262,7 +285,8 @@ def orders_of(problem: CoordinationProblem, starts: Mapping[str, Sequence[float]
     for i, z in enumerate(problem.zones):
         a1 = starts[z.a][z.a_last] + problem.durations_of(z.a)[z.a_last]
         b0 = starts[z.b][z.b_first]
-        out.append([i, z.a if a1 <= b0 + tol else z.b])
+        first = z.a if a1 <= b0 + tol else z.b
+        out.append([i, z.first if z.first is not None else first])
     return out
 
 
@@ -272,6 +296,7 @@ def earliest_starts(problem: CoordinationProblem, a_first: Sequence[bool]) -> di
     Longest paths from time 0 in the disjunctive graph (nodes = segment starts, arcs = durations and
     the chosen zone orders), by Kahn's topological order. None if the orders deadlock (a cycle).
     For fixed orders this schedule minimizes every start time, hence the makespan.
+    Zones with a fixed ``first`` use it whatever ``a_first`` says.
     """
     offs, n_nodes = [], 0
     for d in problem.durations:
@@ -284,6 +309,8 @@ def earliest_starts(problem: CoordinationProblem, a_first: Sequence[bool]) -> di
             succ[offs[r] + k].append((offs[r] + k + 1, d[k]))
             indeg[offs[r] + k + 1] += 1
     for z, first in zip(problem.zones, a_first):
+        if z.first is not None:
+            first = z.first == z.a
         ra, rb = problem.robot_index(z.a), problem.robot_index(z.b)
         if first:
             u, v, w = offs[ra] + z.a_last, offs[rb] + z.b_first, problem.durations[ra][z.a_last]

@@ -241,9 +241,13 @@ def solve_pair(problem, *, time_limit: float = 10.0, seed: int = 0, **_) -> Solv
     da, db = problem.durations
     zones = [(z.a_first, z.a_last, z.b_first, z.b_last) if z.a == A else
              (z.b_first, z.b_last, z.a_first, z.a_last) for z in problem.zones]
+    fixed = [f if z.a == A else -f for f, z in zip(problem.fixed_orders(), problem.zones)]
     X = np.concatenate(([0.0], np.cumsum(da)))
     Y = np.concatenate(([0.0], np.cumsum(db)))
-    value, dist, pi, pj, I, J = solve_diagram(X, Y, pair_rectangles(X, Y, zones))
+    value, dist, pi, pj, I, J = solve_diagram(X, Y, pair_rectangles(X, Y, zones, fixed))
+    if not np.isfinite(value):  # fixed orders that deadlock
+        return SolveResult("coordination", Status.INFEASIBLE, None, None, time.perf_counter() - t0,
+                           {}, "pair", None, {})
     sa, sb = _path_starts(X, Y, I, J, dist, pi, pj)
     path = {A: sa, B: sb}
     # the path's orders, then the canonical earliest-start schedule for them
