@@ -8,6 +8,7 @@ from pathlib import Path
 from common import header, parser, write
 
 from robocell.balancing.mtsp import check_mtsp, solve_mtsp
+from robocell.errors import StationError
 from robocell.sequencing.formats import read_problem
 
 MAX_N = 200
@@ -30,13 +31,20 @@ def main():
              "LB = max(farthest round trip, Held-Karp 1-tree bound / m).\n",
              "| instance | m | LKH-3 | ours | gap % | LB | s |", "|---|---|---|---|---|---|---|"]
     gaps = []
+    skipped = []
     insts = sorted({i for i, _ in tgt})
     for inst in insts:
         f = d / "INSTANCES" / "TSP" / f"{inst}.tsp"
         if not f.exists():
             continue
-        pf = read_problem(f)
-        if pf.problem.num_nodes > MAX_N:
+        dim = next((int(ln.split(":")[1]) for ln in f.read_text(errors="replace").splitlines()[:12]
+                    if ln.strip().upper().startswith("DIMENSION")), 10 ** 9)
+        if dim > MAX_N:
+            continue
+        try:
+            pf = read_problem(f)
+        except StationError as exc:
+            skipped.append(f"{inst} ({exc})")
             continue
         for m in (3, 5, 10):
             if (inst, m) not in tgt:
@@ -49,13 +57,14 @@ def main():
             gaps.append((m, gap))
             lines.append(f"| {inst} | {m} | {bk:g} | {r.objective:g} | {gap:.2f} | {r.bound:g} | {r.seconds:.1f} |")
             print(lines[-1], flush=True)
-    opt = sum(1 for row in lines if row.startswith("| ") and False)
     for m in (3, 5, 10):
         g = [x for mm, x in gaps if mm == m]
         if g:
             lines.append(f"\nm = {m}: mean gap {statistics.mean(g):.2f} %, max {max(g):.2f} %")
     lines.append(f"\nAll: mean gap {statistics.mean(x for _, x in gaps):.2f} % over {len(gaps)} runs "
                  "(target of the issue: <= 2 %).\n")
+    if skipped:
+        lines.append("Skipped (reader): " + "; ".join(skipped) + "\n")
     write("mtsp", "\n".join(lines) + "\n")
 
 

@@ -130,3 +130,15 @@ def test_fanjul_ruiz_instance_reaches_best_known():
     assert not check_rcmax(p, r.solution)
     assert r.objective == float(bk[name]["best_known"])
     assert r.status == Status.OPTIMAL
+
+
+def test_rcmax_cli_json(tmp_path, capsys):
+    import json
+    from robocell.cli import main
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps({"times": [[3, None], [2, 2], [4, 1]], "conflicts": [[[1, 0, 0], [2, 1, 0]]]}))
+    assert main(["solve", "rcmax", str(f), "--json", "--time-limit", "2"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    p = RcmaxProblem(np.array([[3, np.inf], [2, 2], [4, 1]], float), conflicts=(((1, 0, 0), (2, 1, 0)),))
+    assert js["status"] == "optimal" and js["objective"] == brute_force(p) == 3.0
+    assert not check_rcmax(p, js["solution"])

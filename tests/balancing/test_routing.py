@@ -102,21 +102,27 @@ def _write_json(path):
     path.write_text(json.dumps(data))
 
 
-def test_json_and_cli(tmp_path):
+def test_json_and_cli(tmp_path, capsys):
+    from robocell.cli import main
     f = tmp_path / "r.json"
     _write_json(f)
     p = read_routing(f)
     r = solve_routing(p, time_limit=1)
     assert r.status == Status.OPTIMAL and not check_routing(p, r.solution)
-    out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "routing", str(f), "--json",
-                          "--time-limit", "1"], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    js = json.loads(out.stdout)
+    assert main(["solve", "routing", str(f), "--json", "--time-limit", "1"]) == 0
+    js = json.loads(capsys.readouterr().out)
     assert js["problem"] == "routing" and js["objective"] == pytest.approx(r.objective)
     assert set(js["solution"]["routes"]) == {"R1", "R2"}
-    bad = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "routing", str(tmp_path / "no.json")],
+    assert main(["solve", "routing", str(tmp_path / "no.json")]) == 2
+    assert "no.json" in capsys.readouterr().err
+    assert main(["solve", "routing", str(f), "--method", "nope"]) == 2
+
+
+def test_cli_subprocess_exit_code(tmp_path):
+    """One real process: bad input gives exit 2 and no traceback."""
+    bad = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "rcmax", str(tmp_path / "no.txt")],
                          capture_output=True, text=True)
-    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr and "no.txt" in bad.stderr
 
 
 def test_mtsp_small():
@@ -140,3 +146,27 @@ def test_mtsp_small():
         best = min(best, max(tour(tuple(a)), tour(tuple(b))))
     assert r.objective >= best - 1e-9 and r.bound <= best + 1e-9
     assert r.objective <= best * 1.05
+
+
+def test_held_karp_bound_is_below_tsp_optimum():
+    from robocell.balancing.mtsp import held_karp_bound
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        xy = rng.uniform(0, 100, size=(8, 2))
+        c = np.linalg.norm(xy[:, None] - xy[None], axis=2)
+        opt = min(sum(c[a, b] for a, b in zip((0,) + q, q + (0,))) for q in itertools.permutations(range(1, 8)))
+        hk = held_karp_bound(c)
+        assert 0.8 * opt <= hk <= opt + 1e-6
+
+
+def test_mtsp_cli(tmp_path, capsys):
+    from robocell.cli import main
+    f = tmp_path / "t.tsp"
+    rng = np.random.default_rng(1)
+    xy = rng.integers(0, 100, size=(12, 2))
+    f.write_text("NAME: t\nTYPE: TSP\nDIMENSION: 12\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n"
+                 + "".join(f"{i + 1} {x} {y}\n" for i, (x, y) in enumerate(xy)) + "EOF\n")
+    assert main(["solve", "mtsp", str(f), "--robots", "3", "--time-limit", "0.5", "--json"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    nodes = sorted(v for r in js["solution"]["routes"].values() for v in r)
+    assert nodes == list(range(2, 13)) and js["bound"] <= js["objective"]
