@@ -63,4 +63,4 @@ def _run(args) -> int:
         print(result.summary())
         for r, s in result.solution.get("starts", {}).items():
             print(f"  {r}: " + " ".join(f"{x:.3f}" for x in s))
-    return 0
+    return 0 if result.solution else 1  # infeasible (fixed orders) or no solution in time
