@@ -366,10 +366,14 @@ class CollisionWorld:
         Q = np.atleast_2d(np.asarray(Q, float))
         if len(rg.self_i) == 0:
             return np.full(len(Q), np.inf)
-        A = np.empty((len(Q), len(rg.cap_link), 3))
-        B = np.empty_like(A)
-        for n, q in enumerate(Q):
-            A[n], B[n], _, _ = self.capsules(robot, q, data)
+        if hasattr(rg.model, "capsules_world_batch"):  # compiled batch FK of robocell.kinematics
+            A, B, _ = rg.model.capsules_world_batch(Q)
+            A, B = np.ascontiguousarray(A, float), np.ascontiguousarray(B, float)
+        else:
+            A = np.empty((len(Q), len(rg.cap_link), 3))
+            B = np.empty_like(A)
+            for n, q in enumerate(Q):
+                A[n], B[n], _, _ = self.capsules(robot, q, data)
         return batched_pair_min(A, B, rg.cap_radius, A, B, rg.cap_radius, rg.self_i, rg.self_j)
 
     def is_free(self, robot: str, q, data=None, *, clearance: float | None = None,
