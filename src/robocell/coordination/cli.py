@@ -30,7 +30,7 @@ def _warm_up(method: str) -> None:
     if method in ("bnb", "pair"):
         from .problem import CoordinationProblem, Zone
         from .solve import solve_coordination
-        tiny = CoordinationProblem([("a", [1.0, 1.0]), ("b", [1.0])], [Zone("a", 0, 0, "b", 0, 0),
+        tiny = CoordinationProblem([("a", [1.0, 1.0]), ("b", [1.0])], [Zone("a", 0, 0, "b", 0, 0, "a"),
                                                                      Zone("a", 1, 1, "b", 0, 0)])
         solve_coordination(tiny, method=method, time_limit=1.0)
 
