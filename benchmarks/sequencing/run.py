@@ -200,7 +200,7 @@ def bench_sop(data, tl, lines):
     small, allg = [], []
     for r in sorted(rows, key=lambda r: r["file"]):
         f = data / "soplib" / r["file"]
-        if not f.exists():
+        if not r["file"] or not f.is_file():
             continue
         pf = read_problem(f)
         bk = float(r["best_known"])

@@ -155,6 +155,101 @@ def _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, m
 
 
 @njit(cache=True)
+def _move_segment(seq_c, seq_v, i, l, dest):
+    """Move seq[i:i+l] so that it starts at index dest of the final array (no reversal)."""
+    tc = seq_c[i:i + l].copy()
+    tv = seq_v[i:i + l].copy()
+    if dest > i:
+        for k in range(i, dest):
+            seq_c[k] = seq_c[k + l]
+            seq_v[k] = seq_v[k + l]
+    else:
+        for k in range(i - 1, dest - 1, -1):
+            seq_c[k + l] = seq_c[k]
+            seq_v[k + l] = seq_v[k]
+    for k in range(l):
+        seq_c[dest + k] = tc[k]
+        seq_v[dest + k] = tv[k]
+
+
+@njit(cache=True)
+def _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, max_len, max_passes):
+    """Or-opt: move a segment of 1..max_len clusters (same direction, same nodes) elsewhere.
+
+    Index 0 stays in place. Precedence-feasible: a segment never passes a cluster it must precede
+    (moving forward) or that must precede it (moving backward).
+    """
+    any_imp = False
+    for _ in range(max_passes):
+        improved = False
+        for l in range(1, max_len + 1):
+            i = 1
+            while i + l <= L:
+                s1 = seq_v[i]
+                sl = seq_v[i + l - 1]
+                a = seq_v[i - 1]
+                b = -1
+                if i + l < L:
+                    b = seq_v[i + l]
+                elif closed:
+                    b = seq_v[0]
+                g = cost[a, s1]
+                if b >= 0:
+                    g += cost[sl, b] - cost[a, b]
+                best = -1e-7 * (1.0 + abs(g))
+                bdest = -1
+                # forward: insert after index j
+                for j in range(i + l, L):
+                    x = seq_c[j]
+                    if has_prec:
+                        blocked = False
+                        for k in range(i, i + l):
+                            if prec[seq_c[k], x]:
+                                blocked = True
+                                break
+                        if blocked:
+                            break
+                    pv = seq_v[j]
+                    q = -1
+                    if j + 1 < L:
+                        q = seq_v[j + 1]
+                    elif closed:
+                        q = seq_v[0]
+                    ins = cost[pv, s1]
+                    if q >= 0:
+                        ins += cost[sl, q] - cost[pv, q]
+                    d = ins - g
+                    if d < best:
+                        best = d
+                        bdest = j - l + 1
+                # backward: insert before index j
+                for j in range(i - 1, 0, -1):
+                    x = seq_c[j]
+                    if has_prec:
+                        blocked = False
+                        for k in range(i, i + l):
+                            if prec[x, seq_c[k]]:
+                                blocked = True
+                                break
+                        if blocked:
+                            break
+                    pv = seq_v[j - 1]
+                    q = seq_v[j]
+                    d = cost[pv, s1] + cost[sl, q] - cost[pv, q] - g
+                    if d < best:
+                        best = d
+                        bdest = j
+                if bdest >= 0:
+                    _move_segment(seq_c, seq_v, i, l, bdest)
+                    improved = True
+                i += 1
+        if not improved:
+            break
+        any_imp = True
+    return any_imp
+
+
+@njit(cache=True)
 def _two_opt(seq_c, seq_v, L, cost, closed, max_passes):
     """First-improvement 2-opt on the cluster order with fixed nodes (symmetric costs only).
 
@@ -275,6 +370,7 @@ def _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, cl
                   dist, par, newv):
     for _ in range(20):
         ch = _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, 10)
+        ch = _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, 3, 10) or ch
         if sym and not has_prec:
             ch = _two_opt(seq_c, seq_v, L, cost, closed, 10) or ch
         ch = _cluster_opt(seq_c, seq_v, L, cost, cptr, cnodes, closed, dist, par, newv) or ch
@@ -424,9 +520,6 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         return [problem.clusters[0][0]], 0.0, {"iterations": 0}
     cptr, cnodes, P, has_prec, npred = _arrays(problem)
     start = -1 if problem.start_cluster is None else problem.start_cluster
-    if problem.start_cluster is None and has_prec:
-        # open path without a fixed start: nothing to fix, positions are free
-        pass
     sym = problem.is_symmetric()
     closed = problem.closed
     dist = np.empty(n)
@@ -444,24 +537,36 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                          sym, seed, dist, par, newv)
     best_c, best_v = cur_c.copy(), cur_v.copy()
     state = np.array([cur, cur, 0.0, 0.0])
+    g_best, g_best_v, g_stall_base = cur, best_v.copy(), 0.0
     if max_stall is None:
         max_stall = max(2000, 50 * m)
     kmax = max(2, min(m, max(4, m // 4), 60))
     reset_after = max(200, 5 * m)
+    trial_stall = max(1000, 20 * m)      # a trial without improvement ends: cold restart
+    trials = 1
     batch = 10
     b = 0
     time_hit = False
     while True:
-        if target is not None and state[1] <= target + 1e-9:
+        if state[1] < g_best - 1e-9 * (1.0 + abs(g_best)):
+            g_best, g_best_v, g_stall_base = state[1], best_v.copy(), state[3] - state[2]
+        if target is not None and g_best <= target + 1e-9:
             break
         if max_iterations is not None and state[3] >= max_iterations:
             break
-        if max_stall and state[2] >= max_stall:
+        if max_stall and state[3] - g_stall_base >= max_stall:
             break
         el = time.perf_counter() - t0
         if el >= time_limit:
             time_hit = True
             break
+        if state[2] >= trial_stall:
+            cur = _construct(cur_c, cur_v, m, start, cost, cptr, cnodes, P, has_prec, npred,
+                             closed, sym, seed * 7919 + trials, dist, par, newv)
+            best_c[:], best_v[:] = cur_c, cur_v
+            state[0], state[1], state[2] = cur, cur, 0.0
+            trials += 1
+            continue
         frac = el / time_limit if time_limit > 0 else 1.0
         temp = TEMP0 * abs(state[1]) * max(0.0, 1.0 - frac) ** 2
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[3]))
@@ -475,6 +580,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             batch = min(batch * 2, 100000)
         elif dt > 0.04 and batch > 1:
             batch = max(1, batch // 2)
+    best_v = g_best_v
     tour = [int(v) for v in best_v]
-    stats = {"iterations": int(state[3]), "time_limit_hit": time_hit}
+    stats = {"iterations": int(state[3]), "trials": trials, "time_limit_hit": time_hit}
     return tour, problem.tour_cost(tour), stats

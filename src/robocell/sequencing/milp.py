@@ -21,7 +21,7 @@ from robocell.sequencing.problem import GTSPProblem
 
 
 def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
-               hint_objective: float | None = None):
+               hint_objective: float | None = None, verbose: bool = False):
     """Returns (tour | None, objective | None, bound | None, proven: bool, stats)."""
     import highspy
 
@@ -89,8 +89,89 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 up.append(0.0)
     h.addRows(len(lo), np.array(lo), np.array(up), nnz, np.array(starts, dtype=np.int32),
               np.array(idx, dtype=np.int32), np.array(val))
+    if sym and m >= 3:
+        # x(v : K) <= y_v: a visited node has its two neighbours in two different clusters
+        rows_s, rows_i, nnz2 = [], [], 0
+        ek = node_cl[ju]
+        ek2 = node_cl[iu]
+        by_v = [[] for _ in range(n)]
+        for k in range(ne):
+            by_v[iu[k]].append((int(ek[k]), k))
+            by_v[ju[k]].append((int(ek2[k]), k))
+        lo2, up2, st2, id2, va2 = [], [], [], [], []
+        for v in range(n):
+            groups = {}
+            for K, k in by_v[v]:
+                groups.setdefault(K, []).append(k)
+            for K, ks in groups.items():
+                if len(ks) < 2:
+                    continue          # a single edge is already bounded by y_v via the degree row
+                st2.append(nnz2)
+                id2.extend(ks + [ne + v])
+                va2.extend([1.0] * len(ks) + [-1.0])
+                nnz2 += len(ks) + 1
+                lo2.append(-inf)
+                up2.append(0.0)
+        if lo2:
+            h.addRows(len(lo2), np.array(lo2), np.array(up2), nnz2, np.array(st2, dtype=np.int32),
+                      np.array(id2, dtype=np.int32), np.array(va2))
     best_tour, best_obj, bound, proven = None, None, None, False
     rounds, cuts = 0, 0
+    # root: LP relaxation with cluster-union subtour cuts separated exactly (Stoer-Wagner on the
+    # cluster-contracted support graph; asymmetric x(out W) >= 1 <=> symmetrized x(delta W) >= 2)
+    allv = np.arange(nv, dtype=np.int32)
+    h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
+    added = set()
+    lp_rounds = 0
+    while time.perf_counter() - t0 < 0.5 * time_limit and lp_rounds < 500:
+        h.setOptionValue("time_limit", float(max(0.05, 0.5 * time_limit - (time.perf_counter() - t0))))
+        h.run()
+        if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            break
+        lp_rounds += 1
+        lp_obj = float(h.getInfo().objective_function_value)
+        bound = lp_obj if bound is None else max(bound, lp_obj)
+        if verbose:
+            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, "
+                  f"{time.perf_counter() - t0:.1f} s")
+        if hint_objective is not None and _rounded_bound(problem, lp_obj) >= hint_objective - 1e-6:
+            stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
+                     "seconds": time.perf_counter() - t0}
+            return None, None, _rounded_bound(problem, lp_obj), False, stats
+        xs = np.asarray(h.getSolution().col_value)[:ne]
+        Wc = np.zeros((m, m))
+        np.add.at(Wc, (node_cl[iu], node_cl[ju]), xs)
+        Wc = Wc + Wc.T
+        new = 0
+        for val, side in _phase_cuts(Wc):
+            if val >= 2.0 - 1e-6:
+                continue
+            key = frozenset(side) if len(side) <= m // 2 else frozenset(set(range(m)) - set(side))
+            if key in added:
+                continue
+            added.add(key)
+            _add_cut(h, problem, key, iu, ju, sym, n, inf)
+            cuts += 1
+            new += 1
+        if new == 0:
+            ys = np.asarray(h.getSolution().col_value)[ne:]
+            for S, i in _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym):
+                key = (S, i)
+                if key in added:
+                    continue
+                added.add(key)
+                W = np.zeros(n, dtype=bool)
+                W[list(S)] = True
+                crossing = (np.flatnonzero(W[iu] != W[ju]) if sym
+                            else np.flatnonzero(W[iu] & ~W[ju]))
+                idx = np.concatenate([crossing, [ne + i]]).astype(np.int32)
+                val = np.concatenate([np.ones(len(crossing)), [-2.0 if sym else -1.0]])
+                h.addRow(0.0, inf, len(idx), idx, val)
+                cuts += 1
+                new += 1
+        if new == 0:
+            break
+    h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kInteger))
     while True:
         left = time_limit - (time.perf_counter() - t0)
         if left <= 0.05:
@@ -134,7 +215,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if len(comps) == 1 and st == highspy.HighsModelStatus.kOptimal:
             tour = _walk(comps[0], adj, succ, sym)
             best_tour, best_obj = tour, problem.tour_cost(tour)
-            bound = best_obj if bound is None else bound
+            bound = best_obj
             proven = True
             break
         if len(comps) == 1:        # time limit inside the MILP with a single-cycle incumbent
@@ -142,22 +223,108 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             best_tour, best_obj = tour, problem.tour_cost(tour)
             break
         for comp in comps:
-            ks = sorted(set(int(node_cl[v]) for v in comp))
-            W = np.zeros(n, dtype=bool)
-            for k in ks:
-                W[problem.clusters[k]] = True
-            if sym:
-                crossing = np.flatnonzero(W[iu] != W[ju])
-                rhs = 2.0
-            else:
-                crossing = np.flatnonzero(W[iu] & ~W[ju])
-                rhs = 1.0
-            h.addRow(rhs, inf, len(crossing), crossing.astype(np.int32), np.ones(len(crossing)))
+            _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf)
             cuts += 1
         if st != highspy.HighsModelStatus.kOptimal:
             break
-    stats = {"rounds": rounds, "cuts": cuts, "seconds": time.perf_counter() - t0}
+    stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts,
+             "seconds": time.perf_counter() - t0}
     return best_tour, best_obj, bound, proven, stats
+
+
+def _rounded_bound(problem, bound):
+    """With integral costs every tour cost is an integer: round the bound up (1e-6 tolerance)."""
+    off = problem.cost[~np.eye(problem.num_nodes, dtype=bool)]
+    if np.all(off == np.round(off)):
+        return float(np.ceil(bound - 1e-6))
+    return bound
+
+
+def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
+    """x(delta(W)) >= 2 (symmetric) or x(out(W)) >= 1 for W = union of the clusters ks."""
+    W = np.zeros(n, dtype=bool)
+    for k in ks:
+        W[problem.clusters[k]] = True
+    if sym:
+        crossing = np.flatnonzero(W[iu] != W[ju])
+        rhs = 2.0
+    else:
+        crossing = np.flatnonzero(W[iu] & ~W[ju])
+        rhs = 1.0
+    h.addRow(rhs, inf, len(crossing), crossing.astype(np.int32), np.ones(len(crossing)))
+
+
+def _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym, scale=1_000_000):
+    """Violated node GSECs x(delta(S)) >= 2 y_i (sym) / x(out(S)) >= y_i (asym), i in S, S
+    disjoint from a whole cluster K: exact separation by max-flow from i to the contracted K."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order, maximum_flow
+
+    sup = xs > 1e-7
+    a, b, w = iu[sup], ju[sup], np.rint(xs[sup] * scale).astype(np.int64)
+    if sym:
+        a, b, w = np.concatenate([a, b]), np.concatenate([b, a]), np.concatenate([w, w])
+    found = []
+    factor = 2.0 if sym else 1.0
+    cand = np.flatnonzero(ys > 1e-4)
+    for K in range(m):
+        inK = node_cl == K
+        aa = np.where(inK[a], n, a)
+        bb = np.where(inK[b], n, b)
+        keep = aa != bb
+        G = csr_matrix((w[keep], (aa[keep], bb[keep])), shape=(n + 1, n + 1), dtype=np.int64)
+        G.sum_duplicates()
+        G = G.astype(np.int32)
+        for i in cand:
+            if inK[i]:
+                continue
+            need = factor * ys[i] * scale
+            res = maximum_flow(G, int(i), n)
+            if res.flow_value >= need - 1e-6 * scale:
+                continue
+            R = (G - res.flow).tocsr()
+            R.data[R.data <= 0] = 0
+            R.eliminate_zeros()
+            S = breadth_first_order(R, int(i), directed=True, return_predecessors=False)
+            S = frozenset(int(v) for v in S if v < n)
+            found.append((S, int(i)))
+    return found
+
+
+def _phase_cuts(W):
+    """Stoer-Wagner: the cut of every phase as (value, list of original vertices on one side).
+
+    The minimum over the phases is the global minimum cut of the symmetric weight matrix W.
+    """
+    W = W.astype(float).copy()
+    m = len(W)
+    groups = [[i] for i in range(m)]
+    active = np.ones(m, dtype=bool)
+    out = []
+    for _ in range(m - 1):
+        idx = np.flatnonzero(active)
+        a0 = idx[0]
+        in_a = np.zeros(m, dtype=bool)
+        in_a[a0] = True
+        w = W[a0].copy()
+        prev, last = a0, a0
+        for _ in range(len(idx) - 1):
+            cand = np.where(active & ~in_a, w, -np.inf)
+            z = int(np.argmax(cand))
+            in_a[z] = True
+            prev, last = last, z
+            lastw = w[z]
+            w += W[z]
+        out.append((float(lastw), list(groups[last])))
+        # merge last into prev
+        W[prev] += W[last]
+        W[:, prev] += W[:, last]
+        W[prev, prev] = 0.0
+        W[last] = 0.0
+        W[:, last] = 0.0
+        groups[prev] += groups[last]
+        active[last] = False
+    return out
 
 
 def _walk(comp, adj, succ, sym):

@@ -81,7 +81,8 @@ def _m_milp(problem, kind, time_limit, seed, t0):
     from robocell.sequencing.milp import solve_milp
     hint, hobj, _ = lns(problem, time_limit=min(2.0, 0.1 * time_limit), seed=seed)
     rest = max(0.1, time_limit - (time.perf_counter() - t0))
-    tour, obj, bound, proven, stats = solve_milp(problem, time_limit=rest, seed=seed)
+    tour, obj, bound, proven, stats = solve_milp(problem, time_limit=rest, seed=seed,
+                                                    hint_objective=hobj)
     if proven:
         return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "milp", stats=stats)
     if bound is not None and hobj - bound <= 1e-6 * max(1.0, abs(hobj)):
