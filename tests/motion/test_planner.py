@@ -120,3 +120,23 @@ def test_motion_time_matrix_across_processes_matches_serial(world):
     par = MotionTimeMatrix(world, "A", np.array(configs), clearance=C, seed=1)
     par.plan(pairs, processes=2)
     np.testing.assert_allclose(par.matrix(), serial.matrix())
+
+
+def test_check_motion_pair():
+    from robocell.geometry.testing import ToyArm as Arm
+    from robocell.motion import check_motion_pair, ptp_motion
+    A, B = Arm("A"), Arm("B", _T(1.6, 0, 0))
+    w = CollisionWorld(None, {"A": A, "B": B}, environment=[])
+    qa = [np.array([0, 0.3, 0.2, 0, 0.3, 0.0]), np.array([0.4, 0.5, 0.2, 0, 0.3, 0.0]),
+          np.array([0.8, 0.5, 0.0, 0, 0.3, 0.0])]
+    far = [np.array([np.pi, 0, 0, 0, 0, 0.0]), np.array([np.pi - 0.3, 0, 0, 0, 0, 0.0])]
+    near = [np.array([np.pi, 0.9, 0.0, 0, 0, 0.0]), np.array([np.pi + 0.2, 0.9, 0.0, 0, 0, 0.0])]
+    ma = ptp_motion("A", A, qa)
+    r = check_motion_pair(w, ma, ptp_motion("B", B, far), 0.02)
+    assert r.free and r.num_piece_pairs == 2
+    r = check_motion_pair(w, ma, ptp_motion("B", B, near), 0.02)
+    assert not r.free
+    ia, sa, ib, sb = r.witness
+    qa_w = qa[ia] + sa * (qa[ia + 1] - qa[ia])
+    qb_w = near[ib] + sb * (near[ib + 1] - near[ib])
+    assert w.pair_distance("A", qa_w, "B", qb_w) < 0.02 + 1e-3
