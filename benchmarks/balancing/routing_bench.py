@@ -7,7 +7,7 @@ from common import header, parser, write
 
 from robocell.balancing import check_routing, random_station_routing, routing_makespan, solve_routing
 
-SMALL = [(2, 8), (3, 10), (4, 12)]
+SMALL = [(2, 8), (3, 10), (4, 12), (4, 14), (5, 14)]
 LARGE = [(4, 20), (6, 40), (8, 60)]
 
 

@@ -656,8 +656,17 @@ def solve_bnb(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 
 def solve_ortools(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 0) -> SolveResult:
     """Reference backend: OR-Tools routing. One node per (task, robot, alternative), allowed only
     for that robot; one disjunction per task; per-vehicle transit (motion + process time, scaled
-    to integer ms); global span cost on the time dimension (= makespan); guided local search.
-    Precedences are not modelled (ValueError)."""
+    to integer ms); global span cost on the time dimension (= makespan); guided local search with
+    the swap-active operators. First solution: PARALLEL_CHEAPEST_INSERTION up to 80 task nodes,
+    LOCAL_CHEAPEST_COST_INSERTION above (parallel insertion left most robots idle on large
+    instances; the cost-based one was worse on small ones in our tests). Precedences are not
+    modelled (ValueError). OR-Tools gives no lower bound."""
+    nodes = sum(len(a) for row in problem.alternatives for a in row)
+    strat = "PARALLEL_CHEAPEST_INSERTION" if nodes <= 80 else "LOCAL_CHEAPEST_COST_INSERTION"
+    return _ortools_run(problem, time_limit=time_limit, strategy=strat)
+
+
+def _ortools_run(problem: RoutingProblem, *, time_limit: float, strategy: str) -> SolveResult:
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
     t0 = time.perf_counter()
     p = problem
@@ -728,7 +737,7 @@ def solve_ortools(problem: RoutingProblem, *, time_limit: float = 10.0, seed: in
     for i, idxs in by_task.items():
         routing.AddDisjunction(idxs, 10 ** 12, 1)
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.LOCAL_CHEAPEST_COST_INSERTION
+    params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, strategy)
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     # task nodes are robot-specific: moving a task between robots = swapping active nodes
     from ortools.util import optional_boolean_pb2 as ob
@@ -737,7 +746,7 @@ def solve_ortools(problem: RoutingProblem, *, time_limit: float = 10.0, seed: in
     ops.use_relocate_and_make_active = ob.BOOL_TRUE
     params.time_limit.FromMilliseconds(int(max(time_limit, 0.05) * 1000))
     sol = routing.SolveWithParameters(params)
-    stats = {}
+    stats = {"first_solution": strategy}
     if sol is None:
         return _result(p, "ortools", t0, None, None, False, "time", stats)
     routes = []
