@@ -1,9 +1,10 @@
-import numpy as np
+"""Session fixtures of the kinematics tests: every catalog robot, plain and placed with a tool."""
 import pytest
+from _kin_helpers import ROBOTS, pose
 
 from robocell.kinematics import build_robot_model
 from robocell.robots import catalog
-from _kin_helpers import ROBOTS, pose
+
 
 @pytest.fixture(scope="session")
 def models():

@@ -9,7 +9,7 @@ from robocell.robots import catalog
 from robocell.robots.build_catalog import SELECTION
 from robocell.robots.urdf_table import arm_joints, chain_fk, load_urdf_joints
 
-from _kin_helpers import DATA, ROBOTS, pose
+from _kin_helpers import DATA, ROBOTS
 
 URDF_OF = {name: urdf for name, _v, _t, urdf, _l in SELECTION}
 
@@ -119,7 +119,6 @@ def test_model_is_immutable(models):
         m.q_min[0] = 1.0
     with pytest.raises(ValueError):
         m.capsules[0].p0[0] = 1.0
-    _ = pose
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -15,6 +15,10 @@ pytestmark = pytest.mark.skipif(DATA is None, reason="../shared/data/robot_kinem
                                                      "found (set ROBOCELL_DATA)")
 
 
+def _v(vec) -> str:
+    return " ".join(repr(float(v)) for v in vec)
+
+
 def write_urdf(tmp_path, with_meshes=True, dx4=0.0, dy5=0.0, robot="irb2400"):
     """A URDF joint chain from the table; dx4 lengthens the forearm (joint_4 origin x), dy5
     shifts joint 5 sideways (the wrist is then no longer spherical)."""
@@ -42,8 +46,8 @@ def write_urdf(tmp_path, with_meshes=True, dx4=0.0, dy5=0.0, robot="irb2400"):
     for i, j in enumerate(joints):
         out.append(
             f'<joint name="{j.name}" type="revolute"><parent link="{links[i]}"/>'
-            f'<child link="{links[i + 1]}"/><origin xyz="{" ".join(repr(float(v)) for v in j.xyz)}" '
-            f'rpy="{" ".join(repr(float(v)) for v in j.rpy)}"/><axis xyz="{" ".join(repr(float(v)) for v in j.axis)}"/>'
+            f'<child link="{links[i + 1]}"/><origin xyz="{_v(j.xyz)}" rpy="{_v(j.rpy)}"/>'
+            f'<axis xyz="{_v(j.axis)}"/>'
             f'<limit lower="{j.lower}" upper="{j.upper}" velocity="{j.velocity}" effort="0"/>'
             f'</joint>')
     out.append('<joint name="joint_6-tool0" type="fixed"><parent link="link_6"/>'

@@ -76,8 +76,9 @@ def opw_link_capsules(p) -> list[Capsule]:
 def _shape_capsule(shape, link: int) -> Capsule:
     T = np.asarray(shape.T, float)
     if T.shape != (4, 4):
-        raise StationError("tool shape pose must be a 4x4 matrix", key=f"tool.shapes.{shape.name}.T",
-                           value=T.shape, fix="give a 4x4 homogeneous transform")
+        raise StationError("tool shape pose must be a 4x4 matrix",
+                           key=f"tool.shapes.{shape.name}.T", value=T.shape,
+                           fix="give a 4x4 homogeneous transform")
     Rm, t = T[:3, :3], T[:3, 3]
 
     def seg(a, b, radius):

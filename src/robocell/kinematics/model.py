@@ -524,7 +524,8 @@ def build_robot_model(setup) -> RobotModel:
         if np.any(arrays[field] <= 0):
             raise StationError(f"{field} must be positive", key=f"{key}.{field}",
                                value=arrays[field].tolist(), fix="give positive values")
-    if np.any(arrays["q_home"] < arrays["q_min"] - tol) or np.any(arrays["q_home"] > arrays["q_max"] + tol):
+    home = arrays["q_home"]
+    if np.any(home < arrays["q_min"] - tol) or np.any(home > arrays["q_max"] + tol):
         raise StationError("home configuration outside the joint limits", key=f"{key}.home",
                            value=np.degrees(arrays["q_home"]).round(2).tolist(),
                            fix="move the home inside q_min..q_max")

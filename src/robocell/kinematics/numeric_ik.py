@@ -3,8 +3,8 @@ seeds at once (numpy-vectorized over the seeds), with the geometric Jacobian of 
 
 Seeds: the home configuration, the middle of the limits, and NUM_SEEDS configurations drawn
 uniformly inside the limits with a fixed seed (deterministic). Every seed runs up to MAX_ITERS
-Levenberg-Marquardt steps (damping proportional to the squared error, Sugihara 2011) on the 6-D error [p_target - p; log(R_target R^T)] (world frame). The
-converged configurations (error < 1e-12) are wrapped to (-pi, pi] and de-duplicated; the caller
+Levenberg-Marquardt steps (damping proportional to the squared error, Sugihara 2011) on the
+6-D error [p_target - p; log(R_target R^T)] (world frame). The converged configurations (error < 1e-12) are wrapped to (-pi, pi] and de-duplicated; the caller
 (`RobotModel.ik`) expands them over turns, applies the limits and verifies them.
 
 Not complete: unlike the analytic OPW solver, a branch that no seed converges to is missed.

@@ -184,7 +184,8 @@ def match_catalog(M, axes, T6f, q_min, q_max, num: int = 12, tol: float = 1e-9):
 
 
 def build_urdf_model(setup):
-    """RobotModel of a RobotSetup whose model is a URDF file (`setup.urdf_path` or `setup.model`)."""
+    """RobotModel of a RobotSetup whose model is a URDF file (`setup.urdf_path` or
+    `setup.model`)."""
     from robocell.kinematics.model import RobotModel
     path = Path(setup.urdf_path or setup.model)
     model, M, axes, T6f, flange = load_urdf_chain(path)
