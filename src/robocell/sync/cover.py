@@ -304,6 +304,7 @@ def cover_milp(inp: SyncInput, cands: list[Candidate], *, time_limit=30.0, seed=
     nc = len(cands)
     cols_lb, cols_ub, cost, integ = [0.0] * nc, [1.0] * nc, [1.0] * nc, [1] * nc
     rows = []      # (dict col->coef, lo, hi)
+    flow_cols = []  # per zone: (src, dst, {edge index: column})
     for pr in precs:
         src, dst = e_node(pr.p, pr.p_last), s_node(pr.q, pr.q_first)
         keep = reach(src, succ) & reach(dst, pred)
@@ -330,6 +331,7 @@ def cover_milp(inp: SyncInput, cands: list[Candidate], *, time_limit=30.0, seed=
             c_idx = edges[e][2]
             if c_idx >= 0:
                 rows.append(({col_of[e]: 1.0, c_idx: -1.0}, -highspy.kHighsInf, 0.0))
+        flow_cols.append((src, dst, col_of))
 
     with _quiet_stdout():
         h = highspy.Highs()
@@ -362,6 +364,10 @@ def cover_milp(inp: SyncInput, cands: list[Candidate], *, time_limit=30.0, seed=
     lp.integrality_ = [highspy.HighsVarType.kInteger if t else highspy.HighsVarType.kContinuous
                        for t in integ]
     h.passModel(lp)
+    if warm:
+        start_x = _warm_start(warm, cands, edges, flow_cols, ncol)
+        if start_x is not None:
+            h.setSolution(ncol, np.arange(ncol, dtype=np.int32), start_x)
     h.run()
     model_status = h.getModelStatus()
     info = h.getInfo()
@@ -380,6 +386,35 @@ def cover_milp(inp: SyncInput, cands: list[Candidate], *, time_limit=30.0, seed=
     if status == "optimal":
         bound = obj
     return chosen, status, obj, bound
+
+
+def _warm_start(warm, cands, edges, flow_cols, ncol):
+    """Full MILP solution from chosen candidates: x, and per zone one path's unit flow."""
+    chosen = {cands.index(c) for c in warm}
+    x = np.zeros(ncol)
+    x[list(chosen)] = 1.0
+    for src, dst, col_of in flow_cols:
+        adj = {}
+        for e in col_of:
+            t, h, c_idx = edges[e]
+            if c_idx < 0 or c_idx in chosen:
+                adj.setdefault(t, []).append((h, e))
+        parent = {src: None}
+        stack = [src]
+        while stack and dst not in parent:
+            u = stack.pop()
+            for v, e in adj.get(u, []):
+                if v not in parent:
+                    parent[v] = (u, e)
+                    stack.append(v)
+        if dst not in parent:
+            return None
+        v = dst
+        while parent[v] is not None:
+            u, e = parent[v]
+            x[col_of[e]] = 1.0
+            v = u
+    return x
 
 
 @contextlib.contextmanager

@@ -119,7 +119,8 @@ def _greedy(inp, cands, time_limit, seed):
 
 def _milp(inp, cands, time_limit, seed):
     warm = cover.cover_greedy(inp, cands, time_limit=min(time_limit, 5.0), seed=seed)
-    chosen, status, obj, bound = cover.cover_milp(inp, cands, time_limit=time_limit, seed=seed)
+    chosen, status, obj, bound = cover.cover_milp(inp, cands, time_limit=time_limit, seed=seed,
+                                                  warm=warm)
     if chosen is None or len(chosen) > len(warm):
         chosen, status = warm, "feasible"
     return chosen, status, bound
@@ -172,7 +173,7 @@ def synchronize(durations, zones, orders, starts, *, stop_time: float = 0.0,
             stats["exact_num_points"], stats["exact_status"] = len(chosen), status
         else:
             ex, ex_status, _, ex_bound = cover.cover_milp(inp, cands, time_limit=exact_time_limit,
-                                                          seed=seed)
+                                                          seed=seed, warm=chosen)
             stats["exact_num_points"] = None if ex is None else len(ex)
             stats["exact_status"] = ex_status
             if ex_bound is not None:
