@@ -115,3 +115,19 @@ def test_parsers_reject_foreign_text():
         parse_rapid("MODULE X\n  PROC main()\n    MoveL p10, v100, z10, tool0;\n  ENDPROC\nENDMODULE\n")
     with pytest.raises(ValueError):
         parse_krl("DEF X( )\n  LIN {X 1}\nEND\n")
+
+
+def test_check_programs_detects_edits(plan, tmp_path):
+    from robocell.export.programs import check_programs
+    export_programs(plan, tmp_path)
+    assert check_programs(plan, tmp_path) == []
+    name = plan["robots"][0]["name"]
+    mod = tmp_path / "programs" / f"{name}.mod"
+    text = mod.read_text()
+    if "WaitDI" in text:
+        mod.write_text("\n".join(l for l in text.splitlines() if "WaitDI" not in l))
+    else:
+        mod.write_text(text.replace("\\T:=", "\\T:=1", 1))
+    assert check_programs(plan, tmp_path) != []
+    (tmp_path / "programs" / "interlocks.csv").unlink()
+    assert any("missing" in e for e in check_programs(plan, tmp_path))

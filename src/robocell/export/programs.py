@@ -405,3 +405,50 @@ def export_programs(plan, out_dir, *, io_base: int = IO_BASE, tool: str = "tool0
     written["interlocks.csv"] = atomic_write_text(folder / "interlocks.csv",
                                                   interlock_table(plan, io_base=io_base))
     return written
+
+
+def check_programs(plan, out_dir, *, io_base: int = IO_BASE) -> list[str]:
+    """Parse DIR/programs/* back and compare with the plan: every robot's RAPID and KRL program
+    is the plan's sequence of moves, processes, sets and waits, and interlocks.csv lists the plan's
+    sync points.  Returns a list of differences (empty = the programs match the plan)."""
+    folder = Path(out_dir) / "programs"
+    out = []
+
+    def same(parsed, want, label):
+        if [s[0] for s in parsed] != [s[0] for s in want]:
+            out.append(f"{label}: instruction sequence differs from the plan")
+            return
+        for k, (got, exp) in enumerate(zip(parsed, want)):
+            if got[0] == "move":
+                if not np.allclose(got[1], exp[1], atol=1e-6) or abs(got[2] - exp[2]) > 1e-5:
+                    out.append(f"{label}: move {k} differs from the plan")
+            elif got[0] == "process":
+                if abs(got[2] - exp[2]) > 1e-5:
+                    out.append(f"{label}: process {k} time differs from the plan")
+            elif got[1] != identifier(exp[1]):
+                out.append(f"{label}: step {k} signal {got[1]} != {exp[1]}")
+
+    for r in plan["robots"]:
+        want = program_steps(plan, r["name"])
+        base = identifier(r["name"], "R")
+        for ext, parse in ((".mod", parse_rapid), (".src", parse_krl)):
+            path = folder / f"{base}{ext}"
+            if not path.exists():
+                out.append(f"{path}: missing")
+                continue
+            try:
+                same(parse(path.read_text()).steps, want, str(path))
+            except (ValueError, KeyError) as exc:
+                out.append(f"{path}: {exc}")
+    path = folder / "interlocks.csv"
+    if not path.exists():
+        out.append(f"{path}: missing")
+    else:
+        rows = parse_interlocks(path.read_text())
+        nums = signal_numbers(plan, io_base)
+        got = [{k: v for k, v in row.items() if k != "io"} for row in rows]
+        if got != plan.get("sync_points", []):
+            out.append(f"{path}: rows differ from the plan's sync_points")
+        if any(nums.get(row["signal"]) != row["io"] for row in rows):
+            out.append(f"{path}: I/O numbers differ from the plan's signal numbering")
+    return out
