@@ -28,11 +28,14 @@ def _clean(x):
 def _warm_up(method: str) -> None:
     """Load the compiled (numba, cached) kernels before timing: `seconds` is the solve time only."""
     if method in ("bnb", "pair"):
-        from .problem import CoordinationProblem, Zone
+        from .generate import random_instance
+        from .problem import Zone
         from .solve import solve_coordination
-        tiny = CoordinationProblem([("a", [1.0, 1.0]), ("b", [1.0])], [Zone("a", 0, 0, "b", 0, 0, "a"),
-                                                                     Zone("a", 1, 1, "b", 0, 0)])
-        solve_coordination(tiny, method=method, time_limit=1.0)
+        small = random_instance(3 if method == "bnb" else 2, 6, 8, near_width=0.4, num_random_zones=6)
+        solve_coordination(small, method=method, time_limit=1.0)        # branches (bnb)
+        z = small.zones[0]
+        fixed = small.with_zones([Zone(z.a, z.a_first, z.a_last, z.b, z.b_first, z.b_last, z.a)])
+        solve_coordination(fixed, method=method, time_limit=1.0)        # fixed orders
 
 
 def _run(args) -> int:
