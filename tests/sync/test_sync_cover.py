@@ -1,7 +1,6 @@
 """Synchronization covering: greedy vs exact MILP vs brute force, independent checker, delays."""
 import itertools
 
-import numpy as np
 import pytest
 
 from robocell.errors import StationError
