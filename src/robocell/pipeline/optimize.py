@@ -92,10 +92,15 @@ def build_graphs(ctx: Context) -> dict[str, RobotGraph]:
 
 def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
     from robocell.motion import plan_motion
+    from robocell.motion import reverse_motion
     key = (robot, np.round(q0, 9).tobytes(), np.round(q1, 9).tobytes())
     m = ctx.motion_cache.get(key)
     if m is None:
-        m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1))
+        back = ctx.motion_cache.get((robot, key[2], key[1]))
+        if back is not None:   # the same certified path backwards (keeps segment keys symmetric)
+            m = reverse_motion(ctx.models[robot], back)
+        else:
+            m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed)
         ctx.motion_cache[key] = m
     return m
 
@@ -160,8 +165,11 @@ def make_oracle(ctx: Context, programs: dict[str, RobotProgram]):
     def colliding(ra: str, i: int, rb: str, j: int) -> bool:
         sa = programs[ra].segments[i]
         sb = programs[rb].segments[j]
-        key = (ra, sa.q_start.tobytes(), sa.q_end.tobytes(), sa.kind,
-               rb, sb.q_start.tobytes(), sb.q_end.tobytes(), sb.kind)
+        # a segment's swept set does not depend on its direction (reversed motions are the same
+        # path, see get_motion): order its end configurations in the key
+        ka = tuple(sorted((sa.q_start.tobytes(), sa.q_end.tobytes())))
+        kb = tuple(sorted((sb.q_start.tobytes(), sb.q_end.tobytes())))
+        key = (ra, ka, sa.kind, rb, kb, sb.kind)
         hit = ctx.pair_cache.get(key)
         if hit is None:
             hit = False
@@ -235,7 +243,7 @@ def _min_in_times(problem):
     return alts
 
 
-def task_conflicts(ctx: Context, graphs, *, margin: float = 0.05):
+def task_conflicts(ctx: Context, graphs, *, margin: float = float(__import__("os").environ.get("RC_MARGIN", "0.05"))):
     """Pairs (task i by robot r, task j by robot s), r != s, whose robots come closer than the
     robot-robot clearance + `margin` for some choice of their configurations: the partitioning
     conflicts of thesis model 3.3, which keep two robots out of each other's working area."""
@@ -376,6 +384,11 @@ def concurrent_pairs(names, sizes, arcs):
 # ----------------------------------------------------------------------------------------------
 # coordination of a set of programs (lazy loop + robustness completion + synchronization)
 
+class CoordinationFailed(RobocellError):
+    """The coordination of a set of programs found no schedule (e.g. robots standing at home
+    in each other's way: fixed orders that cannot all hold)."""
+
+
 @dataclass(frozen=True)
 class _Candidate:
     name: str
@@ -403,7 +416,11 @@ class Coordinated:
 
 
 def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exact_sync: bool = True,
-                        log=None) -> Coordinated:
+                        complete: bool = True) -> Coordinated:
+    """Lazy coordination of fixed programs, then (complete=True) the robustness completion: every
+    candidate segment pair that can run concurrently under the synchronization signals is checked,
+    colliding ones become zones, and the loop repeats, so that the zone orders enforced by the
+    signals keep the robots apart under any timing variation."""
     from robocell.coordination import coordinate_lazy
     from robocell.sync import synchronize
 
@@ -439,12 +456,19 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
         if lazy_checked is None:
             lazy_checked = lazy.num_checked
         res = lazy.result
+        if "starts" not in res.solution:
+            raise CoordinationFailed(f"coordination found no schedule ({res.summary()}, "
+                                f"{len(lazy.zones)} zones, {lazy.iterations} iterations)")
         starts = res.solution["starts"]
         zones = list(lazy.zones)
         orders = res.solution.get("orders", [])
         sync = synchronize(durations, zones, orders, starts, stop_time=req.sync_stop_time,
                            comm_time=req.sync_comm_time, method="greedy",
                            exact_time_limit=10.0 if exact_sync else None, seed=ctx.seed)
+        for key, v in asked.items():
+            known[key] = v
+        if not complete:
+            break
         # robustness completion: every candidate pair that may overlap under the interlocks must be
         # known, else a timing variation could bring two robots into an unchecked collision.
         F = concurrent_pairs(names, sizes, sync.arcs())
@@ -476,6 +500,35 @@ def _never(F, names, ra, i, rb, j):
     a = names.index(ra)
     b = names.index(rb)
     return j >= F[(a, i)][b] or i >= F[(b, j)][a]
+
+
+def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coordinated, *,
+                       deadline: float) -> tuple[dict, dict, Coordinated]:
+    """Coordination feedback into sequencing: a robot's closed route can run either way round at
+    the same motion time, but the waiting it causes differs. Flip one robot's direction at a time
+    (the robots that wait most first) while the coordinated makespan drops."""
+    improved = True
+    while improved and time.perf_counter() < deadline:
+        improved = False
+        waits = {r: current.starts[r][-1] + programs[r].durations[-1] - sum(programs[r].durations)
+                 for r in programs}
+        for r in sorted(programs, key=lambda x: -waits[x]):
+            if len(routes[r]) < 2 or time.perf_counter() > deadline:
+                continue
+            trial_routes = dict(routes)
+            trial_routes[r] = list(reversed(routes[r]))
+            trial = dict(programs)
+            trial[r] = build_program(ctx, r, trial_routes[r])
+            try:
+                co = coordinate_programs(ctx, trial, complete=False, exact_sync=False,
+                                         time_limit=max(1.0, min(10.0, deadline - time.perf_counter())))
+            except CoordinationFailed:
+                continue
+            if co.makespan < current.makespan - 1e-6:
+                routes, programs, current = trial_routes, trial, co
+                improved = True
+                break
+    return routes, programs, current
 
 
 # ----------------------------------------------------------------------------------------------
@@ -726,8 +779,18 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             programs = plan_programs(ctx, graphs, routes)
             t_mot += time.perf_counter() - t0
             t0 = time.perf_counter()
-            co = coordinate_programs(ctx, programs, time_limit=coord_budget / len(candidates),
-                                     exact_sync=False)
+            per = coord_budget / len(candidates)
+            try:
+                co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
+                                         complete=False)
+                routes, programs, co = improve_directions(ctx, routes, programs, co,
+                                                          deadline=time.perf_counter() + per)
+                co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False)
+            except CoordinationFailed as exc:
+                tried.append({"candidate": cand.name, "error": str(exc)})
+                t_coord += time.perf_counter() - t0
+                advance()
+                continue
             t_coord += time.perf_counter() - t0
             co.candidate = cand.name
             tried.append({"candidate": cand.name, "schedule_makespan": round(co.makespan, 4),
@@ -737,6 +800,9 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             advance()
             if time.perf_counter() - t_all > time_limit:
                 break
+    if best is None:
+        raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
+            t.get("error", "") for t in tried))
     log.add("motions", t_mot, num_motions=len(ctx.motion_cache))
     log.add("coordination", t_coord, status=best.status, iterations=best.iterations,
             rounds=best.rounds, checked_pairs=best.num_checked, segment_pairs=best.num_segment_pairs,
