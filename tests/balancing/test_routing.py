@@ -123,6 +123,12 @@ def test_cli_subprocess_exit_code(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "rcmax", str(tmp_path / "no.txt")],
                          capture_output=True, text=True)
     assert bad.returncode == 2 and "Traceback" not in bad.stderr and "no.txt" in bad.stderr
+    f = tmp_path / "r.json"
+    _write_json(f)
+    ok = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "routing", str(f), "--json",
+                         "--method", "heuristic", "--time-limit", "0.5"], capture_output=True, text=True)
+    assert ok.returncode == 0, ok.stderr
+    assert json.loads(ok.stdout)["problem"] == "routing"   # nothing else on stdout (HiGHS banner)
 
 
 def test_mtsp_small():

@@ -268,6 +268,28 @@ def _best_alt(problem: RcmaxProblem, i: int, r: int) -> int:
 
 
 # ----------------------------------------------------------------------------------- MILP (HiGHS)
+def _quiet_highs(highspy):
+    """A Highs instance with output off; its constructor prints a banner on the C-level stdout,
+    which would corrupt `--json` output, so fd 1 is pointed at /dev/null while it runs."""
+    import os
+    import sys
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):
+        h = highspy.Highs()
+    else:
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 1)
+                h = highspy.Highs()
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+    h.setOptionValue("output_flag", False)
+    return h
+
+
 def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
                upper_bound: float | None = None, hint=None, forbidden=None) -> SolveResult:
     """MILP 3.3 on HiGHS (one thread). Bound = HiGHS' dual bound.
@@ -293,8 +315,7 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
                                "milp", None, {"below": upper_bound})
     if np.any(~np.isfinite(problem.times).any(axis=1)):
         return _result(problem, "milp", t0, None, None, None, True, None, infeasible=True)
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = _quiet_highs(highspy)
     h.setOptionValue("threads", 1)
     h.setOptionValue("time_limit", float(max(time_limit, 0.01)))
     h.setOptionValue("random_seed", int(seed))

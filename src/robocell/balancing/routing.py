@@ -319,25 +319,44 @@ def _result(problem, method, t0, routes, bound, proven, limit, stats):
                        obj if optimal else bound, secs, sol, method, None if optimal else limit, stats)
 
 
-def _simple_bound(problem: RoutingProblem) -> float:
-    """max over tasks of the cheapest single-task route, and the average-load bound."""
+def _simple_bound(problem: RoutingProblem, time_limit: float = 0.0) -> float:
+    """Lower bound on the makespan (s).
+
+    Every task i done by robot r at node v costs at least c[i, r] = process_time[i, r] +
+    min over v in alternatives[i][r] of the cheapest arc into v (metric closure; from the start
+    node or another task node of r), since each visited node is entered by its own arc. Hence any
+    solution induces an R||Cmax assignment whose loads are >= sum c[i, r]: the R||Cmax bound on c
+    (HiGHS, `time_limit` s; or the trivial R||Cmax bound when time_limit is 0) is a bound. Also >=
+    the cheapest single-task route of each task."""
     p = problem
-    best_single = 0.0
-    total = 0.0
-    for i in range(p.num_tasks):
-        single, pmin = math.inf, math.inf
-        for r in range(p.num_robots):
+    n, R = p.num_tasks, p.num_robots
+    if n == 0:
+        return 0.0
+    cmat = np.full((n, R), np.inf)
+    single = np.full(n, np.inf)
+    for r in range(R):
+        d = _closure_cache(p, r)
+        s = p.start_node[r]
+        used = sorted({s} | {v for i in range(n) for v in p.alternatives[i][r]})
+        for i in range(n):
             nodes = p.alternatives[i][r]
             if not nodes:
                 continue
-            d = _closure_cache(p, r)
-            s = p.start_node[r]
+            own = set(nodes)
+            src = [u for u in used if u not in own] or [s]
+            best_in = min(float(d[np.ix_(src, [v])].min()) for v in nodes)
+            cmat[i, r] = p.process_time[i, r] + best_in
             for v in nodes:
-                single = min(single, d[s, v] + (d[v, s] if p.closed else 0.0) + p.process_time[i, r])
-            pmin = min(pmin, p.process_time[i, r])
-        best_single = max(best_single, single)
-        total += pmin
-    return max(best_single, total / p.num_robots)
+                single[i] = min(single[i], d[s, v] + (d[v, s] if p.closed else 0.0) + p.process_time[i, r])
+    bound = float(single.max())
+    mins = cmat.min(axis=1)
+    bound = max(bound, float(mins.sum() / R))
+    if time_limit > 0:
+        from robocell.balancing.rcmax import RcmaxProblem, solve_milp
+        res = solve_milp(RcmaxProblem(cmat), time_limit=time_limit)
+        if res.bound is not None:
+            bound = max(bound, float(res.bound) - 1e-9 * max(1.0, abs(res.bound)))
+    return bound
 
 
 def _closure_cache(p: RoutingProblem, r: int) -> np.ndarray:
@@ -393,11 +412,11 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
 
     Greedy insertion start; then relocate / swap tasks between the longest route and the others
     (cheapest-insertion evaluation), re-optimizing the changed routes with solve_gtsp; random
-    relocations (iterated local search) when stuck. Bound = simple bound (single-task routes,
-    average load), not proven optimal unless it meets the objective."""
+    relocations (iterated local search) when stuck. Bound = _simple_bound (R||Cmax bound on
+    process + cheapest entering arc), not proven optimal unless it meets the objective."""
     global _PREC
     t0 = time.perf_counter()
-    deadline = t0 + time_limit
+    deadline = t0 + 0.95 * time_limit
     p = problem
     R, n = p.num_robots, p.num_tasks
     _PREC = set(p.precedences)
@@ -463,7 +482,7 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
             loads = [p.route_load(r, routes[r]) for r in range(R)]
         if n == 0:
             break
-    lb = _simple_bound(p)
+    lb = _simple_bound(p, time_limit=min(1.0, 0.05 * time_limit))
     return _result(p, "heuristic", t0, best_routes, lb, False, "time",
                    {"iterations": it, "gtsp_calls": oracle.calls})
 
@@ -594,7 +613,7 @@ def solve_bnb(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 
     timed_out = False
     sets = [frozenset() for _ in range(R)]
     loads = [0.0] * R
-    root_lb = max(_simple_bound(p), 0.0)
+    root_lb = _simple_bound(p, time_limit=min(0.5, 0.05 * time_limit))
 
     def rload(r, s):
         mt, route = bound_or.route(r, s)
