@@ -132,6 +132,9 @@ def test_one_point_covers_nested_zones_and_delay_model():
     p = plan.points[0]
     assert (p.set_by, p.after_segment, p.waited_by, p.before_segment) == ("A", 2, "B", 1)
     assert p.zones == (0, 1)
+    import json
+    doc = json.loads(json.dumps(plan.to_json()))
+    assert doc["sync"]["num_points"] == 1 and doc["sync_points"][0]["signal"] == "SIG01"
     # B: end of segment 0 at 0.5 + stop 0.3 + comm 0.1 = 0.9; signal at end(A, 2) = 4.0 + comm
     # 0.1 = 4.1 -> B starts segment 1 at 4.1, ends at 6.1; A ends at 5.0.
     assert plan.starts["B"] == pytest.approx([0.0, 4.1, 5.1])

@@ -107,6 +107,13 @@ class SyncPlan:
         """plan.json ``sync_points``."""
         return [p.to_json() for p in self.points]
 
+    def to_json(self) -> dict:
+        """Everything as plain JSON: summary, points, executed starts, times, stats."""
+        return {"sync": self.sync_json(), "sync_points": self.sync_points_json(),
+                "starts": self.starts, "cycle_time": self.cycle_time,
+                "schedule_makespan": self.schedule_makespan, "seconds": self.seconds,
+                "stats": dict(self.stats)}
+
     def summary(self) -> str:
         return (f"sync [{self.method}] {self.status}: {self.num_points} points for {self.num_zones} "
                 f"zones (bound {self.bound}); cycle time {self.cycle_time:.3f} s "
