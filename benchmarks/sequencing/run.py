@@ -89,13 +89,14 @@ def warm_up():
                     closed=False), time_limit=1.0, max_iterations=20)
 
 
-def bench_gtsp(data, tl, seeds, lines):
+def bench_gtsp(data, tl, seeds, lines, ortools_tl=None):
+    ortools_tl = tl if ortools_tl is None else ortools_tl
     ref = {r["Name"]: float(r["BestKnown"]) for r in csv.DictReader(open(data / "gtsplib/reference.csv"))}
     rows = []
     lines += ["## GTSP-LIB, 45 instances with best-known values", "",
               f"lns: time limit {tl} s per run (stops early at the best-known value), seeds "
               f"{seeds}; OR-Tools routing (AddDisjunction per cluster, PATH_CHEAPEST_ARC + "
-              f"GUIDED_LOCAL_SEARCH): {tl} s, one run. Gaps in % of best-known.", "",
+              f"GUIDED_LOCAL_SEARCH): {ortools_tl} s, one run (0 = not run). Gaps in % of best-known.", "",
               "| instance | best-known | lns best | lns mean gap % | lns mean s | hit BK | OR-Tools | OR-Tools gap % | lns better |",
               "|---|---|---|---|---|---|---|---|---|"]
     for name in sorted(ref, key=lambda s: (int(re.match(r"\d+", s).group()), s)):
@@ -107,7 +108,7 @@ def bench_gtsp(data, tl, seeds, lines):
             tour, _, _ = lns(pf.problem, time_limit=tl, seed=s, max_stall=0, target=bk)
             secs.append(time.perf_counter() - t0)
             objs.append(verified(pf, tour))
-        ot, oobj = ortools_gtsp(pf.problem, tl)
+        ot, oobj = ortools_gtsp(pf.problem, ortools_tl) if ortools_tl > 0 else (None, np.inf)
         if ot is not None:
             oobj = verified(pf, ot)
         gaps = [100 * (o - bk) / bk for o in objs]
@@ -228,6 +229,8 @@ def main(argv=None):
     ap.add_argument("--tsp-time-limit", type=float, default=10.0)
     ap.add_argument("--exact-time-limit", type=float, default=20.0)
     ap.add_argument("--seeds", default="0")
+    ap.add_argument("--ortools-time-limit", type=float, default=None,
+                    help="OR-Tools time limit per GTSP instance (default: --time-limit; 0 = skip)")
     ap.add_argument("--out", default=str(REPO / "benchmarks/results/sequencing.md"))
     args = ap.parse_args(argv)
     data = Path(args.data_dir)
@@ -244,7 +247,7 @@ def main(argv=None):
              f"{' '.join(argv if argv is not None else sys.argv[1:])}`.", ""]
     t0 = time.perf_counter()
     if "gtsp" in sets:
-        bench_gtsp(data, args.time_limit, seeds, lines)
+        bench_gtsp(data, args.time_limit, seeds, lines, args.ortools_time_limit)
     if "tsp" in sets:
         bench_tsp(data, args.tsp_time_limit, lines)
     if "sop" in sets:

@@ -136,7 +136,8 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
         res = _result(kind, Status.FEASIBLE, tour, problem.tour_cost(tour), None, t0, name)
     if res.solution["tour"]:
         errs = check_tour(problem, res.solution["tour"])
-        assert not errs, errs
+        if errs:   # an internal bug, never a user error
+            raise RuntimeError(f"sequencing method {name} produced an invalid tour: {errs}")
     return res
 
 
