@@ -153,7 +153,7 @@ def rapid_module(plan, name, *, tool: str = "tool0", home_speed: str = "v500") -
         elif st[0] == "process":
             last_v = None
             task = str(st[1]).replace('"', "'")[:80]          # RAPID string: no quotes, <= 80
-            lines.append(f'    Process "{task}", {st[2]:.6f};')
+            lines.append(f'    ProcessTask "{task}", {st[2]:.6f};')
         elif st[0] == "set":
             last_v = None
             lines.append(f"    SetDO do_{identifier(st[1])}, 1;")
@@ -161,10 +161,10 @@ def rapid_module(plan, name, *, tool: str = "tool0", home_speed: str = "v500") -
             last_v = None
             lines.append(f"    WaitDI di_{identifier(st[1])}, 1;")
     lines += ["  ENDPROC", "",
-              "  PROC Process(string task, num time)",
-              "    ! replace with the process routine (e.g. the stud welding call of task);",
+              "  PROC ProcessTask(string taskName, num processTime)",
+              "    ! replace with the process routine (e.g. the stud welding call of taskName);",
               "    ! it keeps the planned process time",
-              "    WaitTime time;",
+              "    WaitTime processTime;",
               "  ENDPROC",
               "ENDMODULE", ""]
     return "\n".join(lines)
@@ -211,7 +211,7 @@ def parse_rapid(text: str) -> ProgramText:
             else:
                 prog.steps.append(("move", targets[m.group(1)], float(m.group(2))))
             continue
-        m = re.match(r'^Process "([^"]*)", ([0-9.eE+-]+);$', line)
+        m = re.match(r'^ProcessTask "([^"]*)", ([0-9.eE+-]+);$', line)
         if m:
             prog.steps.append(("process", m.group(1), float(m.group(2))))
             continue
