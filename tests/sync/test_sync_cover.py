@@ -180,6 +180,13 @@ def test_with_coordination_solver():
     assert check_sync(durations, prob.zones, orders, starts, plan) == []
     assert plan.cycle_time >= res.objective - 1e-6
     assert plan.num_points <= len(prob.zones)
+    # without delays the synchronized programs run exactly as fast as the optimal schedule:
+    # never slower (points are admissible), never faster (they enforce every zone order)
+    assert res.status.value == "optimal"
+    free = synchronize(durations, prob.zones, orders, starts)
+    assert free.cycle_time == pytest.approx(res.objective, abs=1e-6)
+    # and the executed starts form a valid coordination schedule
+    assert coordination.check_schedule(prob, free.starts) == []
 
 
 def test_zero_durations_rejected():
