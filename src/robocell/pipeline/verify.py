@@ -7,8 +7,8 @@ line (linear interpolation in joint space between the rows of `trajectory`) and 
 - clearance robot-robot and robot-environment, *certified between samples*: on a time interval
   where the distance at the midpoint exceeds the required clearance by more than the sum of the
   certified motion bounds of the robots over half the interval, no point can have come closer;
-  otherwise the interval is bisected (down to `min_dt`), and an interval that cannot be certified
-  is a violation;
+  otherwise the interval is bisected (down to `min_dt` seconds); an interval whose certified
+  lower bound stays more than `tol` (m) below the clearance is a violation;
 - every task done exactly once, by an allowed robot, at the task frame (tool z on the approach
   axis, TCP on the task point), held still for its process time;
 - precedences between tasks (end of `before` <= start of `after`; same/different robot);
@@ -67,6 +67,7 @@ class _Traj:
 
 
 def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: float = 1e-3,
+           tol: float = 1e-3,
            pos_tol: float = 1e-4, ang_tol: float = 1e-3, speed_tol: float = 1.02) -> VerifyReport:
     from robocell.geometry import CollisionWorld
     from robocell.kinematics import build_robot_model
@@ -95,7 +96,7 @@ def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: flo
     _check_limits(rep, models, trajs, speed_tol)
     _check_tasks(rep, station, models, robots_plan, trajs, pos_tol, ang_tol)
     _check_interlocks(rep, plan)
-    _check_clearance(rep, station, models, world, data, trajs, min_dt)
+    _check_clearance(rep, station, models, world, data, trajs, min_dt, tol)
     return rep
 
 
@@ -278,7 +279,7 @@ def _reaches(adj, src, dst, rank):
     return False
 
 
-def _check_clearance(rep, station, models, world, data, trajs, min_dt):
+def _check_clearance(rep, station, models, world, data, trajs, min_dt, tol):
     req = station.requirements
     names = list(trajs)
     times = np.unique(np.concatenate([trajs[n].t for n in names]))
@@ -305,9 +306,13 @@ def _check_clearance(rep, station, models, world, data, trajs, min_dt):
                         f"at t={tm:.3f} s")
                 return
             if b - a <= min_dt:
-                if d >= clearance:  # sampled free at the resolution; accept with note
-                    rep.checks["uncertified_intervals"] = rep.checks.get("uncertified_intervals", 0) + 1
-                    continue
+                # the certified lower bound d - slack is within `tol` of the clearance
+                if d - slack < clearance - tol:
+                    rep.add(f"{what}: clearance not certified near t={tm:.3f} s (distance "
+                            f"{d * 1000:.1f} mm, certified lower bound {(d - slack) * 1000:.1f} mm)")
+                    return
+                rep.checks["tight_intervals"] = rep.checks.get("tight_intervals", 0) + 1
+                continue
             stack.append((tm, b))
             stack.append((a, tm))
 

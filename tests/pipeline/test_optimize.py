@@ -1,0 +1,92 @@
+"""The whole pipeline on the small built-in station, checked by the independent verifier and the
+program parsers; the verifier must also catch broken plans."""
+import copy
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from robocell.cli import main
+from robocell.export.plan import read_plan
+from robocell.pipeline.optimize import optimize
+from robocell.pipeline.verify import verify
+from robocell.station import load_station
+
+
+@pytest.fixture(scope="module")
+def station():
+    return load_station("cell-2r")
+
+
+@pytest.fixture(scope="module")
+def optimized(station):
+    return optimize(station, time_limit=20, seed=0, runs=200)
+
+
+def test_plan_is_verified_and_consistent(station, optimized):
+    plan = optimized.plan
+    rep = verify(station, plan)
+    assert rep.ok, rep.violations
+    assert rep.num_distance_queries > 0
+    # every task once, cycle time at least the proven lower bound, baseline reported
+    done = sorted(t["name"] for r in plan["robots"] for t in r["tasks"])
+    assert done == sorted(station.task_names)
+    assert plan["lower_bound"] <= plan["cycle_time"] + 1e-6
+    assert plan["baseline"]["cycle_time"] >= plan["lower_bound"] - 1e-6
+    # the executed cycle time is the latest end of any robot's last segment
+    ends = [r["segments"][-1]["start"] + r["segments"][-1]["duration"] for r in plan["robots"]]
+    assert max(ends) == pytest.approx(plan["cycle_time"], abs=1e-5)
+    # fixed order never collides under perturbation
+    assert plan["robustness"]["policies"]["fixed_order"]["collisions"] == 0
+
+
+def test_verify_catches_broken_plans(station, optimized):
+    plan = optimized.plan
+    # a task dropped
+    bad = copy.deepcopy(plan)
+    bad["robots"][0]["tasks"].pop()
+    assert any("done 0 times" in v for v in verify(station, bad).violations)
+    # the same plan in a cell where R2 stands 0.3 m beside R1: the robots collide
+    r1, r2 = station.robots[0], station.robots[1]
+    T = r1.T_world_base.copy()
+    T[:3, 3] += np.array([0.0, 0.3, 0.0])
+    moved = dataclasses.replace(station, robots=(r1, dataclasses.replace(r2, T_world_base=T)))
+    viol = verify(moved, plan).violations
+    assert any(f"{r1.name} vs {r2.name}" in v for v in viol), viol
+    # joint limit violated
+    bad = copy.deepcopy(plan)
+    bad["robots"][0]["trajectory"][1][1] = 10.0
+    assert any("outside" in v or "speed" in v for v in verify(station, bad).violations)
+    # a zone whose order no signal enforces
+    if plan["zones"]:
+        bad = copy.deepcopy(plan)
+        bad["sync_points"] = []
+        assert any("not enforced" in v for v in verify(station, bad).violations)
+
+
+def test_cli_optimize_and_verify(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["optimize", "cell-2r", "--out", str(out), "--time-limit", "15", "--runs", "50"]) == 0
+    plan = read_plan(out / "plan.json")
+    assert (out / "report.html").exists()
+    assert any(p.suffix == ".mod" for p in (out / "programs").iterdir())
+    assert (out / "programs" / "interlocks.csv").exists()
+    capsys.readouterr()
+    assert main(["verify", "cell-2r", str(out / "plan.json")]) == 0
+    assert "verified" in capsys.readouterr().out
+    # a tampered plan fails verification with exit code 1
+    plan["robots"][0]["tasks"] = plan["robots"][0]["tasks"][1:]
+    (tmp_path / "bad.json").write_text(json.dumps(plan))
+    assert main(["verify", "cell-2r", str(tmp_path / "bad.json")]) == 1
+
+
+def test_bad_station_file_is_one_line_error(tmp_path, capsys):
+    f = tmp_path / "st.yaml"
+    f.write_text("name: x\nrobots: []\nbogus_key: 1\n")
+    out = tmp_path / "o"
+    code = main(["optimize", str(f), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and "st.yaml" in err
+    assert not out.exists()
