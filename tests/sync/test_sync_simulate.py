@@ -148,3 +148,21 @@ def test_speed_and_robustness_block():
 def test_bad_policy():
     with pytest.raises(ValueError, match="choose one of"):
         simulate({"A": [1.0]}, [], "lifo")
+
+
+def test_fifo_schedule_baseline():
+    from robocell.sync import check_sync, fifo_schedule
+    inst = random_instance(11, num_robots=3, num_tasks=4, num_zones=6)
+    out = fifo_schedule(inst.durations, inst.zones, stop_time=0.1, comm_time=0.05)
+    assert out is not None
+    starts, orders, cycle = out
+    res = simulate(inst.durations, inst.zones, "fifo", perturbation=0.0, runs=1, stop_time=0.1,
+                   comm_time=0.05)
+    assert cycle == pytest.approx(res.nominal_cycle_time)
+    # the FIFO execution respects its own zone orders: one point per zone is admissible
+    pts = []
+    for z, (a, af, al, b, bf, bl) in enumerate(inst.zones):
+        pts.append((a, al, b, bf) if orders[z] == a else (b, bl, a, af))
+    assert check_sync(inst.durations, inst.zones, orders, starts, pts) == []
+    assert fifo_schedule({"A": [1.0, 1.0, 1.0], "B": [1.0, 1.0, 1.0]},
+                         [("A", 0, 2, "B", 1, 2), ("B", 0, 2, "A", 1, 2)]) is None

@@ -9,12 +9,14 @@ Plain-data API (no robot geometry needed; see docs/sync.md):
     simulate(durations, zones, policy="fixed_order"|"fifo"|"timed", *, orders, sync, starts,
              perturbation=0.1, runs=1000, seed=0, stop_time, comm_time, kinds) -> SimulationResult
     robustness(...) -> dict    the plan.json "robustness" block (fixed order vs FIFO)
+    fifo_schedule(durations, zones, *, stop_time, comm_time) -> (starts, orders, cycle) | None
+                               nominal permissive-FIFO execution (the baseline); None = deadlock
     from_plan(plan) -> dict    the plain-data arguments (durations, kinds, zones, orders, starts)
                                of a plan.json dict
 """
 from robocell.sync.check import check_sync, sync_cycle_time
 from robocell.sync.problem import SyncInput, from_plan, normalize
-from robocell.sync.simulate import POLICIES, SimulationResult, simulate
+from robocell.sync.simulate import POLICIES, SimulationResult, fifo_schedule, simulate
 from robocell.sync.synchronize import METHODS, SyncPlan, SyncPoint, synchronize
 
 
@@ -33,4 +35,4 @@ def robustness(durations, zones, *, orders=None, sync=None, starts=None, perturb
 
 
 __all__ = ["synchronize", "SyncPlan", "SyncPoint", "METHODS", "check_sync", "sync_cycle_time",
-           "simulate", "SimulationResult", "POLICIES", "robustness", "SyncInput", "normalize", "from_plan"]
+           "simulate", "SimulationResult", "POLICIES", "robustness", "SyncInput", "normalize", "from_plan", "fifo_schedule"]

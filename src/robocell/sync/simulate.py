@@ -328,3 +328,25 @@ def _fifo_all(D, sizes, off, ap, ai, rp, ri, num_zones, stop_time, comm_time):
 
 def _fifo_runs(D, sizes, off, ap, ai, rp, ri, num_zones, stop_time, comm_time):
     return _fifo_all(D, sizes, off, ap, ai, rp, ri, num_zones, stop_time, comm_time)
+
+
+def fifo_schedule(durations, zones, *, stop_time: float = 0.0, comm_time: float = 0.0):
+    """Nominal (unperturbed) execution under permissive FIFO interlocks -- the industry baseline.
+
+    Returns ``(starts, orders, cycle_time)``: segment starts per robot, the robot that entered
+    each zone first ``{zone: robot}``, and the makespan; ``None`` when FIFO deadlocks."""
+    inp = normalize(durations, zones)
+    sizes = np.array([d.size for d in inp.durations], dtype=np.int64)
+    off = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+    flat = np.concatenate(inp.durations) if len(sizes) else np.zeros(0)
+    st, en, dead = _fifo_runs(np.ascontiguousarray(flat[None, :]), sizes, off,
+                              *_fifo_tables(inp, off), float(stop_time), float(comm_time))
+    if dead[0]:
+        return None
+    st = st[0]
+    starts = {n: [float(x) for x in st[off[r]:off[r + 1]]] for r, n in enumerate(inp.names)}
+    orders = {}
+    for z, (a, af, al, b, bf, bl) in enumerate(inp.zones):
+        orders[z] = inp.names[a] if st[off[a] + af] <= st[off[b] + bf] else inp.names[b]
+    cycle = float(_cycle(en.T, off, sizes)[0]) if flat.size else 0.0
+    return starts, orders, cycle
