@@ -443,7 +443,7 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
         if a in index and b in index:
             model.AddBoolOr([x[index[a]].Not(), x[index[b]].Not()])
     if lower_bound is not None:
-        model.Add(c >= int(math.ceil(lower_bound * s - 1e-6)) if s == 1 else 0)
+        model.Add(c >= int(math.ceil(lower_bound * s - 1e-6 - (0 if s == 1 else n * 0.5))))
     if hint is not None:
         mach, alts = hint
         sel = {index.get((i, int(r), int(a))) for i, (r, a) in enumerate(zip(mach, alts))}
