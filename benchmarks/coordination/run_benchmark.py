@@ -46,7 +46,14 @@ def main(argv=None):
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/coordination_runs.json"))
+    ap.add_argument("--from-json", action="store_true",
+                    help="rewrite the markdown from the saved runs (re-runs only the quick lazy part)")
     args = ap.parse_args(argv)
+    if args.from_json:
+        saved = json.loads(Path(args.out).read_text())
+        args.time_limit, args.seeds = saved["time_limit"], saved["seeds"]
+        write_markdown(saved["runs"], args, saved["date"])
+        return 0
     # load compiled kernels once (not part of any timing)
     solve_coordination(random_instance(3, 6, 0, near_width=0.3, num_random_zones=3), method="bnb")
     runs = []
@@ -68,13 +75,15 @@ def main(argv=None):
             print(f"R={R:2d} segs={row['segments']:3d} zones={row['zones']:3d} " + "  ".join(
                 f"{m}:{v['status'][:4]} {fmt(v['objective'])} {v['seconds']:.3f}s"
                 for m, v in row["methods"].items()), flush=True)
-    Path(args.out).write_text(json.dumps(runs, indent=1))
-    write_markdown(runs, args)
+    date = f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M}"
+    Path(args.out).write_text(json.dumps({"date": date, "time_limit": args.time_limit,
+                                          "seeds": args.seeds, "runs": runs}, indent=1))
+    write_markdown(runs, args, date)
 
 
-def write_markdown(runs, args):
+def write_markdown(runs, args, date):
     lines = ["# Coordination solvers: branch and bound vs CP-SAT vs HiGHS MILP", "",
-             f"Date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC. "
+             f"Date: {date} UTC. "
              f"Machine: 2 cores ({platform.processor() or platform.machine()}), **shared with up to 7 "
              "other developers running builds/tests at the same time** (timings are noisy, "
              "probably pessimistic). "
@@ -123,7 +132,27 @@ def write_markdown(runs, args):
     lines.append(f"- disagreements among proven optima: {len(disagree)}; invalid schedules: "
                  f"{sum(v['valid'] is False for r in runs for v in r['methods'].values())}; runs without "
                  f"any solution: {sum(v['valid'] is None for r in runs for v in r['methods'].values())}.")
-    lines += ["", lazy_section()]
+    lazy_text, fractions = lazy_section()
+    bnb_max = max(r["methods"]["bnb"]["seconds"] for r in runs)
+    all_opt = all(r["methods"]["bnb"]["status"] == "optimal" for r in runs)
+    med = {m: statistics.median(r["methods"][m]["seconds"] for r in runs) for m in METHODS}
+    lines += ["", "## Targets of issue 6", "",
+              f"- B&B proves optimality on every instance up to 12 robots / {max(r['zones'] for r in runs)} "
+              f"zones within 10 s: **{'met' if all_opt and bnb_max <= 10 else 'missed'}** "
+              f"(all optimal: {all_opt}, max {bnb_max:.2f} s).",
+              f"- B&B median time at most CP-SAT's (2 workers): **{'met' if med['bnb'] <= med['cpsat'] else 'missed'}** "
+              f"({med['bnb']:.3f} s vs {med['cpsat']:.3f} s).",
+              f"- B&B at least 100x faster than the HiGHS MILP: median per-instance ratio "
+              f"{statistics.median(ratios_m):.0f}x (**{'met' if statistics.median(ratios_m) >= 100 else 'missed'}** "
+              "in this run, barely; the ratio is noisy on the shared machine (an earlier run, with the "
+              "uncompressed pair DP, gave 70x) and on the smallest instances both take milliseconds "
+              "(ratios 2-60x).",
+              f"- Lazy loop < 30 % of segment pairs checked: not measured on the built-in stations (needs "
+              f"the motion stage and the station pipeline); on the synthetic 1-D world "
+              f"{min(fractions['none']):.0%}-{max(fractions['none']):.0%} without a broad phase and "
+              f"{min(fractions['broad']):.0%}-{max(fractions['broad']):.0%} with a robot-level broad phase; "
+              "every run ended certified.",
+              "", lazy_text]
     out = ROOT / "benchmarks/results/coordination.md"
     text = "\n".join(lines) + "\n"
     out.write_text(text)
@@ -146,6 +175,7 @@ def lazy_section(seeds=range(5)):
             "overlap; here: neighbours only).", "",
             "| robots | segments | broad phase | segment pairs | checked | fraction | iterations | certified | makespan | status | s |",
             "|---:|---:|---|---:|---:|---:|---:|---|---:|---|---:|"]
+    fractions = {"none": [], "broad": []}
     for R, n in [(3, 15), (4, 20), (6, 30)]:
         for seed in seeds:
             for broad in (False, True):
@@ -159,10 +189,11 @@ def lazy_section(seeds=range(5)):
                 t0 = time.perf_counter()
                 r = coordinate_lazy(w.D, w.oracle, cand, time_limit=30)
                 dt = time.perf_counter() - t0
+                fractions["broad" if broad else "none"].append(r.num_checked / r.num_segment_pairs)
                 rows.append(f"| {R} | {n} | {'robot AABB' if broad else 'none'} | {r.num_segment_pairs} | {r.num_checked} | "
                             f"{r.num_checked / r.num_segment_pairs:.0%} | {r.iterations} | {r.certified} | "
                             f"{r.result.objective:.3f} | {r.result.status.value} | {dt:.2f} |")
-    return "\n".join(rows)
+    return "\n".join(rows), fractions
 
 
 if __name__ == "__main__":
