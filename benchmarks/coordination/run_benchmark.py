@@ -41,40 +41,61 @@ def fmt(x):
     return "-" if x is None else f"{x:.3f}"
 
 
+def run_instance(p, fam, seed, args):
+    row = {"family": fam, "robots": p.num_robots, "segments": sum(len(d) for d in p.durations),
+           "zones": p.num_zones, "seed": seed, "methods": {}}
+    for m in METHODS:
+        r = solve_coordination(p, method=m, time_limit=args.time_limit, seed=0)
+        viol = check_schedule(p, r.solution["starts"]) if r.solution else None
+        row["methods"][m] = {"status": r.status.value, "objective": r.objective,
+                             "bound": r.bound, "seconds": r.seconds,
+                             "valid": None if viol is None else not viol,
+                             "stats": {k2: v for k2, v in r.stats.items() if isinstance(v, (int, float, str))}}
+    proven = [v["objective"] for v in row["methods"].values() if v["status"] == "optimal"]
+    row["agree"] = (max(proven) - min(proven) < 1e-6) if proven else None
+    print(f"{fam} R={row['robots']:2d} segs={row['segments']:3d} zones={row['zones']:3d} " + "  ".join(
+        f"{m}:{v['status'][:4]} {fmt(v['objective'])} {v['seconds']:.3f}s"
+        for m, v in row["methods"].items()), flush=True)
+    return row
+
+
+def run_files(args):
+    """The last (hardest) relaxations of the lazy loop on the 1-D world: overlapping zones."""
+    from robocell.coordination import read_problem
+    return [run_instance(read_problem(f), f"file {f.stem}", 0, args)
+            for f in sorted((Path(__file__).parent / "instances").glob("*.json"))]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "benchmarks/results/coordination_runs.json"))
+    ap.add_argument("--files-only", action="store_true",
+                    help="solve only the instance files and merge them into the saved runs")
     ap.add_argument("--from-json", action="store_true",
                     help="rewrite the markdown from the saved runs (re-runs only the quick lazy part)")
     args = ap.parse_args(argv)
+    # load the compiled kernels once (not part of any timing)
+    for seed in range(3):
+        solve_coordination(random_instance(3, 6, 8 + seed, near_width=0.4, num_random_zones=6), method="bnb")
+    if args.files_only:  # add/refresh the file instances in the saved runs
+        saved = json.loads(Path(args.out).read_text())
+        saved["runs"] = [r for r in saved["runs"] if not str(r["family"]).startswith("file")]
+        saved["runs"] += run_files(args)
+        Path(args.out).write_text(json.dumps(saved, indent=1))
+        args.from_json = True
     if args.from_json:
         saved = json.loads(Path(args.out).read_text())
         args.time_limit, args.seeds = saved["time_limit"], saved["seeds"]
         write_markdown(saved["runs"], args, saved["date"])
         return 0
-    # load compiled kernels once (not part of any timing)
-    solve_coordination(random_instance(3, 6, 0, near_width=0.3, num_random_zones=3), method="bnb")
     runs = []
     for fam, (R, segs, w, k) in enumerate(FAMILIES):
         for seed in range(args.seeds):
             p = random_instance(R, segs, 1000 * fam + seed, near_width=w, num_random_zones=k)
-            row = {"family": fam, "robots": R, "segments": sum(len(d) for d in p.durations),
-                   "zones": p.num_zones, "seed": 1000 * fam + seed, "methods": {}}
-            for m in METHODS:
-                r = solve_coordination(p, method=m, time_limit=args.time_limit, seed=0)
-                viol = check_schedule(p, r.solution["starts"]) if r.solution else None
-                row["methods"][m] = {"status": r.status.value, "objective": r.objective,
-                                     "bound": r.bound, "seconds": r.seconds,
-                                     "valid": None if viol is None else not viol,
-                                     "stats": {k2: v for k2, v in r.stats.items() if isinstance(v, (int, float, str))}}
-            proven = [v["objective"] for v in row["methods"].values() if v["status"] == "optimal"]
-            row["agree"] = (max(proven) - min(proven) < 1e-6) if proven else None
-            runs.append(row)
-            print(f"R={R:2d} segs={row['segments']:3d} zones={row['zones']:3d} " + "  ".join(
-                f"{m}:{v['status'][:4]} {fmt(v['objective'])} {v['seconds']:.3f}s"
-                for m, v in row["methods"].items()), flush=True)
+            runs.append(run_instance(p, fam, 1000 * fam + seed, args))
+    runs += run_files(args)
     date = f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M}"
     Path(args.out).write_text(json.dumps({"date": date, "time_limit": args.time_limit,
                                           "seeds": args.seeds, "runs": runs}, indent=1))
@@ -95,8 +116,10 @@ def write_markdown(runs, args, date):
              "(docs/coordination.md). Families (robots, segments per robot, near_width, random zones): "
              + "; ".join(f"{i}: {f[0]}, {f[1][0]}-{f[1][1]}, {f[2]}, {f[3]}" for i, f in enumerate(FAMILIES))
              + ". Every returned schedule was verified by `check_schedule`.", "",
-             "| robots | segments | zones | seed | bnb | cpsat | milp | agree |",
-             "|---:|---:|---:|---:|---|---|---|---|"]
+             "Rows `file ...`: the last relaxation solved by the lazy loop on the 1-D world "
+             "(`benchmarks/coordination/instances/`, many overlapping maximal-rectangle zones).", "",
+             "| family | robots | segments | zones | seed | bnb | cpsat | milp | agree |",
+             "|---|---:|---:|---:|---:|---|---|---|---|"]
     for r in runs:
         cells = []
         for m in METHODS:
@@ -105,7 +128,7 @@ def write_markdown(runs, args, date):
             st = "opt" if v["status"] == "optimal" else v["status"]
             b = "" if v["status"] == "optimal" else f", bound {fmt(v['bound'])}"
             cells.append(f"{st} {fmt(v['objective'])}{b} in {v['seconds']:.3f} s{mark}")
-        lines.append(f"| {r['robots']} | {r['segments']} | {r['zones']} | {r['seed']} | "
+        lines.append(f"| {r['family']} | {r['robots']} | {r['segments']} | {r['zones']} | {r['seed']} | "
                      + " | ".join(cells) + f" | {'yes' if r['agree'] else r['agree']} |")
     lines += ["", "## Summary", ""]
     for m in METHODS:
