@@ -22,6 +22,9 @@ MOTION_ALPHA = 0.45
 WAIT_COLOR = "#d62728"
 DELAY_COLOR = "#000000"
 ZONE_COLORS = ["#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f", "#ff7f0e", "#1f77b4"]
+MAX_ZONE_LANES_ZONES = 16     # more zones: the Gantt chart merges the holdings per robot
+MAX_SIGNAL_LABELS = 20        # more signals: arrows without names
+MAX_ZONE_LABELS = 8           # more zones in a pair diagram: short labels
 ROBOT_COLORS = ["#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22"]
 
 
@@ -116,23 +119,35 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
             d = min(delay, gap) if gap > 0 else delay
             # a delay with no wait gap is drawn on top of the previous segment's end
             ax.barh(y + 0.12, d, left=start - d, height=h * 0.5, color=DELAY_COLOR)
-        # zone holdings, stacked in lanes below the row
-        lanes: list[float] = []
+        # zone holdings below the row: one lane per overlapping zone (few zones), or the merged
+        # time inside any zone (many zones; the zone table lists them)
+        holds = []
         for zi, z in enumerate(plan.get("zones", [])):
             for side in ("a", "b"):
-                if z[side] != r["name"]:
-                    continue
-                f, l = z[side + "_segments"]
-                t0, t1 = r["segments"][f]["start"], segment_end(r, l)
-                lane = next((i for i, end in enumerate(lanes) if end <= t0 + 1e-9), None)
-                if lane is None:
-                    lanes.append(t1)
-                    lane = len(lanes) - 1
-                lanes[lane] = t1
-                yz = y - 0.16 - 0.1 * lane
-                ax.plot([t0, t1], [yz, yz], color=ZONE_COLORS[zi % len(ZONE_COLORS)], lw=3,
-                        solid_capstyle="butt")
-                ax.text(t0, yz - 0.01, f"Z{zi + 1}", fontsize=5.5, va="top", ha="left")
+                if z[side] == r["name"]:
+                    f, l = z[side + "_segments"]
+                    holds.append((r["segments"][f]["start"], segment_end(r, l), zi))
+        if len(plan.get("zones", [])) > MAX_ZONE_LANES_ZONES:
+            merged: list[list[float]] = []
+            for t0, t1, _ in sorted(holds):
+                if merged and t0 <= merged[-1][1] + 1e-9:
+                    merged[-1][1] = max(merged[-1][1], t1)
+                else:
+                    merged.append([t0, t1])
+            for t0, t1 in merged:
+                ax.plot([t0, t1], [y - 0.16] * 2, color=ZONE_COLORS[0], lw=3, solid_capstyle="butt")
+            continue
+        lanes: list[float] = []
+        for t0, t1, zi in holds:
+            lane = next((i for i, end in enumerate(lanes) if end <= t0 + 1e-9), None)
+            if lane is None:
+                lanes.append(t1)
+                lane = len(lanes) - 1
+            lanes[lane] = t1
+            yz = y - 0.16 - 0.1 * min(lane, 3)
+            ax.plot([t0, t1], [yz, yz], color=ZONE_COLORS[zi % len(ZONE_COLORS)], lw=3,
+                    solid_capstyle="butt")
+            ax.text(t0, yz - 0.01, f"Z{zi + 1}", fontsize=5.5, va="top", ha="left")
     for sp in plan.get("sync_points", []):
         try:
             a, b = _robot(plan, sp["set_by"]), _robot(plan, sp["waited_by"])
@@ -142,8 +157,9 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
             continue
         ax.annotate("", xy=(t1, row[b["name"]] + 0.12 + h / 2), xytext=(t0, row[a["name"]] + 0.12 - h / 2),
                     arrowprops=dict(arrowstyle="->", color="0.25", lw=0.8, shrinkA=0, shrinkB=0))
-        ax.text(t0, row[a["name"]] + 0.12 - h / 2 - 0.02, sp["signal"], fontsize=6, color="0.2",
-                ha="right", va="top")
+        if len(plan.get("sync_points", [])) <= MAX_SIGNAL_LABELS:
+            ax.text(t0, row[a["name"]] + 0.12 - h / 2 - 0.02, sp["signal"], fontsize=6, color="0.2",
+                    ha="right", va="top")
     ct = plan.get("cycle_time")
     if ct:
         ax.axvline(ct, color="k", ls="--", lw=0.8)
@@ -156,7 +172,8 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
     handles = [Patch(color="0.5", alpha=MOTION_ALPHA, label="motion"), Patch(color="0.3", label="process"),
                Patch(facecolor="white", edgecolor=WAIT_COLOR, hatch="////", label="wait"),
                Patch(color=DELAY_COLOR, label=f"sync delay ({delay:g} s)"),
-               Patch(color=ZONE_COLORS[0], label="zone held (Z#)")]
+               Patch(color=ZONE_COLORS[0], label="zone held (Z#)" if len(plan.get("zones", [])) <=
+                     MAX_ZONE_LANES_ZONES else "inside a zone")]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=5, fontsize=8,
               frameon=False)
     return fig
@@ -220,6 +237,7 @@ def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0)
     for y, s in zip(xb[:-1], rb["segments"]):
         if s["kind"] == "process":
             ax.axhspan(y, y + s["duration"], xmin=0, xmax=0.012, color="k")
+    few_zones = sum(1 for z in plan.get("zones", []) if {z["a"], z["b"]} == {a, b}) <= MAX_ZONE_LABELS
     for zi in range(len(plan.get("zones", []))):
         box = _zone_box(plan, zi, a, b)
         if box is None:
@@ -228,8 +246,11 @@ def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0)
         col = ZONE_COLORS[zi % len(ZONE_COLORS)]
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor=col, lw=2))
         first = plan["zones"][zi].get("first")
-        ax.text(x0, y1, f" Z{zi + 1}" + (f" ({first} first)" if first else ""), color=col,
-                fontsize=8, va="bottom", ha="left", fontweight="bold")
+        if few_zones:
+            ax.text(x0, y1, f" Z{zi + 1}" + (f" ({first} first)" if first else ""), color=col,
+                    fontsize=8, va="bottom", ha="left", fontweight="bold")
+        else:
+            ax.text(x0, y1, f"Z{zi + 1}", color=col, fontsize=5.5, va="bottom", ha="left")
     path = schedule_path(plan, [a, b])
     ax.plot(path[:, 0], path[:, 1], color="k", lw=1.8, label="schedule")
     for sp in plan.get("sync_points", []):
@@ -240,8 +261,9 @@ def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0)
         p_set = path_axis(setter)[sp["after_segment"] + 1]
         p_wait = waiter_axis[sp["before_segment"]]
         x, y = (p_set, p_wait) if sp["set_by"] == a else (p_wait, p_set)
-        ax.plot([x], [y], marker="D", color="#ffbf00", mec="k", ms=7, zorder=5)
-        ax.text(x, y, f" {sp['signal']}", fontsize=7, va="top", zorder=5)
+        ax.plot([x], [y], marker="D", color="#ffbf00", mec="k", ms=7 if few_zones else 5, zorder=5)
+        if few_zones:
+            ax.text(x, y, f" {sp['signal']}", fontsize=7, va="top", zorder=5)
     ax.set_xlim(0, xa[-1])
     ax.set_ylim(0, xb[-1])
     ax.set_xlabel(f"{a}: program progress (s, nominal durations, waits excluded)")
