@@ -1,4 +1,5 @@
-"""Certified continuous checks vs dense-sampling ground truth (>= 5,000 random cases in total).
+"""Certified continuous checks vs dense-sampling ground truth (5,000 random cases in total:
+3,000 robot-environment, 600 robot-environment + self, 1,400 robot-robot segment pairs).
 
 Tolerances: a check may answer "not free" when the true margin (distance - clearance) is below
 tol = 1 mm (it then returns a witness with margin < tol); it must NEVER answer "free" when any
@@ -76,9 +77,9 @@ def _margins(arm, rg, truth, links, Q, with_self=True):
     return d_env, d_self
 
 
-@pytest.mark.parametrize("with_self,num_scenes,seed", [(False, 13, 2024), (True, 3, 7)])
+@pytest.mark.parametrize("with_self,num_scenes,seed", [(False, 15, 2024), (True, 3, 7)])
 def test_segment_env_never_certifies_a_collision(with_self, num_scenes, seed):
-    """2,600 environment-only cases and 600 with self-collision too."""
+    """3,000 environment-only cases and 600 with self-collision too."""
     rng = np.random.default_rng(seed)
     arm = ToyArm("A")
     links = np.array([c.link for c in arm.capsules])
@@ -133,38 +134,73 @@ def test_segment_env_never_certifies_a_collision(with_self, num_scenes, seed):
     assert stats["free"] > 0.1 * n and stats["not_free"] > 0.1 * n and stats["grazing"] > 0.2 * n, stats
 
 
+def _real_pair_models(rng, setup):
+    """Two copies of a catalog robot (real kinematics and capsules) at a random relative pose."""
+    import dataclasses
+
+    from robocell.kinematics import build_robot_model
+    ang, yaw = rng.uniform(0, 2 * np.pi, 2)
+    dist = rng.uniform(1.2, 3.0)
+    c_, s_ = np.cos(yaw), np.sin(yaw)
+    Tb = _T([dist * np.cos(ang), dist * np.sin(ang), 0.0], np.array([[c_, -s_, 0], [s_, c_, 0], [0, 0, 1]]))
+    A = build_robot_model(dataclasses.replace(setup, name="A", T_world_base=np.eye(4)))
+    B = build_robot_model(dataclasses.replace(setup, name="B", T_world_base=Tb))
+    return A, B
+
+
+def _grid_min_distance(ends_a, ends_b):
+    """Per case, the minimum capsule distance over the (s_a, s_b) grid -> (cases,), exactly.
+
+    Capsule pairs whose sweep AABBs (over the sampled positions) are farther apart than an upper
+    bound of the minimum (the distance at grid point (0, 0)) cannot attain it and are skipped."""
+    (aa, ab, ra), (ba, bb, rb) = ends_a, ends_b          # (cases, m, k, 3), radii (k,)
+    cases = aa.shape[0]
+    U = (segment_segment(aa[:, 0, :, None], ab[:, 0, :, None], ba[:, 0, None, :], bb[:, 0, None, :])
+         - ra[:, None] - rb[None, :]).min(axis=(1, 2))
+    lo_a = np.minimum(aa, ab).min(axis=1) - ra[:, None]
+    hi_a = np.maximum(aa, ab).max(axis=1) + ra[:, None]   # (cases, ka, 3)
+    lo_b = np.minimum(ba, bb).min(axis=1) - rb[:, None]
+    hi_b = np.maximum(ba, bb).max(axis=1) + rb[:, None]
+    gap = np.maximum(np.maximum(lo_b[:, None] - hi_a[:, :, None], lo_a[:, :, None] - hi_b[:, None]), 0)
+    g = np.sqrt((gap ** 2).sum(-1))                        # (cases, ka, kb)
+    n, i, j = np.nonzero(g <= U[:, None, None])
+    d = (segment_segment(aa[n, :, i][:, :, None], ab[n, :, i][:, :, None],
+                         ba[n, :, j][:, None, :], bb[n, :, j][:, None, :])
+         - (ra[i] + rb[j])[:, None, None]).min(axis=(1, 2))
+    out = U.copy()
+    np.minimum.at(out, n, d)
+    return out
+
+
 def test_segment_pair_never_certifies_a_collision():
-    """2,000 two-robot cases: all relative timings (the whole (s_a, s_b) square) vs a 13x13 grid."""
+    """1,400 two-robot cases (real catalog robot models, random relative poses): all relative
+    timings (the whole (s_a, s_b) square) against a 13x13 grid of exact capsule distances."""
+    from robocell.station import load_station
+    setup = load_station("stud-welding-4r").robots[0]
     rng = np.random.default_rng(99)
-    num_scenes, per_scene, m = 20, 100, 13
+    num_scenes, per_scene, m = 14, 100, 13
     s = np.linspace(0, 1, m)
     stats = dict(free=0, false_free=0, not_free=0, must_be_free=0, grazing=0, queries=0)
     for _ in range(num_scenes):
-        ang, yaw = rng.uniform(0, 2 * np.pi, 2)
-        dist = rng.uniform(0.8, 2.0)
-        c_, s_ = np.cos(yaw), np.sin(yaw)
-        Tb = _T([dist * np.cos(ang), dist * np.sin(ang), 0.0], np.array([[c_, -s_, 0], [s_, c_, 0], [0, 0, 1]]))
-        A, B = ToyArm("A"), ToyArm("B", Tb)
+        A, B = _real_pair_models(rng, setup)
         world = CollisionWorld(None, {"A": A, "B": B}, environment=[])
         data = world.create_data()
         ends = {}
         qs = {}
         for name, arm in (("A", A), ("B", B)):
-            q0 = rng.uniform(arm.q_min, arm.q_max, (per_scene, 6)) * 0.8
+            span = (arm.q_max - arm.q_min) * 0.4
+            mid = (arm.q_max + arm.q_min) / 2
+            q0 = mid + rng.uniform(-1, 1, (per_scene, 6)) * span
             step = rng.normal(size=(per_scene, 6))
-            q1 = q0 + step / np.linalg.norm(step, axis=1, keepdims=True) * rng.uniform(0.02, 1.5, (per_scene, 1))
+            q1 = q0 + step / np.linalg.norm(step, axis=1, keepdims=True) * rng.uniform(0.02, 1.2, (per_scene, 1))
             Q = q0[:, None] + s[None, :, None] * (q1 - q0)[:, None]
-            a, b, r = capsules_batch(arm, Q.reshape(-1, 6))
-            ends[name] = (a.reshape(per_scene, m, -1, 3), b.reshape(per_scene, m, -1, 3), r)
+            a, b, r = arm.capsules_world_batch(Q.reshape(-1, 6))
+            ends[name] = (a.reshape(per_scene, m, -1, 3), b.reshape(per_scene, m, -1, 3), np.asarray(r))
             qs[name] = (q0, q1)
-        (aa, ab, ra), (ba, bb, rb) = ends["A"], ends["B"]
-        # (cases, m_a, m_b, k_a, k_b)
-        D = segment_segment(aa[:, :, None, :, None], ab[:, :, None, :, None],
-                            ba[:, None, :, None, :], bb[:, None, :, None, :])
-        D = (D - ra[:, None] - rb[None, :]).min(axis=(3, 4))
+        D = _grid_min_distance(ends["A"], ends["B"])
         witness_cases = []
         for n in range(per_scene):
-            dmin = D[n].min()
+            dmin = D[n]
             if rng.random() < 0.5 and dmin > 0:
                 c = max(0.0, dmin + rng.uniform(-2 * TOL, 2 * TOL))
                 stats["grazing"] += 1
@@ -175,7 +211,7 @@ def test_segment_pair_never_certifies_a_collision():
             stats["queries"] += res.num_queries
             if res.free:
                 stats["free"] += 1
-                if D[n].min() - c < -SLACK:
+                if D[n] - c < -SLACK:
                     stats["false_free"] += 1
             else:
                 stats["not_free"] += 1
@@ -183,14 +219,14 @@ def test_segment_pair_never_certifies_a_collision():
                 sa = world.motion_bounds("A", qs["A"][0][n], qs["A"][1][n]).max()
                 sb = world.motion_bounds("B", qs["B"][0][n], qs["B"][1][n]).max()
                 err = (sa + sb) * (s[1] - s[0]) / 2
-                if D[n].min() - c - err >= TOL:
+                if D[n] - c - err >= TOL:
                     stats["must_be_free"] += 1
         for n, (wa, wb), c in witness_cases:
             qa = qs["A"][0][n] + wa * (qs["A"][1][n] - qs["A"][0][n])
             qb = qs["B"][0][n] + wb * (qs["B"][1][n] - qs["B"][0][n])
-            a0, a1, r_a = capsules_batch(A, qa[None])
-            b0, b1, r_b = capsules_batch(B, qb[None])
-            dw = (segment_segment(a0[0][:, None], a1[0][:, None], b0[0][None], b1[0][None])
+            a0, a1, r_a = A.capsules_world(qa)
+            b0, b1, r_b = B.capsules_world(qb)
+            dw = (segment_segment(a0[:, None], a1[:, None], b0[None], b1[None])
                   - r_a[:, None] - r_b[None]).min()
             assert dw - c < TOL + 1e-7
     assert stats["false_free"] == 0, stats

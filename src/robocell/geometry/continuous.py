@@ -62,12 +62,13 @@ def check_segment_env(world: CollisionWorld, robot: str, q0, q1, clearance: floa
         """(min margin, certified radius in s) of a query at s; exact up to what covers `half`."""
         nonlocal queries
         queries += 1
-        T = world._cap_frames(rg, q0 + s * dq, rdata)
-        env = world._env_cap_lb(rg, T, d, cap=c + sig_cap * half + tol, stop_below=c)
+        q = q0 + s * dq
+        ends = world._ends(rg, q, rdata)
+        env = world._env_cap_lb(rg, q, rdata, d, cap=c + sig_cap * half + tol, stop_below=c, ends=ends)
         margins = [env - c]
         sigmas = [sig_cap]
         if use_self:
-            a, b = world._cap_ends(rg, T)
+            a, b = ends
             ds = capsule_pair_distances(a, b, rg.cap_radius, a, b, rg.cap_radius, rg.self_i, rg.self_j)
             margins.append(ds - self_clearance)
             sigmas.append(sig_self)
@@ -126,8 +127,7 @@ def check_segment_pair(world: CollisionWorld, robot_a: str, qa0, qa1, robot_b: s
     def ends(cache, g, q0, dq, s):
         e = cache.get(s)
         if e is None:
-            T = world._cap_frames(g, q0 + s * dq, d.robot_data[g.name])
-            e = world._cap_ends(g, T)
+            e = world._ends(g, q0 + s * dq, d.robot_data[g.name])
             cache[s] = e
         return e
 

@@ -83,6 +83,7 @@ class _RobotGeom:
     env_caps: np.ndarray        # indices of capsules checked against the environment
     self_i: np.ndarray          # capsule pairs checked for self collision
     self_j: np.ndarray
+    fast_capsules: bool = False  # model.capsules_world is compiled (robocell.kinematics)
 
 
 @dataclass
@@ -228,8 +229,9 @@ class CollisionWorld:
                 if li != lj and (min(li, lj), max(li, lj)) not in adj:
                     si.append(i)
                     sj.append(j)
+        fast = hasattr(model, "capsules_world_batch")
         return _RobotGeom(name, model, links, radius, half, T_lc, tuple(geoms), env_caps,
-                          np.array(si, dtype=np.int64), np.array(sj, dtype=np.int64))
+                          np.array(si, dtype=np.int64), np.array(sj, dtype=np.int64), fast)
 
     def create_data(self) -> WorldData:
         return WorldData({name: m.create_data() for name, m in self.models.items()})
@@ -266,15 +268,22 @@ class CollisionWorld:
         c = T_caps[:, :3, 3]
         return c - z, c + z
 
+    def _ends(self, rg: _RobotGeom, q, rdata):
+        """World capsule segment ends (a (k,3), b (k,3)) at q (compiled FK when the model has it)."""
+        if rg.fast_capsules:
+            a, b, _ = rg.model.capsules_world(np.asarray(q, float), rdata)
+            return np.ascontiguousarray(a, float), np.ascontiguousarray(b, float)
+        return self._cap_ends(rg, self._cap_frames(rg, q, rdata))
+
     def capsules(self, robot: str, q, data=None):
         """World capsules of a robot at q: (a (k,3), b (k,3), r (k,), link (k,))."""
         rg = self._robots[robot]
         d = self._data(data)
-        a, b = self._cap_ends(rg, self._cap_frames(rg, q, d.robot_data[robot]))
+        a, b = self._ends(rg, q, d.robot_data[robot])
         return a, b, rg.cap_radius, rg.cap_link
 
     # ---- static queries ----------------------------------------------------------------------
-    def _env_cap_lb(self, rg, T_caps, data, cap=np.inf, stop_below=-np.inf) -> np.ndarray:
+    def _env_cap_lb(self, rg, q, rdata, data, cap=np.inf, stop_below=-np.inf, ends=None) -> np.ndarray:
         """Per-capsule lower bounds (k,) on the distance (m) to the environment.
 
         Exact where below `cap` (scalar or (k,)); capsules not checked (base) get +inf. Boxes,
@@ -284,7 +293,7 @@ class CollisionWorld:
         """
         k = len(rg.cap_link)
         cap = np.ascontiguousarray(np.broadcast_to(np.asarray(cap, float), (k,)))
-        a, b = self._cap_ends(rg, T_caps)
+        a, b = self._ends(rg, q, rdata) if ends is None else ends
         if self._prim is not None:
             p = self._prim
             out = env_prim_bounds(a, b, rg.cap_radius, rg.env_caps, p["kind"], p["R"], p["t"], p["h"],
@@ -302,6 +311,7 @@ class CollisionWorld:
         # pairs that are no candidate keep their (valid) AABB lower bound
         out[idx] = np.minimum(out[idx], np.where(cand, np.inf, gaps).min(axis=1))
         req, res = data.request, data.result
+        T_caps = self._cap_frames(rg, q, rdata) if cand.any() else None
         for row in np.flatnonzero(cand.any(axis=1)):
             i = idx[row]
             cols = np.flatnonzero(cand[row])
@@ -328,7 +338,7 @@ class CollisionWorld:
         """Distance (m) of each capsule of the robot to the environment, (k,); +inf for the base."""
         rg = self._robots[robot]
         d = self._data(data)
-        return self._env_cap_lb(rg, self._cap_frames(rg, q, d.robot_data[robot]), d)
+        return self._env_cap_lb(rg, q, d.robot_data[robot], d)
 
     def env_distance(self, robot: str, q, data=None, *, upto: float = np.inf) -> float:
         """Minimum distance (m) between the robot (links 1.., tool included) and the environment.
@@ -338,8 +348,7 @@ class CollisionWorld:
         """
         rg = self._robots[robot]
         d = self._data(data)
-        T = self._cap_frames(rg, q, d.robot_data[robot])
-        return float(self._env_cap_lb(rg, T, d, cap=upto).min(initial=np.inf))
+        return float(self._env_cap_lb(rg, q, d.robot_data[robot], d, cap=upto).min(initial=np.inf))
 
     def self_distance(self, robot: str, q, data=None) -> float:
         """Minimum distance (m) between non-adjacent links of one robot (+inf if no pair)."""
