@@ -348,7 +348,6 @@ class _Search:
         self.ub = np.inf
         self.best_fixed = None
         self.nodes = 0
-        self.aborted = False
         self.open_bounds: list[float] = []
         self.pair_calls = 0
         self.pair_reused = 0
@@ -364,7 +363,6 @@ class _Search:
             self.pairs.setdefault(key, []).append((zi, t, sign))
         self.cum = [np.concatenate(([0.0], np.cumsum(d))) for d in problem.durations]
         self.use_pairs = pair_bounds
-        self.pair_lb = {}
         self.zone_pair = {}
         for key, lst in self.pairs.items():
             for zi, _, _ in lst:
