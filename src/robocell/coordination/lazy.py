@@ -176,7 +176,10 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
         changed, uncertified = set(), []
         for pair in pairs:
             ra, rb = pair
-            for ca, cb, border in path_pieces(starts[ra], durations[ra], starts[rb], durations[rb]):
+            # pieces in one cell first: their answers often certify the multi-cell pieces too
+            pieces = sorted(path_pieces(starts[ra], durations[ra], starts[rb], durations[rb]),
+                            key=lambda piece: len(piece[0]) * len(piece[1]))
+            for ca, cb, border in pieces:
                 cells = [(i, j) for i in ca for j in cb]
                 status = [free(pair, c) for c in cells]
                 if any(s is True for s in status):
