@@ -7,7 +7,7 @@ from common import header, parser, write
 
 from robocell.balancing import check_routing, random_station_routing, routing_makespan, solve_routing
 
-SMALL = [(2, 8), (3, 10), (4, 12), (4, 14), (5, 14)]
+SMALL = [(2, 8), (3, 10), (4, 12), (5, 14), (4, 16), (4, 20), (6, 16)]
 LARGE = [(4, 20), (6, 40), (8, 60)]
 
 
@@ -27,20 +27,26 @@ def main():
              f"Instances: `random_station_routing(R, n, seed)` seeds 0..{args.seeds - 1}: robots around a car body, "
              "~70 % of tasks reachable per robot with 1-2 configurations each, motion time = distance/speed + "
              "configuration change, process 0.5-1.5 s, closed routes.\n",
-             f"### Paper E branch and bound (limit {args.bnb_limit:g} s) vs OR-Tools ({args.time_limit:g} s)\n",
-             "| R x n | seed | B&B | status | s | nodes | OR-Tools |", "|---|---|---|---|---|---|---|"]
+             f"### Paper E branch and bound (limit {args.bnb_limit:g} s) vs heuristic and OR-Tools ({args.time_limit:g} s each)\n",
+             "| R x n | seed | B&B | status | s | nodes | heuristic | OR-Tools |", "|---|---|---|---|---|---|---|---|"]
+    hgap = []
     proven = total = 0
     for R, n in SMALL:
         for s in range(args.seeds):
             p = random_station_routing(R, n, seed=s)
             b = run(p, "bnb", args.bnb_limit, args.seed)
             o = run(p, "ortools", args.time_limit, args.seed)
+            h = run(p, "heuristic", args.time_limit, args.seed)
             total += 1
             proven += b.status.value == "optimal"
+            if b.status.value == "optimal":
+                hgap.append(100 * (h.objective - b.objective) / b.objective)
             lines.append(f"| {R}x{n} | {s} | {b.objective:.3f} | {b.status.value} | {b.seconds:.2f} | "
-                         f"{b.stats.get('nodes')} | {o.objective:.3f} |")
+                         f"{b.stats.get('nodes')} | {h.objective:.3f} | {o.objective:.3f} |")
             print(lines[-1], flush=True)
-    lines.append(f"\nB&B proved optimality on {proven}/{total}.\n")
+    lines.append(f"\nB&B proved optimality on {proven}/{total}. Heuristic gap to the proven optimum: mean "
+                 f"{statistics.mean(hgap):.2f} %, max {max(hgap):.2f} %, optimal on "
+                 f"{sum(g < 1e-6 for g in hgap)}/{len(hgap)}.\n")
     lines += [f"### Heuristic vs OR-Tools routing, both {args.time_limit:g} s\n",
               "| R x n | seed | heuristic | OR-Tools | heuristic better | lower bound |", "|---|---|---|---|---|---|"]
     wins = ties = cnt = 0
