@@ -1,5 +1,4 @@
 """The collision world on the built-in stations with the real robot models (robocell.kinematics)."""
-import coal
 import numpy as np
 import pytest
 
