@@ -238,7 +238,8 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
     stages = plan.get("stages") or []
     def details(s):
         extra = {k: v for k, v in s.items() if k not in ("name", "seconds", "status")}
-        return html.escape(", ".join(f"{k} {v}" for k, v in extra.items()))
+        text = ", ".join(f"{k} {v}" for k, v in extra.items())
+        return html.escape(text if len(text) <= 160 else text[:157] + "...")
     st = _table(["stage", "seconds", "status", "details"],
                 [[html.escape(s["name"]), f"{s.get('seconds') or 0:.2f}", html.escape(str(s.get("status", ""))),
                   details(s)] for s in stages], "stages") if stages else "<p>No stage timings in the plan.</p>"
@@ -268,10 +269,9 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
             has_zone = any({z["a"], z["b"]} == {a, b} for z in plan.get("zones", []))
             if has_cells or has_zone:
                 pairs.append((a, b))
-    figs, sources = [], set()
+    figs = []
     for a, b in pairs:
-        fig, src = _coordination_figure(plan, a, b)
-        sources.add(src)
+        fig, _ = _coordination_figure(plan, a, b)
         figs.append(f'<div class="figure coordination" data-pair="{a}-{b}">{_svg(fig)}</div>')
     coord = (plan.get("coordination") or {})
     stats = ""
@@ -298,8 +298,6 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
                  "the schedule is a 3D path from the near corner (all robots at the start) to the far corner "
                  "that passes around every prism.</p>"
                  f'<div class="figure" id="fig-gcd3d">{_svg(plots.plot_gcd_3d(plan, trio))}</div>')
-    if sources:
-        notes.append("coordination diagrams drawn by " + ", ".join(sorted(sources)))
     section("coordination", "Coordination diagrams", body)
 
     # station
@@ -352,10 +350,11 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
                        "I/O (RAPID out / in; KRL out / in)"], plc, "plc")
                if plc else "<p>No synchronization points.</p>")
             + "<h3>Zones</h3>"
+            + ("<p>No zones: the robots never need to wait for each other.</p>" if not plan.get("zones") else "")
             + _table(["zone", "robot A", "A segments", "robot B", "B segments", "first"],
                      [[f"Z{i + 1}", z["a"], f"{z['a_segments'][0]}–{z['a_segments'][1]}", z["b"],
                        f"{z['b_segments'][0]}–{z['b_segments'][1]}", z.get("first") or "–"]
-                      for i, z in enumerate(plan.get("zones", []))], "zones"))
+                      for i, z in enumerate(plan.get("zones", []))], "zones") * bool(plan.get("zones")))
 
     nav = "".join(f'<a href="#{i}">{t}</a>' for i, t in [
         ("summary", "Summary"), ("gantt", "Gantt"), ("coordination", "Coordination"), ("station", "Station"),
