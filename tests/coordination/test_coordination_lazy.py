@@ -154,3 +154,13 @@ def test_lazy_with_border_collisions_matches_full_problem(seed, line_world):
     starts = lazy.result.solution["starts"]
     assert w.min_distance(starts) >= w.RAD - 1e-9          # truly collision-free, exact check
     assert lazy.result.objective == pytest.approx(ref.objective)
+
+
+def test_lazy_known_answers_are_not_asked_again(line_world):
+    w = line_world(3, 8, 2)
+    first = coordinate_lazy(w.D, w.oracle)
+    known = {(a, i, b, j): c for (a, b), cells in first.checked.items() for (i, j), c in cells.items()}
+    asked = []
+    again = coordinate_lazy(w.D, lambda *k: asked.append(k) or w.oracle(*k), known=known)
+    assert asked == [] and again.iterations == 1 and again.certified
+    assert again.result.objective == pytest.approx(first.result.objective)
