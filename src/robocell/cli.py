@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "robocell.station.cli",       # stations, robots, check
     "robocell.taskplan.cli",      # taskplan
     "robocell.pipeline.cli",      # optimize, demo, verify
+    "robocell.export.cli",        # programs, simulate
     "robocell.report.cli",        # report
     "robocell.viewer.cli",        # view
 ]

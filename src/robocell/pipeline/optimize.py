@@ -70,13 +70,41 @@ class RobotGraph:
     cost: np.ndarray             # (n, n) PTP lower bounds, s
 
 
+def usable_configs(ctx: Context) -> dict:
+    """The task plan's configurations without those that collide with another robot standing at
+    its home: such a configuration could only be used while that robot is away, and robots start
+    and end their cycle at home. A (task, robot) pair keeps its configurations when the filter
+    would leave the task with no robot at all."""
+    st = ctx.station
+    clearance = st.requirements.clearance_robot_robot
+    data = ctx.world.create_data()
+    out = {}
+    for task in st.tasks:
+        kept = {}
+        for r in st.robot_names:
+            Q = ctx.taskplan.configs_for(task.name, r)
+            if len(Q) == 0:
+                continue
+            ok = [q for q in Q if all(
+                ctx.world.pair_distance(r, q, o.name, o.q_home, data) >= clearance
+                for o in st.robots if o.name != r)]
+            kept[r] = np.asarray(ok) if ok else np.empty((0, 6))
+        if not any(len(v) for v in kept.values()):
+            kept = {r: ctx.taskplan.configs_for(task.name, r) for r in kept}
+        for r, Q in kept.items():
+            if len(Q):
+                out[(task.name, r)] = Q
+    return out
+
+
 def build_graphs(ctx: Context) -> dict[str, RobotGraph]:
+    configs_of = usable_configs(ctx)
     graphs = {}
     for r in ctx.station.robots:
         configs = [r.q_home]
         node_task = [None]
         for task in ctx.station.tasks:
-            Q = ctx.taskplan.configs.get((task.name, r.name))
+            Q = configs_of.get((task.name, r.name))
             if Q is None or len(Q) == 0:
                 continue
             for q in Q:
@@ -105,10 +133,21 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
     return m
 
 
+HOLD_TIME = 1e-3   # s: the settle time of the holds at home (segments must have positive length)
+
+
 def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]]) -> RobotProgram:
+    """The robot's program as segments: a short hold at home (HOLD_TIME), then motion / process pairs
+    for the route, the motion back home and a hold at home again.
+
+    The holds make the robot standing at home (before it starts, after it is done) a segment of
+    its own, so that the coordination checks "standing at home while the other robot moves"
+    exactly (a static configuration against a motion) instead of through the first or last motion."""
+    from robocell.motion import static_motion
     setup = ctx.station.robot(robot)
     home = np.asarray(setup.q_home, dtype=float)
-    segs = []
+    hold = static_motion(robot, home)
+    segs = [Segment("motion", HOLD_TIME, home, home, motion=hold)]
     q = home
     for task_name, qt in route:
         m = get_motion(ctx, robot, q, qt)
@@ -118,6 +157,7 @@ def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]])
         q = qt
     m = get_motion(ctx, robot, q, home)
     segs.append(Segment("motion", float(m.duration), q, home, motion=m))
+    segs.append(Segment("motion", HOLD_TIME, home, home, motion=hold))
     return RobotProgram(robot, home, tuple((t, np.asarray(c)) for t, c in route), tuple(segs))
 
 
@@ -299,6 +339,47 @@ def task_conflicts(ctx: Context, graphs, *, margin: float = float(__import__("os
     return out
 
 
+def _segment_tasks(prog: RobotProgram, first: int, last: int) -> set:
+    """Tasks a robot works on or moves to in segments first..last."""
+    out = set()
+    segs = prog.segments
+    for k in range(first, last + 1):
+        if segs[k].task is not None:
+            out.add(segs[k].task)
+        elif k + 1 < len(segs) and segs[k + 1].task is not None:
+            out.add(segs[k + 1].task)
+        elif k > 0 and segs[k - 1].task is not None:
+            out.add(segs[k - 1].task)
+    return out
+
+
+def conflicts_from_waits(ctx: Context, co: "Coordinated", *, min_wait: float = 0.3) -> list:
+    """Coordination feedback into balancing: for every wait of the schedule, the zone that binds
+    it (the waiting robot enters when the other leaves) names two tasks of two robots that should
+    not be split between those robots; returned as conflicts (task i, robot r, task j, robot s)."""
+    tasks = list(ctx.station.task_names)
+    out = set()
+    ends = {r: [st + d for st, d in zip(co.starts[r], co.programs[r].durations)] for r in co.programs}
+    first = {int(z): f for z, f in co.orders}
+    for zi, z in enumerate(co.zones):
+        f = first.get(zi)
+        if f is None:
+            continue
+        if f == z.a:
+            p, pf, pl, q, qf, ql = z.a, z.a_first, z.a_last, z.b, z.b_first, z.b_last
+        else:
+            p, pf, pl, q, qf, ql = z.b, z.b_first, z.b_last, z.a, z.a_first, z.a_last
+        start_q = co.starts[q][qf]
+        prev_end = ends[q][qf - 1] if qf > 0 else 0.0
+        if start_q - prev_end < min_wait or abs(start_q - ends[p][pl]) > 1e-6:
+            continue  # no wait here, or the wait is not bound by this zone
+        for tp in _segment_tasks(co.programs[p], pf, pl):
+            for tq in _segment_tasks(co.programs[q], qf, ql):
+                if tp != tq:
+                    out.add((tasks.index(tp), p, tasks.index(tq), q))
+    return sorted(out)
+
+
 def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_limit: float):
     """Load balancing with partitioning conflicts (R||Cmax, thesis 2.2.1 + model 3.3) on motion-
     time lower bounds, then one GTSP per robot (home fixed, closed, precedences): a routing
@@ -308,7 +389,10 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
     robots = list(problem.robots)
     alts = _min_in_times(problem)
     times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
-    conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in conflicts]
+    ok = lambda i, r: bool(problem.alternatives[i][robots.index(r)])  # noqa: E731
+    # keep only conflicts that one robot can resolve by doing both tasks
+    conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in conflicts
+            if r != s and ok(i, s) and ok(j, r)]
     res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
                       seed=ctx.seed)
     if res.objective is None:
@@ -393,6 +477,7 @@ class CoordinationFailed(RobocellError):
 class _Candidate:
     name: str
     solution: dict
+    conflicts: tuple = ()      # the balancing conflicts it was computed with
 
 
 @dataclass
@@ -597,8 +682,7 @@ def baseline_routes(ctx: Context, graphs) -> dict:
     # tasks with the fewest capable robots first, then longest process time first
     capable = {}
     for task in st.tasks:
-        capable[task.name] = [r for r in st.allowed(task)
-                              if len(ctx.taskplan.configs_for(task.name, r))]
+        capable[task.name] = [r for r in st.allowed(task) if task.name in graphs[r].node_task]
     order = sorted(st.tasks, key=lambda t: (len(capable[t.name]), -max(
         t.time_for(r) for r in capable[t.name]) if capable[t.name] else 0))
     for task in order:
@@ -758,7 +842,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         part, _ = balance_with_conflicts(ctx, graphs, problem, conflicts,
                                          time_limit=max(1.0, budget / 2))
         if part is not None:
-            candidates.append(_Candidate("partitioned", part))
+            candidates.append(_Candidate("partitioned", part, tuple(conflicts)))
         log.add("routing", time.perf_counter() - t0, status=first.status.value,
                 objective=first.objective, bound=first.bound, method=first.method)
 
@@ -767,8 +851,13 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     coord_budget = max(5.0, 0.5 * time_limit)
     seen = set()
     tried = []
-    with stage("motions and coordination", total=len(candidates)) as advance:
-        for k, cand in enumerate(candidates):
+    max_feedback = 3
+    deadline_all = t_all + time_limit
+    with stage("motions and coordination", total=len(candidates) + max_feedback) as advance:
+        k = -1
+        while k + 1 < len(candidates):
+            k += 1
+            cand = candidates[k]
             routes = routes_from_solution(ctx, graphs, cand.solution)
             sig = tuple((r, tuple(t for t, _ in routes[r])) for r in sorted(routes))
             if sig in seen:
@@ -779,7 +868,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             programs = plan_programs(ctx, graphs, routes)
             t_mot += time.perf_counter() - t0
             t0 = time.perf_counter()
-            per = coord_budget / len(candidates)
+            per = coord_budget / (2 + max_feedback)
             try:
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
                                          complete=False)
@@ -798,8 +887,17 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             if best is None or co.cycle_time < best.cycle_time - 1e-9:
                 best = co
             advance()
-            if time.perf_counter() - t_all > time_limit:
+            if time.perf_counter() > deadline_all:
                 break
+            # feedback: the waits of this schedule become balancing conflicts of a new candidate
+            feedback = sum(1 for c in candidates if c.name.startswith("feedback"))
+            if co is best and feedback < max_feedback and time.perf_counter() < deadline_all - per:
+                extra = set(cand.conflicts) | set(conflicts_from_waits(ctx, co))
+                if len(extra) > len(cand.conflicts):
+                    sol, _ = balance_with_conflicts(ctx, graphs, problem, sorted(extra),
+                                                    time_limit=max(1.0, budget / 2))
+                    if sol is not None:
+                        candidates.append(_Candidate(f"feedback{feedback + 1}", sol, tuple(sorted(extra))))
     if best is None:
         raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
             t.get("error", "") for t in tried))
@@ -860,6 +958,8 @@ def _program_json(ctx, prog: RobotProgram, starts, sync_entries, dt):
                      "duration": _r(seg.duration), "q_start": [_r(v, 9) for v in seg.q_start],
                      "q_end": [_r(v, 9) for v in seg.q_end],
                      "planned": bool(seg.motion is not None and len(seg.motion.waypoints) > 2)})
+        if seg.motion is not None and len(seg.motion.waypoints) > 2:
+            segs[-1]["waypoints"] = [[_r(v, 9) for v in w] for w in seg.motion.waypoints[1:-1]]
         if seg.kind == "process":
             tasks.append({"name": seg.task, "config": [_r(v, 9) for v in seg.q_start], "segment": k,
                           "start": _r(t0), "process_time": _r(seg.duration)})
