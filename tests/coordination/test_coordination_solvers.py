@@ -115,3 +115,14 @@ def test_compressed_diagram_equals_full_grid(seed):
         R = pair_rectangles(X, Y, zones, f)
         full = pair_dp(X, Y, R)[0][-1, -1]
         assert solve_diagram(X, Y, R)[0] == pytest.approx(full, abs=1e-9)
+
+
+@pytest.mark.parametrize("branching", ["maxmax", "maxsum"])
+def test_bnb_branching_rules_agree(branching):
+    for seed in range(4):
+        p = random_instance(4, 10, 700 + seed, near_width=0.3, num_random_zones=12)
+        a = solve_coordination(p, method="bnb", branching=branching)
+        b = solve_coordination(p, method="bnb", pair_bounds=False)
+        c = solve_coordination(p, method="cpsat")
+        assert a.objective == pytest.approx(c.objective) == b.objective
+        assert check_schedule(p, a.solution["starts"]) == []

@@ -337,7 +337,10 @@ class _Graph:
 
 
 class _Search:
-    def __init__(self, problem, time_limit, pair_bounds=True):
+    def __init__(self, problem, time_limit, pair_bounds=True, branching="maxmin"):
+        if branching not in ("maxmin", "maxmax", "maxsum"):
+            raise ValueError(f"unknown branching {branching!r}; choose maxmin, maxmax or maxsum")
+        self.branch_rule = branching
         self.p = problem
         self.g = _Graph(problem)
         self.Z = problem.num_zones
@@ -477,7 +480,12 @@ class _Search:
         est = np.empty((free.size, 2))
         _estimates(free, g.src, g.dst, g.w, g.head, g.tail, est)
         lo = est.min(axis=1)
-        k = int(np.argmax(lo + 1e-12 * est.max(axis=1)))
+        if self.branch_rule == "maxmin":
+            k = int(np.argmax(lo + 1e-12 * est.max(axis=1)))
+        elif self.branch_rule == "maxmax":
+            k = int(np.argmax(est.max(axis=1) + 1e-12 * lo))
+        else:
+            k = int(np.argmax(est.sum(axis=1)))
         z = int(free[k])
         children = [(max(est[k, 0], lb), 0), (max(est[k, 1], lb), 1)]
         children.sort()
@@ -508,10 +516,16 @@ class _Search:
 
 
 def solve_bnb(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: int = 0,
-              pair_bounds: bool = True, **_) -> SolveResult:
-    """Exact branch and bound (deterministic; `seed` unused). See the module docstring."""
+              pair_bounds: bool = True, branching: str = "maxmin", **_) -> SolveResult:
+    """Exact branch and bound (deterministic; `seed` unused). See the module docstring.
+
+    branching: "maxmin" (default: the zone whose better order raises the bound most), "maxmax"
+    (the zone whose worse order raises it most) or "maxsum". Measured on the benchmark's hardest
+    instances: maxmax solved the hardest lazy-loop relaxation 60x faster but timed out on a
+    12-robot instance that maxmin solves in 0.4 s; maxmin is the robust default.
+    pair_bounds=False switches the two-robot bounds off (ablation)."""
     t0 = time.perf_counter()
-    s = _Search(problem, time_limit, pair_bounds=pair_bounds)
+    s = _Search(problem, time_limit, pair_bounds=pair_bounds, branching=branching)
     for z, f in enumerate(problem.fixed_orders()):  # orders fixed by the problem: permanent
         if f and not _fix_lit(2 * z + (0 if f > 0 else 1), *s.lits(), *s.args()):
             s.g.ensure_trail(0)
