@@ -166,7 +166,9 @@ def stud_welding_4r() -> dict:
                             ("R3", -0.65, -2.3, 90), ("R4", 0.65, -2.3, 90)):
         robots.append({"name": name, "model": "kuka_kr150_r3100_2", "tool": "stud_gun",
                        "base": {"xyz": [x, y, 0.0], "rpy_deg": [0, 0, yaw]},
-                       "home_deg": [0, -130, 120, 0, 90, 0]})   # TCP 1.45 m high, outside the body
+                       # home: arm raised and back, TCP 1.8 m high, 0.7 m outside the body; no
+                       # home blocks a task configuration of another robot
+                       "home_deg": [0, -140, 110, 0, 90, 0]})
     return {
         "name": "stud-welding-4r",
         "description": "Four KUKA KR 150 R3100-2 stud welding 57 studs on a body-in-white "
