@@ -21,6 +21,7 @@ from robocell.report.plots import ROBOT_COLORS, SHAPE_STYLE, ZONE_COLORS
 from robocell.viewer.replay import Replay, shared_volumes
 
 HOST = "127.0.0.1"
+VOLUME_BUDGET = 20.0     # s spent on shared volumes at start-up; later zones are left out (noted)
 
 
 def _require_viser():
@@ -93,7 +94,8 @@ class Viewer:
         self._add_robots(station)
         from robocell.progress import stage
         with stage("viewer: shared volumes of the zones"):
-            self.volumes = shared_volumes(self.replay, voxel=voxel)
+            self.volumes = shared_volumes(self.replay, voxel=voxel, time_budget=VOLUME_BUDGET)
+        self.num_missing_volumes = len(plan.get("zones", [])) - len(self.volumes)
         self._add_volumes()
         self._add_gui()
         self.show(0.0)
@@ -189,6 +191,9 @@ class Viewer:
         gui = self.server.gui
         dur = max(self.replay.duration, 1e-3)
         gui.add_markdown(f"**robocell** · {self.plan.get('station')} · cycle time {dur:.2f} s")
+        if self.num_missing_volumes:
+            gui.add_markdown(f"_shared volumes of {self.num_missing_volumes} zones not computed "
+                             f"(time budget {VOLUME_BUDGET:.0f} s)_")
         self.gui_time = gui.add_slider("Time (s)", min=0.0, max=round(dur, 2), step=0.02, initial_value=0.0)
         self.gui_play = gui.add_button("Play / pause")
         self.gui_speed = gui.add_dropdown("Speed", options=("0.25", "0.5", "1", "2", "4"), initial_value="1")

@@ -9,6 +9,7 @@ plan's trajectories, who waits for what, who holds which zone, and the shared vo
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,9 +125,13 @@ def _swept(replay: Replay, name: str, first: int, last: int, per_motion: int = 8
     return np.concatenate(a), np.concatenate(b), np.concatenate(r)
 
 
-def shared_volumes(replay: Replay, voxel: float = 0.08, max_voxels: int = 20_000) -> list[SharedVolume]:
+def shared_volumes(replay: Replay, voxel: float = 0.08, max_voxels: int = 20_000,
+                   time_budget: float | None = None) -> list[SharedVolume]:
     """For each zone, the voxels inside both robots' volumes swept over the zone's segments: the
-    space the two robots share, which is why one of them must wait (thesis Paper A, Fig. 3.1)."""
+    space the two robots share, which is why one of them must wait (thesis Paper A, Fig. 3.1).
+    With `time_budget` (s), stops after the zone that exceeds it (the list is then shorter than
+    plan["zones"])."""
+    start = time.monotonic()
     out = []
     for zi, z in enumerate(replay.plan.get("zones", [])):
         A = _swept(replay, z["a"], *z["a_segments"])
@@ -146,12 +151,16 @@ def shared_volumes(replay: Replay, voxel: float = 0.08, max_voxels: int = 20_000
             step *= 1.25
         axes = [np.arange(l + step / 2, h, step) for l, h in zip(lo, hi)]
         grid = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
-        inside = np.ones(len(grid), dtype=bool)
-        for a, b, r in (A, B):
+        for a, b, r in (A, B):          # keep the voxels inside A's swept volume, then inside B's
             hit = np.zeros(len(grid), dtype=bool)
             for chunk in range(0, len(a), 32):
-                d = _point_segment_distance(grid, a[chunk:chunk + 32], b[chunk:chunk + 32])
-                hit |= np.any(d <= r[chunk:chunk + 32][None, :] + step / 2, axis=1)
-            inside &= hit
-        out.append(SharedVolume(zi, z["a"], z["b"], grid[inside], step))
+                todo = ~hit
+                if not todo.any():
+                    break
+                d = _point_segment_distance(grid[todo], a[chunk:chunk + 32], b[chunk:chunk + 32])
+                hit[todo] = np.any(d <= r[chunk:chunk + 32][None, :] + step / 2, axis=1)
+            grid = grid[hit]
+        out.append(SharedVolume(zi, z["a"], z["b"], grid, step))
+        if time_budget is not None and time.monotonic() - start > time_budget:
+            break
     return out
