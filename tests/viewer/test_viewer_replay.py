@@ -62,3 +62,7 @@ def test_clear_message_without_viser(monkeypatch):
     monkeypatch.setitem(sys.modules, "viser", None)      # import viser now raises ImportError
     with pytest.raises(BackendNotAvailable, match="pip install"):
         app._require_viser()
+
+
+def test_shared_volumes_time_budget_stops_early(replay):
+    assert len(shared_volumes(replay, voxel=0.2, time_budget=0.0)) == 1
