@@ -175,11 +175,40 @@ def write_markdown(runs, args, date):
               f"{min(fractions['none']):.0%}-{max(fractions['none']):.0%} without a broad phase and "
               f"{min(fractions['broad']):.0%}-{max(fractions['broad']):.0%} with a robot-level broad phase; "
               "every run ended certified.",
-              "", lazy_text]
+              "", ablation_section(args), "", lazy_text]
     out = ROOT / "benchmarks/results/coordination.md"
     text = "\n".join(lines) + "\n"
     out.write_text(text)
     print(text)
+
+
+def ablation_section(args):
+    """bnb with and without the exact two-robot bounds, on the same instances (run live)."""
+    from robocell.coordination import read_problem
+    probs = []
+    for fam, (R, segs, w, k) in enumerate(FAMILIES):
+        for seed in range(args.seeds):
+            probs.append(random_instance(R, segs, 1000 * fam + seed, near_width=w, num_random_zones=k))
+    probs += [read_problem(f) for f in sorted((Path(__file__).parent / "instances").glob("*.json"))]
+    on, off, off_fail, on_fail, worst = [], [], 0, 0, ("", 0.0, 0.0)
+    for p in probs:
+        a = solve_coordination(p, method="bnb", time_limit=args.time_limit)
+        b = solve_coordination(p, method="bnb", time_limit=args.time_limit, pair_bounds=False)
+        on.append(a.seconds)
+        off.append(b.seconds)
+        on_fail += a.status.value != "optimal"
+        off_fail += b.status.value != "optimal"
+        if b.seconds - a.seconds > worst[2] - worst[1]:
+            worst = (repr(p), a.seconds, b.seconds)
+    return "\n".join([
+        "## Ablation: two-robot bounds in the branch and bound", "",
+        f"Same {len(probs)} instances, bnb only, time limit {args.time_limit:g} s, run at the time of "
+        "writing this file. With pair bounds: not optimal on "
+        f"{on_fail}, median {statistics.median(on):.3f} s, max {max(on):.3f} s. Without (`pair_bounds=False`): "
+        f"not optimal on {off_fail}, median {statistics.median(off):.3f} s, max {max(off):.3f} s. "
+        f"Largest loss without them: {worst[0]} {worst[1]:.3f} s -> {worst[2]:.3f} s. The DP costs time "
+        "on easy instances (median slower with the bounds) but the bounds are what proves the hard "
+        "ones."])
 
 
 def lazy_section(seeds=range(5)):
