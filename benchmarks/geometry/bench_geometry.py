@@ -120,6 +120,7 @@ def bench_certified(rng, station, num_env, num_pair, tol=1e-3):
                       adaptive_mean_free=float(np.mean(free_q)) if free_q else np.nan,
                       uniform_ratio_median=float(np.median(free_ratio)) if free_ratio else np.nan,
                       uniform_ratio_min=float(np.min(free_ratio)) if free_ratio else np.nan,
+                      share_5x=float(np.mean(np.array(free_ratio) >= 5)) if free_ratio else np.nan,
                       total_adaptive=int(np.sum(free_q)), total_uniform=int(np.sum(
                           [r_ * q_ for r_, q_ in zip(free_ratio, free_q)])),
                       adaptive_mean_colliding=float(np.mean(coll_q)) if coll_q else np.nan,
@@ -149,6 +150,7 @@ def bench_certified(rng, station, num_env, num_pair, tol=1e-3):
                        adaptive_mean_free=float(np.mean(fq)) if fq else np.nan,
                        uniform_ratio_median=float(np.median(ratios)) if ratios else np.nan,
                        uniform_ratio_min=float(np.min(ratios)) if ratios else np.nan,
+                       share_5x=float(np.mean(np.array(ratios) >= 5)) if ratios else np.nan,
                        total_adaptive=tot_a, total_uniform=tot_u,
                        adaptive_mean_colliding=float(np.mean(cq)) if cq else np.nan,
                        ms_per_check=1e3 * t_pair / num_pair)
@@ -202,25 +204,26 @@ def main():
     ap.add_argument("--timing", choices=["ptp", "toppra"], default="ptp")
     args = ap.parse_args()
     only = args.only
-    rng = np.random.default_rng(args.seed)
     q = args.quick
     print(f"# geometry benchmarks  seed={args.seed}  {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}"
           f"  python {platform.python_version()}  (CPU time, shared 2-core machine)\n")
+    # one generator per section: a section's cases do not depend on which others run
     if only in (None, "distance"):
         print("## distance queries\n\n| query | rate | unit |\n|---|---:|---|")
-        for label, rate, unit in bench_distance(rng, 2000 if q else 20000):
+        for label, rate, unit in bench_distance(np.random.default_rng([args.seed, 1]), 2000 if q else 20000):
             print(f"| {label} | {rate:,.0f} | {unit} |")
     if only in (None, "certified"):
-        certified(rng, q)
+        certified(np.random.default_rng([args.seed, 2]), q)
     if only in (None, "planning"):
-        planning(rng, q, args.timing)
+        planning(np.random.default_rng([args.seed, 3]), q, args.timing)
 
 
 def certified(rng, q):
     print("\n## certified checks vs uniform sampling (tol 1 mm, same guarantee)\n")
     print("| station | kind | cases | free | colliding | adaptive queries/free case | uniform/adaptive "
-          "(median, min) | total uniform / total adaptive (free) | adaptive queries/colliding case | ms/check |")
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "(median, min) | free cases >= 5x | total uniform / total adaptive (free) | adaptive queries/colliding case "
+          "| ms/check |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for station in ("cell-2r", "stud-welding-4r"):
         res = bench_certified(rng, station, 60 if q else 300, 40 if q else 200)
         for kind in ("env", "pair"):
@@ -228,7 +231,7 @@ def certified(rng, q):
             tot = e["total_uniform"] / max(e["total_adaptive"], 1)
             print(f"| {station} | {kind} | {e['n']} | {e['free']} | {e['colliding']} | "
                   f"{e['adaptive_mean_free']:.1f} | {e['uniform_ratio_median']:.0f}x, "
-                  f"{e['uniform_ratio_min']:.1f}x | {tot:.0f}x | {e['adaptive_mean_colliding']:.1f} | "
+                  f"{e['uniform_ratio_min']:.1f}x | {100 * e['share_5x']:.0f}% | {tot:.0f}x | {e['adaptive_mean_colliding']:.1f} | "
                   f"{e['ms_per_check']:.2f} |")
 
 
