@@ -2,7 +2,7 @@
 benchmarks/results/balancing.md (summary.md is written by hand from the tables)."""
 from common import OUT, REPO
 
-parts = [(OUT / f"{n}.md") for n in ("summary", "rcmax", "mtsp", "routing")]
+parts = [(OUT / f"{n}.md") for n in ("summary", "rcmax", "rcmax_long", "mtsp", "routing")]
 text = ("# Balancing benchmarks\n\nScripts: `benchmarks/balancing/{rcmax,mtsp,routing}_bench.py` "
         "(options `--data-dir` (default ../shared/data or $ROBOCELL_DATA), `--time-limit`, `--seed`), "
         "then `make_report.py`. Machine: 2 cores, shared with up to 7 other developers while the "
