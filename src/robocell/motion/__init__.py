@@ -14,5 +14,5 @@ from robocell.motion.matrix import MotionTimeMatrix, reverse_motion
 from robocell.motion.checks import MotionPairCheck, check_motion_pair
 
 __all__ = ["Motion", "plan_motion", "ptp_time", "ptp_lower_bound", "sync_ptp_profile", "ptp_motion",
-           "static_motion", "toppra_timing", "ScalarProfile", "PLANNERS", "shortcut", "MotionTimeMatrix", "reverse_motion",
-           "check_motion_pair", "MotionPairCheck"]
+           "static_motion", "toppra_timing", "ScalarProfile", "PLANNERS", "shortcut",
+           "MotionTimeMatrix", "reverse_motion", "check_motion_pair", "MotionPairCheck"]
