@@ -85,9 +85,10 @@ def check_segment_env(world: CollisionWorld, robot: str, q0, q1, clearance: floa
         return CheckResult(False, 1.0, queries, m1)
     best_margin = min(m0, m1)
     if r0 + r1 < 1.0:
-        gaps.append((r0, 1.0 - r1))
+        heapq.heappush(gaps, (-(1.0 - r1 - r0), r0, 1.0 - r1))
+    # widest uncovered gap first: collisions (usually wide regions) are found with few queries
     while gaps:
-        a, b = gaps.pop()
+        _, a, b = heapq.heappop(gaps)
         s = 0.5 * (a + b)
         half = 0.5 * (b - a)
         m, rho = evaluate(s, half)
@@ -98,8 +99,8 @@ def check_segment_env(world: CollisionWorld, robot: str, q0, q1, clearance: floa
             continue
         if queries >= max_queries:
             return CheckResult(False, s, queries, m)
-        gaps.append((s + rho, b))
-        gaps.append((a, s - rho))
+        heapq.heappush(gaps, (-(b - s - rho), s + rho, b))
+        heapq.heappush(gaps, (-(s - rho - a), a, s - rho))
     return CheckResult(True, None, queries, best_margin)
 
 
