@@ -10,7 +10,9 @@ One distance query at s0 with per-link distances d_l(s0) therefore certifies the
 and, for two robots on their segments and ALL relative timings (the rectangle of the coordination
 diagram), the diamond  sigma_a,i |s_a - s_a0| + sigma_b,j |s_b - s_b0| <= d_ij(s_a0, s_b0) - c
 for every capsule pair (i, j) (Fig. 2.7b). The checks subdivide until everything is covered, or
-stop with a witness where the margin d - clearance drops below `tol`.
+stop with a witness where the margin d - clearance drops below `tol`. One robot: the two ends
+first, then always the widest uncovered gap (collisions are wide regions and are found within a
+few queries); two robots: best-first on the rectangles' lower bounds.
 
 Guarantee (tested on thousands of random and grazing cases against dense sampling):
 - free=True  => distance >= clearance at every s (every (s_a, s_b)) -- never a false certificate;
