@@ -258,3 +258,14 @@ def test_witness_is_a_real_collision_when_deep():
     r = world.check_segment_env("A", q0, q1, 0.01)
     assert not r.free and r.margin <= 0
     assert world.env_distance("A", q0 + r.witness * (q1 - q0)) < 0.01
+
+
+def test_query_budget_never_certifies():
+    shapes = [Shape("ball", "sphere", _T([0.6, 0.0, 0.9]), radius=0.1)]
+    world = CollisionWorld(None, {"A": ToyArm("A")}, environment=shapes)
+    q0 = np.array([-0.6, 0.3, 0.0, 0, 0.3, 0])
+    q1 = np.array([0.6, 0.3, 0.0, 0, 0.3, 0])
+    full = world.check_segment_env("A", q0, q1, 0.0)
+    assert full.free and full.num_queries > 3
+    r = world.check_segment_env("A", q0, q1, 0.0, max_queries=3)
+    assert not r.free and r.witness is not None and r.num_queries == 3
