@@ -269,3 +269,45 @@ def test_query_budget_never_certifies():
     assert full.free and full.num_queries > 3
     r = world.check_segment_env("A", q0, q1, 0.0, max_queries=3)
     assert not r.free and r.witness is not None and r.num_queries == 3
+
+
+def test_segment_env_with_boxes_against_coal_sampling():
+    """100 cases (half grazing) against rotated boxes: ground truth = coal distances at 33 samples
+    per segment (independent of the compiled capsule-box path the check uses)."""
+    import coal
+    rng = np.random.default_rng(11)
+    arm = ToyArm("A")
+    links = np.array([c.link for c in arm.capsules])
+    s = np.linspace(0, 1, 33)
+    req = coal.DistanceRequest()
+    false_free = free = 0
+    for _ in range(2):
+        shapes = [Shape(f"b{k}", "box", _T(rng.uniform([-1.2, -1.2, 0.2], [1.2, 1.2, 1.6]), _random_rotation(rng)),
+                        size=tuple(rng.uniform(0.05, 0.5, 3))) for k in range(3)]
+        boxes = [(coal.Box(*sh.size), coal.Transform3s(sh.T[:3, :3].copy(), sh.T[:3, 3].copy())) for sh in shapes]
+        world = CollisionWorld(None, {"A": arm}, environment=shapes)
+        data = world.create_data()
+        for _ in range(50):
+            q0 = rng.uniform(arm.q_min, arm.q_max) * 0.8
+            step = rng.normal(size=6)
+            q1 = q0 + step / np.linalg.norm(step) * rng.uniform(0.02, 1.5)
+            a, b, r = capsules_batch(arm, q0 + s[:, None] * (q1 - q0))
+            d = np.inf
+            for n in range(len(s)):
+                for i in np.flatnonzero(links != 0):
+                    p0, p1 = a[n, i], b[n, i]
+                    L = np.linalg.norm(p1 - p0)
+                    z = (p1 - p0) / L
+                    x = np.cross([1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0], z)
+                    x /= np.linalg.norm(x)
+                    Tc = coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), (p0 + p1) / 2)
+                    cap = coal.Capsule(r[i], L)
+                    for g, Tb in boxes:
+                        d = min(d, coal.distance(cap, Tc, g, Tb, req, coal.DistanceResult()))
+            c = max(0.0, d + rng.uniform(-2 * TOL, 2 * TOL)) if (rng.random() < 0.5 and d > 0) else 0.01
+            res = world.check_segment_env("A", q0, q1, c, data, tol=TOL, self_collision=False)
+            if res.free:
+                free += 1
+                false_free += d < c - 1e-6   # coal's GJK tolerance
+    assert false_free == 0
+    assert free > 10
