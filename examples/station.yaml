@@ -15,10 +15,11 @@ tools:                           # named tools, used by the robots below
   stud_gun:
     tcp: {xyz: [0.0, 0.0, 0.30]} # TCP in the flange frame: 0.30 m out along the flange z axis
     # Collision shapes in the flange frame. The kinematics wraps each in a capsule (a cylinder's
-    # capsule reaches `radius` beyond its ends), so they stop ~7 cm short of the TCP: the stud and
-    # chuck, which touch the part by design, are not modelled.
+    # capsule reaches `radius` beyond its ends): these start at the flange (behind it they would
+    # touch the wrist) and stop 4 cm short of the TCP: the stud and chuck, which touch the part
+    # by design, are not modelled.
     shapes:
-      - {kind: cylinder, radius: 0.04, length: 0.18, pose: {xyz: [0, 0, 0.10]}}
+      - {kind: cylinder, radius: 0.04, length: 0.18, pose: {xyz: [0, 0, 0.13]}}
       - {kind: box, size: [0.06, 0.05, 0.08], pose: {xyz: [0.07, 0, 0.12]}}
 robots:
   - name: R1

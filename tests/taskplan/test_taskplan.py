@@ -54,7 +54,8 @@ def verify_config(station, models, world, task, robot, q, data):
                 or lo - 1e-7 <= a - 2 * math.pi <= hi + 1e-7
     clearance = station.requirements.clearance_robot_env
     assert world.env_distance(robot, q, data) >= clearance - 1e-9
-    assert world.self_distance(robot, q, data) > 0
+    assert world.self_distance(robot, q, data) >= 0.005 - 1e-12
+    assert world.env_distance(robot, q, data) >= clearance + 1e-3 - 1e-9
 
 
 def test_cell_2r_configs_verified(cell):

@@ -40,14 +40,16 @@ def _floor(size_x, size_y):
 
 
 STUD_GUN = {
-    # TCP 0.38 m out of the flange; the collision shapes stop 0.08 m short of the TCP (the stud and
-    # chuck, which touch the part by design, are not modelled)
+    # TCP 0.38 m out of the flange. The kinematics wraps each shape in a capsule (a cylinder's
+    # reaches `radius` beyond its ends): the capsules start at the flange (not behind it, where
+    # they would touch the wrist) and end 0.06 m short of the TCP (the stud and chuck, which
+    # touch the part by design, are not modelled)
     "tcp": {"xyz": [0.0, 0.0, 0.38]},
     "shapes": [
         {"name": "gun_body", "kind": "cylinder", "radius": 0.05, "length": 0.22,
-         "pose": {"xyz": [0.0, 0.0, 0.13]}},
+         "pose": {"xyz": [0.0, 0.0, 0.16]}},
         {"name": "feeder", "kind": "box", "size": [0.08, 0.06, 0.10],
-         "pose": {"xyz": [0.08, 0.0, 0.08]}},
+         "pose": {"xyz": [0.08, 0.0, 0.12]}},
     ],
 }
 
@@ -55,7 +57,7 @@ SMALL_STUD_GUN = {
     "tcp": {"xyz": [0.0, 0.0, 0.30]},
     "shapes": [
         {"name": "gun_body", "kind": "cylinder", "radius": 0.04, "length": 0.18,
-         "pose": {"xyz": [0.0, 0.0, 0.10]}},
+         "pose": {"xyz": [0.0, 0.0, 0.13]}},
     ],
 }
 
@@ -64,7 +66,7 @@ CAMERA = {
     "tcp": {"xyz": [0.0, 0.0, 0.12]},
     "shapes": [
         {"name": "camera", "kind": "cylinder", "radius": 0.045, "length": 0.07,
-         "pose": {"xyz": [0.0, 0.0, 0.085]}},
+         "pose": {"xyz": [0.0, 0.0, 0.09]}},
     ],
 }
 
@@ -189,7 +191,7 @@ def stud_welding_4r() -> dict:
 def inspection_3r() -> dict:
     env = [
         _floor(5.0, 5.0),
-        _box("table", [0.0, 0.0, 0.30], [1.2, 0.8, 0.60], role="fixture"),
+        _box("pedestal", [0.0, 0.0, 0.30], [0.7, 0.4, 0.60], role="fixture"),
         _box("part", [0.0, 0.0, 0.725], [1.0, 0.6, 0.25], role="part"),
         _box("boss", [0.2, 0.0, 0.89], [0.16, 0.16, 0.08], role="part"),
     ]

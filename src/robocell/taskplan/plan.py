@@ -10,8 +10,10 @@ configurations q (rad) such that
 - q lies within the robot's joint limits (every analytic IK branch, one per turn for joints with
   more than 360 deg of range);
 - the robot (links 1.. and tool, as the capsules of `robocell.kinematics`) keeps the required
-  clearance `clearance_robot_env` to the environment (coal distance queries) and its non-adjacent
-  links do not touch (capsule distance > 0), both through `robocell.geometry.CollisionWorld`.
+  clearance `clearance_robot_env` (+ 1 mm margin) to the environment (coal distance queries) and
+  its non-adjacent links stay 5 mm apart (capsule distances), both through
+  `robocell.geometry.CollisionWorld`; the margins let the certified motion checks of the later
+  stages (tolerance 1 mm) start and end at the configuration.
 
 Configurations equal on a grid of `dedup_tol` rad are duplicates. Among the remaining ones at
 most `max_configs` are kept, chosen deterministically for diversity: the first is the candidate
@@ -40,6 +42,8 @@ from robocell.station.frames import rot_z, transform
 from robocell.station.model import Station, Task
 
 DEFAULT_MAX_CONFIGS = 8
+DEFAULT_SELF_CLEARANCE = 0.005   # m between non-adjacent links of one robot
+DEFAULT_MARGIN = 1e-3            # m above the required clearance (the certified checks' tolerance)
 REASONS = ("out_of_reach", "joint_limits", "collision", "not_allowed")
 
 
@@ -47,7 +51,7 @@ REASONS = ("out_of_reach", "joint_limits", "collision", "not_allowed")
 class Miss:
     """Why a robot cannot perform a task, with the closest miss.
 
-    reason: "out_of_reach" (no IK solution for any sampled frame even with unlimited joints),
+    reason: "out_of_reach" (no IK solution for any sampled frame even without joint limits),
             "joint_limits" (IK solutions exist but none within the joint limits),
             "collision" (solutions within limits, none with the required clearance), or
             "not_allowed" (the task's allowed_robots excludes the robot).
@@ -260,12 +264,16 @@ def _limit_violation(Q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray) -> np.
 
 def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
                max_configs: int = DEFAULT_MAX_CONFIGS, dedup_tol: float = 1e-3,
+               self_clearance: float = DEFAULT_SELF_CLEARANCE, margin: float = DEFAULT_MARGIN,
                world=None, raise_unreachable: bool = True) -> TaskPlan:
     """Configurations per (task, robot) for the station (see the module docstring).
 
     models: robot name -> RobotModel (default: `build_robot_model` for each robot); world: a
-    CollisionWorld over those models (default: built here). Raises UnreachableError listing the
-    tasks that no robot can perform and why (unless raise_unreachable=False).
+    CollisionWorld over those models (default: built here). A configuration is kept when its
+    distance to the environment is >= clearance_robot_env + margin and its non-adjacent links are
+    >= self_clearance apart (m): the margin lets the certified motion checks of later stages
+    (tolerance 1 mm) start and end at it. Raises UnreachableError listing the tasks that no robot
+    can perform and why (unless raise_unreachable=False).
     """
     if max_configs < 1:
         raise ValueError(f"max_configs must be >= 1 (got {max_configs})")
@@ -277,7 +285,7 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
         from robocell.geometry import CollisionWorld
         world = CollisionWorld(station, models)
     data = world.create_data()
-    clearance = station.requirements.clearance_robot_env
+    clearance = station.requirements.clearance_robot_env + margin
     tasks = station.tasks
     robots = station.robot_names
     reachable = np.zeros((len(tasks), len(robots)), dtype=bool)
@@ -317,23 +325,23 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
                         d_self = world.self_distance(setup.name, q, data)
                         d_env = world.env_distance(setup.name, q, data, upto=np.inf)
                         seen[gkey] = d_self, d_env
-                    if d_self > 0 and d_env >= clearance:
+                    if d_self >= self_clearance and d_env >= clearance:
                         kept.append(q)
                         kept_d.append(d_env)
                         if len(kept) == max_configs:
                             break
                     else:
-                        margin = min(d_env - clearance, d_self)
-                        if margin > best_margin:
-                            best_margin, best_env, best_self = margin, d_env, d_self
+                        worst = min(d_env - clearance, d_self - self_clearance)
+                        if worst > best_margin:
+                            best_margin, best_env, best_self = worst, d_env, d_self
                 if kept:
                     reachable[i, j] = True
                     configs[key] = np.array(kept)
                     clear[key] = np.array(kept_d)
                 else:
                     what = (f"environment distance {best_env:.4f} m (required {clearance:.4f} m)"
-                            if best_env - clearance <= best_self else
-                            f"self distance {best_self:.4f} m (links overlap)")
+                            if best_env - clearance <= best_self - self_clearance else
+                            f"self distance {best_self:.4f} m (required {self_clearance:.4f} m)")
                     misses[key] = Miss("collision", float(-best_margin),
                                        f"all {len(Q)} configurations within the joint limits "
                                        f"collide; the best has {what}")
