@@ -155,7 +155,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             new += 1
         if new == 0:
             ys = np.asarray(h.getSolution().col_value)[ne:]
-            for S, i in _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym):
+            for S, i in _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym,
+                                   t0 + 0.5 * time_limit):
                 key = (S, i)
                 if key in added:
                     continue
@@ -254,7 +255,7 @@ def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
     h.addRow(rhs, inf, len(crossing), crossing.astype(np.int32), np.ones(len(crossing)))
 
 
-def _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym, scale=1_000_000):
+def _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym, deadline, scale=1_000_000):
     """Violated node GSECs x(delta(S)) >= 2 y_i (sym) / x(out(S)) >= y_i (asym), i in S, S
     disjoint from a whole cluster K: exact separation by max-flow from i to the contracted K."""
     from scipy.sparse import csr_matrix
@@ -268,6 +269,8 @@ def _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym, scale=1_000_000):
     factor = 2.0 if sym else 1.0
     cand = np.flatnonzero(ys > 1e-4)
     for K in range(m):
+        if time.perf_counter() > deadline:
+            break
         inK = node_cl == K
         aa = np.where(inK[a], n, a)
         bb = np.where(inK[b], n, b)
