@@ -122,7 +122,8 @@ def program_listing(plan: dict, robot: dict) -> str:
         sp = sps.get(sig)
         if not sp:
             return ""
-        zs = ", ".join(f"Z{z + 1}" for z in sp.get("zones", []))
+        zones = [f"Z{z + 1}" for z in sp.get("zones", [])]
+        zs = ", ".join(zones) if len(zones) <= 6 else ", ".join(zones[:5]) + f", ... ({len(zones)} zones)"
         return f"zone {zs}: {sp['set_by']} before {sp['waited_by']}"
     for k, s in enumerate(robot["segments"]):
         for e in robot.get("sync", []):
