@@ -123,7 +123,8 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
                     candidates: Iterable[tuple[str, int, str, int]] | None = None, *,
                     method: str | Callable = "bnb", time_limit: float = 30.0, seed: int = 0,
                     max_iterations: int = 1000,
-                    known: Mapping[tuple[str, int, str, int], bool] | None = None) -> LazyResult:
+                    known: Mapping[tuple[str, int, str, int], bool] | None = None,
+                    fixed_zones: Sequence[Zone] = ()) -> LazyResult:
     """Lazy loop: ask `oracle` only about segment pairs the schedule needs (see module docstring).
 
     durations: robot -> segment durations (s), in a fixed robot order; pairs are (earlier, later).
@@ -131,6 +132,8 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
     time_limit: total seconds for all solves.
     known: oracle answers already known (True = colliding); their colliding cells are zones from
     the first solve on, and they are never asked again.
+    fixed_zones: zones that hold whatever the oracle says, e.g. precedences between tasks of two
+    robots as zones with a fixed order; they come first in every problem solved.
     """
     robots = list(durations)
     rindex = {r: k for k, r in enumerate(robots)}
@@ -165,7 +168,7 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
     it = 0
     while True:
         it += 1
-        zones = [z for p in pairs for z in zones_by_pair[p]]
+        zones = list(fixed_zones) + [z for p in pairs for z in zones_by_pair[p]]
         problem = CoordinationProblem(base, zones)
         res = solve_coordination(problem, method=method, seed=seed,
                                  time_limit=max(0.1, deadline - time.perf_counter()))
@@ -210,7 +213,7 @@ def coordinate_lazy(durations: Mapping[str, Sequence[float]], oracle: Oracle,
                 forced[pair], key=lambda z: (z.a_first, z.b_first))
         if not changed or it >= max_iterations or time.perf_counter() > deadline:
             break
-    zones = [z for p in pairs for z in zones_by_pair[p]]
+    zones = list(fixed_zones) + [z for p in pairs for z in zones_by_pair[p]]
     full = CoordinationProblem(base, zones)
     certified = not changed and not uncertified
     assert not certified or check_schedule(full, starts) == []

@@ -50,15 +50,10 @@ class Context:
 # motion-time lower bounds (synchronized trapezoidal PTP) for the routing graph
 
 def ptp_times(model, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
-    """Synchronized trapezoidal PTP durations for every pair (rows of Q0 x rows of Q1): the slowest
-    axis decides; each axis with distance d, speed v, acceleration a takes d/v + v/a when it
-    reaches full speed, else 2*sqrt(d/a)."""
-    d = np.abs(Q0[:, None, :] - Q1[None, :, :])
-    v = model.qd_max[None, None, :]
-    a = model.qdd_max[None, None, :]
-    full = d >= v * v / a
-    t = np.where(full, d / v + v / a, 2.0 * np.sqrt(d / a))
-    return t.max(axis=2)
+    """Motion-time lower bounds for every pair (rows of Q0 x rows of Q1): the per-axis
+    time-optimal PTP time of the slowest axis (robocell.motion.ptp_lower_bound)."""
+    from robocell.motion import ptp_lower_bound
+    return ptp_lower_bound(model.qd_max, model.qdd_max, Q0, Q1)
 
 
 @dataclass(frozen=True)
@@ -316,9 +311,6 @@ def task_conflicts(ctx: Context, graphs, *, margin: float = float(__import__("os
                 for j, tj in enumerate(tasks):
                     if i == j or ti not in nodes_of[r] or tj not in nodes_of[s]:
                         continue
-                    # resolvable only: both tasks possible for r and for s (same robot does both)
-                    if tj not in nodes_of[r] or ti not in nodes_of[s]:
-                        continue
                     (alo, ahi), (blo, bhi) = box[(r, ti)], box[(s, tj)]
                     if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
                         continue
@@ -390,11 +382,17 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
     alts = _min_in_times(problem)
     times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
     ok = lambda i, r: bool(problem.alternatives[i][robots.index(r)])  # noqa: E731
-    # keep only conflicts that one robot can resolve by doing both tasks
-    conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in conflicts
-            if r != s and ok(i, s) and ok(j, r)]
-    res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
-                      seed=ctx.seed)
+    others = lambda i, r: any(ok(i, q) for q in robots if q != r)  # noqa: E731
+    # a conflict must be avoidable: first keep those where either task has another robot, and if
+    # that leaves no feasible assignment, only those one robot resolves by doing both tasks
+    loose = [c for c in conflicts if c[1] != c[3] and (others(c[0], c[1]) or others(c[2], c[3]))]
+    strict = [c for c in loose if ok(c[0], c[3]) and ok(c[2], c[1])]
+    for chosen in (loose, strict):
+        conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in chosen]
+        res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
+                          seed=ctx.seed)
+        if res.objective is not None:
+            break
     if res.objective is None:
         return None, res
     machine = res.solution["machines"]
@@ -500,13 +498,31 @@ class Coordinated:
     candidate: str = ""
 
 
+def precedence_zones(ctx: Context, programs: dict) -> list:
+    """Precedences between tasks of two robots as zones with a fixed order: the process segment of
+    `before` must end before the process segment of `after` starts (same-robot precedences are
+    kept by the route order)."""
+    from robocell.coordination import Zone
+    where = {}
+    for r, prog in programs.items():
+        for k, seg in enumerate(prog.segments):
+            if seg.task is not None:
+                where[seg.task] = (r, k)
+    out = []
+    for p in ctx.station.precedences:
+        (ra, ka), (rb, kb) = where[p.before], where[p.after]
+        if ra != rb:
+            out.append(Zone(ra, ka, ka, rb, kb, kb, first=ra))
+    return out
+
+
 def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exact_sync: bool = True,
                         complete: bool = True) -> Coordinated:
     """Lazy coordination of fixed programs, then (complete=True) the robustness completion: every
     candidate segment pair that can run concurrently under the synchronization signals is checked,
     colliding ones become zones, and the loop repeats, so that the zone orders enforced by the
     signals keep the robots apart under any timing variation."""
-    from robocell.coordination import coordinate_lazy
+    from robocell.coordination import coordinate_lazy, orders_of
     from robocell.sync import synchronize
 
     req = ctx.station.requirements
@@ -523,6 +539,7 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
         return v
 
     known: dict = {}   # forced answers from earlier rounds
+    fixed = precedence_zones(ctx, programs)
     cand_set = set(cands)
     deadline = time.perf_counter() + time_limit
     rounds = 0
@@ -537,7 +554,22 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
             return oracle(ra, i, rb, j)
 
         lazy = coordinate_lazy(durations, oracle_round, cands, method="bnb", seed=ctx.seed,
-                               time_limit=max(1.0, deadline - time.perf_counter()), known=known)
+                               time_limit=max(1.0, deadline - time.perf_counter()), known=known,
+                               fixed_zones=fixed)
+        extra = 0
+        while not lazy.certified and extra < 5 and "starts" in lazy.result.solution:
+            # the time limit stopped the loop before the schedule was certified: go on with
+            # what it learned (never hand on a schedule that ignores a known zone)
+            extra += 1
+            for (ra, rb), cells in lazy.checked.items():
+                for (i, j), v in cells.items():
+                    known[(ra, i, rb, j)] = v
+            lazy = coordinate_lazy(durations, oracle_round, cands, method="bnb", seed=ctx.seed,
+                                   time_limit=max(2.0, time_limit / 2), known=known,
+                                   fixed_zones=fixed)
+        if not lazy.certified and "starts" in lazy.result.solution:
+            raise CoordinationFailed(f"the lazy coordination loop did not certify a schedule "
+                                     f"({lazy.iterations} iterations, {len(lazy.zones)} zones)")
         if lazy_checked is None:
             lazy_checked = lazy.num_checked
         res = lazy.result
@@ -546,7 +578,7 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
                                 f"{len(lazy.zones)} zones, {lazy.iterations} iterations)")
         starts = res.solution["starts"]
         zones = list(lazy.zones)
-        orders = res.solution.get("orders", [])
+        orders = orders_of(lazy.problem, starts)
         sync = synchronize(durations, zones, orders, starts, stop_time=req.sync_stop_time,
                            comm_time=req.sync_comm_time, method="greedy",
                            exact_time_limit=10.0 if exact_sync else None, seed=ctx.seed)
