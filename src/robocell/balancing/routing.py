@@ -372,17 +372,19 @@ def _closure_cache(p: RoutingProblem, r: int) -> np.ndarray:
 
 # ----------------------------------------------------------------------------------- heuristic
 def _insertion(problem, r, route, task, cost):
-    """Best (delta motion, position, node) to insert `task` into robot r's route (precedences kept)."""
+    """Best (delta motion, position, node) to insert `task` into robot r's route (precedences kept,
+    read from the problem's cached precedence set)."""
     p = problem
     s = p.start_node[r]
     nodes = p.alternatives[task][r]
     if not nodes:
         return math.inf, -1, -1
     lo, hi = 0, len(route)
+    prec = _prec_set(p)
     for k, (t, _) in enumerate(route):
-        if (t, task) in _PREC:
+        if (t, task) in prec:
             lo = max(lo, k + 1)
-        if (task, t) in _PREC:
+        if (task, t) in prec:
             hi = min(hi, k)
     if lo > hi:
         return math.inf, -1, -1
@@ -404,7 +406,13 @@ def _insertion(problem, r, route, task, cost):
     return best
 
 
-_PREC: set = set()
+def _prec_set(p: RoutingProblem) -> frozenset:
+    """Precedence pairs as a set, cached on the (immutable) problem object."""
+    s = p.__dict__.get("_prec_set")
+    if s is None:
+        s = frozenset(p.precedences)
+        object.__setattr__(p, "_prec_set", s)
+    return s
 
 
 def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 0) -> SolveResult:
@@ -414,12 +422,10 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
     (cheapest-insertion evaluation), re-optimizing the changed routes with solve_gtsp; random
     relocations (iterated local search) when stuck. Bound = _simple_bound (R||Cmax bound on
     process + cheapest entering arc), not proven optimal unless it meets the objective."""
-    global _PREC
     t0 = time.perf_counter()
     deadline = t0 + 0.95 * time_limit
     p = problem
     R, n = p.num_robots, p.num_tasks
-    _PREC = set(p.precedences)
     rng = np.random.default_rng(seed)
     oracle = _RouteOracle(p, metric=False, method="auto", time_limit=0.2, seed=seed)
     proc = p.process_time
