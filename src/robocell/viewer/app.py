@@ -66,7 +66,8 @@ def _capsule_mesh(radius: float, length: float):
 class Viewer:
     """A running viewer. `show(t)` puts the scene at time t; `stop()` shuts the server down."""
 
-    def __init__(self, plan: dict, station=None, *, host: str = HOST, port: int = 8080, voxel: float = 0.08):
+    def __init__(self, plan: dict, station=None, *, host: str = HOST, port: int = 8080,
+                 voxel: float | None = None):
         viser = _require_viser()
         self.replay = Replay(plan, station)
         self.plan = plan
@@ -92,6 +93,8 @@ class Viewer:
         self._add_environment(station)
         self.colors = {n: ROBOT_COLORS[i % len(ROBOT_COLORS)] for i, n in enumerate(self.replay.names)}
         self._add_robots(station)
+        if voxel is None:       # coarser voxels when there are many zones: faster start-up
+            voxel = 0.08 if len(plan.get("zones", [])) <= 30 else 0.12
         from robocell.progress import stage
         with stage("viewer: shared volumes of the zones"):
             self.volumes = shared_volumes(self.replay, voxel=voxel, time_budget=VOLUME_BUDGET)
@@ -288,7 +291,7 @@ class Viewer:
 
 
 def serve(plan: dict, station=None, *, host: str = HOST, port: int = 8080, block: bool = True,
-          voxel: float = 0.08) -> Viewer:
+          voxel: float | None = None) -> Viewer:
     """Start the viewer. block=True runs the replay loop until Ctrl-C (then stops the server and
     returns); block=False returns the running Viewer (call viewer.stop())."""
     viewer = Viewer(plan, station, host=host, port=port, voxel=voxel)

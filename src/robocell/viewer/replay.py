@@ -90,6 +90,9 @@ class Replay:
                 for s in sigs:
                     sp = self._sps.get(s, {})
                     zs = [f"Z{z + 1}" + (f" held by {held[z]}" if z in held else "") for z in sp.get("zones", [])]
+                    if len(zs) > 6:   # the held ones first, then a count
+                        zs = sorted(zs, key=lambda x: "held" not in x)
+                        zs = zs[:4] + [f"... {len(zs)} zones"]
                     why.append(f"{s} from {sp.get('set_by', '?')} ({', '.join(zs)})")
                 out[name] = "WAITS for " + ("; ".join(why) if why else "its start time")
                 continue
