@@ -73,6 +73,8 @@ def held_karp_size(problem: GTSPProblem) -> tuple[int, float]:
     if problem.closed:
         s = problem.start_cluster
         reps = min(len(c) for c in problem.clusters) if s is None else len(problem.clusters[s])
+    if b > 50:                       # far beyond any feasible DP (and beyond float range later)
+        return 1 << 62, float("inf")
     states = (1 << b) * n
     return states, float(states) * (n / max(m, 1)) * (b / 2 + 1) * reps
 
