@@ -405,9 +405,14 @@ def _construct(seq_c, seq_v, m, start, cost, cptr, cnodes, prec, has_prec, npred
 
 @njit(cache=True)
 def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
-               cur_c, cur_v, best_c, best_v, state, n_iter, temp, seed, kmax, reset_after):
-    """Run n_iter LNS iterations. state = [cur_cost, best_cost, stall, iterations]."""
-    np.random.seed(seed)
+               cur_c, cur_v, best_c, best_v, state, n_iter, frac_time, seed, kmax, reset_after,
+               trial_stall, g_best, g_stall, max_stall, target, max_it):
+    """Run up to n_iter LNS iterations. state = [cur_cost, best_cost, stall, iterations].
+
+    Every iteration reseeds the generator with seed + iteration number, and the batch stops at the
+    same stopping rules as the driver (trial stall, global stall, target), so the sequence of
+    iterations does not depend on how the driver cuts it into batches.
+    """
     m = cur_c.shape[0]
     n = cost.shape[0]
     first = 0
@@ -421,6 +426,13 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
     sav = np.empty(m)
     nrem_max = m - first
     for _ in range(n_iter):
+        if state[2] >= trial_stall or (max_stall > 0 and g_stall >= max_stall) or g_best <= target:
+            break
+        np.random.seed(seed + int(state[3]))
+        # annealing temperature: by iteration count when an iteration budget is given (so the
+        # run is reproducible), else by elapsed time
+        frac = state[3] / max_it if max_it > 0 else frac_time
+        temp = TEMP0 * abs(state[1]) * max(0.0, 1.0 - frac) ** 2
         tmp_c[:] = cur_c
         tmp_v[:] = cur_v
         L = m
@@ -485,6 +497,11 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
                 cur_v[:] = best_v
                 state[0] = state[1]
         state[3] += 1.0
+        if state[1] < g_best - 1e-9 * (1.0 + abs(g_best)):
+            g_best = state[1]
+            g_stall = 0
+        else:
+            g_stall += 1
     return 0
 
 
@@ -568,11 +585,12 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             trials += 1
             continue
         frac = el / time_limit if time_limit > 0 else 1.0
-        temp = TEMP0 * abs(state[1]) * max(0.0, 1.0 - frac) ** 2
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[3]))
         tb = time.perf_counter()
         _lns_batch(cost, cptr, cnodes, P, has_prec, npred, start, closed, sym, cur_c, cur_v,
-                   best_c, best_v, state, nb, temp, seed * 1_000_003 + b, kmax, reset_after)
+                   best_c, best_v, state, nb, frac, seed * 1_000_003, kmax, reset_after,
+                   trial_stall, g_best, int(state[3] - g_stall_base), int(max_stall or 0),
+                   -np.inf if target is None else target + 1e-9, int(max_iterations or 0))
         dt = time.perf_counter() - tb
         b += 1
         # aim at batches of ~20 ms so the time limit is kept and Python overhead stays small
