@@ -21,6 +21,7 @@ from robocell.report.plots import ROBOT_COLORS, SHAPE_STYLE, ZONE_COLORS
 from robocell.viewer.replay import Replay, shared_volumes
 
 HOST = "127.0.0.1"
+MAX_ZONE_LABELS = 12     # more zones: only the zones held at the current time are labelled
 VOLUME_BUDGET = 20.0     # s spent on shared volumes at start-up; later zones are left out (noted)
 
 
@@ -171,6 +172,7 @@ class Viewer:
         import trimesh
         scene = self.server.scene
         self._vol_handles = {}
+        self._zone_labels = {}
         for vol in self.volumes:
             if len(vol.centers) == 0:
                 continue
@@ -188,7 +190,8 @@ class Viewer:
                 batched_positions=vol.centers.astype(np.float32), batched_colors=col, opacity=0.5,
                 cast_shadow=False, receive_shadow=False, visible=False)
             c = vol.centers.mean(axis=0)
-            self._labels[f"Z{vol.zone}"] = scene.add_label(f"/labels/Z{vol.zone + 1}", f"Z{vol.zone + 1}", position=c)
+            self._zone_labels[vol.zone] = scene.add_label(f"/labels/Z{vol.zone + 1}", f"Z{vol.zone + 1}",
+                                                          position=c)
 
     def _add_gui(self):
         gui = self.server.gui
@@ -225,6 +228,7 @@ class Viewer:
         def _(_event):
             for h in self._labels.values():
                 h.visible = bool(self.gui_labels.value)
+            self.show(self.t)
 
     # ------------------------------------------------------------------ state
     def show(self, t: float) -> dict[str, str]:
@@ -244,6 +248,10 @@ class Viewer:
                         mark.position = b[-1]
                 held = self.replay.zones_held(self.t)
                 show_vol = bool(self.gui_volumes.value) if hasattr(self, "gui_volumes") else True
+                labels_on = bool(self.gui_labels.value) if hasattr(self, "gui_labels") else True
+                few = len(self._zone_labels) <= MAX_ZONE_LABELS
+                for zi, h in self._zone_labels.items():   # many zones: label only the held ones
+                    h.visible = labels_on and show_vol and (few or zi in held)
                 for key, h in self._vol_handles.items():
                     if isinstance(key, tuple):
                         h.visible = show_vol and key[0] in held
