@@ -620,33 +620,62 @@ def _never(F, names, ra, i, rb, j):
     return j >= F[(a, i)][b] or i >= F[(b, j)][a]
 
 
+def _route_variants(route: list) -> list:
+    """The same closed tour run the other way round, or started at another task: the motion time
+    changes only in the arcs to and from home, but where the robot is when changes a lot."""
+    n = len(route)
+    out = [list(reversed(route))]
+    for k in sorted({n // 4, n // 2, (3 * n) // 4} - {0}):
+        rot = route[k:] + route[:k]
+        out += [rot, list(reversed(rot))]
+    return out
+
+
 def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coordinated, *,
                        deadline: float) -> tuple[dict, dict, Coordinated]:
-    """Coordination feedback into sequencing: a robot's closed route can run either way round at
-    the same motion time, but the waiting it causes differs. Flip one robot's direction at a time
-    (the robots that wait most first) while the coordinated makespan drops."""
+    """Coordination feedback into sequencing: each robot's closed route may run either way round
+    and start at any of its tasks at almost the same motion time, but the waiting it causes
+    differs. Try those variants one robot at a time (the robots that wait most first) and keep a
+    variant while the coordinated makespan drops. Segment-pair checks are cached, so a variant
+    costs only the checks of its new motions."""
     improved = True
     while improved and time.perf_counter() < deadline:
         improved = False
         waits = {r: current.starts[r][-1] + programs[r].durations[-1] - sum(programs[r].durations)
                  for r in programs}
         for r in sorted(programs, key=lambda x: -waits[x]):
-            if len(routes[r]) < 2 or time.perf_counter() > deadline:
+            if len(routes[r]) < 2:
                 continue
-            trial_routes = dict(routes)
-            trial_routes[r] = list(reversed(routes[r]))
-            trial = dict(programs)
-            trial[r] = build_program(ctx, r, trial_routes[r])
-            try:
-                co = coordinate_programs(ctx, trial, complete=False, exact_sync=False,
-                                         time_limit=max(1.0, min(10.0, deadline - time.perf_counter())))
-            except CoordinationFailed:
-                continue
-            if co.makespan < current.makespan - 1e-6:
-                routes, programs, current = trial_routes, trial, co
-                improved = True
+            for variant in _route_variants(routes[r]):
+                if time.perf_counter() > deadline:
+                    break
+                if not _precedences_hold(ctx, variant):
+                    continue
+                trial_routes = dict(routes)
+                trial_routes[r] = variant
+                trial = dict(programs)
+                trial[r] = build_program(ctx, r, variant)
+                if blocked_motions(ctx, trial[r]):
+                    continue
+                try:
+                    co = coordinate_programs(ctx, trial, complete=False, exact_sync=False,
+                                             time_limit=max(1.0, min(10.0, deadline - time.perf_counter())))
+                except CoordinationFailed:
+                    continue
+                if co.makespan < current.makespan - 1e-6:
+                    routes, programs, current = trial_routes, trial, co
+                    improved = True
+                    break
+            if improved:
                 break
     return routes, programs, current
+
+
+def _precedences_hold(ctx: Context, route) -> bool:
+    names = [t for t, _ in route]
+    pos = {t: k for k, t in enumerate(names)}
+    return all(pos[p.before] < pos[p.after] for p in ctx.station.precedences
+               if p.before in pos and p.after in pos)
 
 
 # ----------------------------------------------------------------------------------------------
