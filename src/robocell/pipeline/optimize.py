@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robocell import __version__
-from robocell.errors import NoPathError, RobocellError
+from robocell.errors import RobocellError
 from robocell.pipeline.segments import RobotProgram, Segment
 from robocell.progress import stage
 from robocell.station.model import Station
@@ -541,7 +541,6 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
 
     known: dict = {}   # forced answers from earlier rounds
     fixed = precedence_zones(ctx, programs)
-    cand_set = set(cands)
     deadline = time.perf_counter() + time_limit
     rounds = 0
     lazy_checked = None

@@ -10,13 +10,9 @@ from __future__ import annotations
 import datetime as _dt
 import html
 import io
-import json
-import os
 import re
-import tempfile
 from pathlib import Path
 
-import numpy as np
 
 from robocell.report import plots
 
@@ -390,46 +386,26 @@ def write_report(plan: dict, out_dir, station=None) -> Path:
 
     `plan`: a dict with the plan.json layout. `station`: the Station the plan was made for; by default
     it is loaded from plan["station"] (the station views are left out, with a note, if that fails)."""
+    from robocell.export.plan import atomic_write_text
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    text = render_report(plan, station, out_dir)
-    fd, tmp = tempfile.mkstemp(prefix=".report-", suffix=".html", dir=out_dir)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out_dir / "report.html")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return out_dir / "report.html"
+    return atomic_write_text(out_dir / "report.html", render_report(plan, station, out_dir))
 
 
 def read_plan(path) -> dict:
-    """plan.json from a directory or a file path, with a clear error when missing or invalid."""
+    """plan.json from a directory or a file path, validated against plan.schema.json, with a clear
+    error when it is missing or invalid."""
     from robocell.errors import StationError
+    from robocell.export.plan import read_plan as read_plan_file
     p = Path(path)
     if p.is_dir():
         p = p / "plan.json"
     if not p.exists():
         raise StationError("no plan.json here", file=str(p),
                            fix="run `robocell optimize STATION --out DIR` first, or `robocell report DIR --example`")
-    try:
-        plan = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise StationError(f"not valid JSON: {exc}", file=str(p)) from None
-    if not isinstance(plan, dict) or not isinstance(plan.get("robots"), list):
-        raise StationError("not a plan (no 'robots' list)", file=str(p), fix="pass the plan.json that optimize wrote")
-    return plan
+    return read_plan_file(p)
 
 
 def write_plan(plan: dict, out_dir) -> Path:
-    """Write plan.json atomically (used by `robocell report --example`)."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".plan-", suffix=".json", dir=out_dir)
-    with os.fdopen(fd, "w") as f:
-        json.dump(plan, f, default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o))
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, out_dir / "plan.json")
-    return out_dir / "plan.json"
+    """Write out_dir/plan.json atomically after validating it (used by `--example`)."""
+    from robocell.export.plan import write_plan as write_plan_file
+    return write_plan_file(plan, Path(out_dir) / "plan.json")
