@@ -323,8 +323,8 @@ def _simple_bound(problem: RoutingProblem, time_limit: float = 0.0) -> float:
     """Lower bound on the makespan (s).
 
     Every task i done by robot r at node v costs at least c[i, r] = process_time[i, r] +
-    min over v in alternatives[i][r] of the cheapest arc into v (metric closure; from the start
-    node or another task node of r), since each visited node is entered by its own arc. Hence any
+    min over v in alternatives[i][r] of the cheapest arc into v (from the start node or another
+    task node of r), since each visited node is entered by its own arc. Hence any
     solution induces an R||Cmax assignment whose loads are >= sum c[i, r]: the R||Cmax bound on c
     (HiGHS, `time_limit` s; or the trivial R||Cmax bound when time_limit is 0) is a bound. Also >=
     the cheapest single-task route of each task."""
@@ -344,7 +344,8 @@ def _simple_bound(problem: RoutingProblem, time_limit: float = 0.0) -> float:
                 continue
             own = set(nodes)
             src = [u for u in used if u not in own] or [s]
-            best_in = min(float(d[np.ix_(src, [v])].min()) for v in nodes)
+            c = p.cost[r]  # the arc into v is a real arc from the previous node: no closure needed
+            best_in = min(float(c[np.ix_(src, [v])].min()) for v in nodes)
             cmat[i, r] = p.process_time[i, r] + best_in
             for v in nodes:
                 single[i] = min(single[i], d[s, v] + (d[v, s] if p.closed else 0.0) + p.process_time[i, r])
