@@ -176,3 +176,18 @@ def test_mtsp_cli(tmp_path, capsys):
     js = json.loads(capsys.readouterr().out)
     nodes = sorted(v for r in js["solution"]["routes"].values() for v in r)
     assert nodes == list(range(2, 13)) and js["bound"] <= js["objective"]
+
+
+def test_mtsp_bound_valid_without_triangle_inequality():
+    """A detour through a cheap hub beats the direct arcs: the bound must not be the direct round trip."""
+    from robocell.balancing.mtsp import mtsp_lower_bound
+    c = np.full((4, 4), 100.0)
+    np.fill_diagonal(c, 0.0)
+    c[0, 1] = c[1, 0] = 1.0          # hub 1 next to the depot
+    c[1, 2] = c[2, 1] = c[1, 3] = c[3, 1] = 1.0
+    c[2, 3] = c[3, 2] = 1.0
+    # best single tour 0-1-2-3-0 would use 3->0 = 100; 0-1-2-3-1-0 is not a tour; brute force:
+    best = min(sum(c[a, b] for a, b in zip((0,) + q, q + (0,))) for q in itertools.permutations((1, 2, 3)))
+    assert mtsp_lower_bound(c, 1) <= best + 1e-9
+    r = solve_mtsp(c, 2, time_limit=0.3)
+    assert r.bound <= r.objective

@@ -62,10 +62,12 @@ def held_karp_bound(cost: np.ndarray, *, upper: float | None = None, iterations:
 
 
 def mtsp_lower_bound(cost: np.ndarray, num_robots: int, depot: int = 0, upper_sum: float | None = None) -> float:
-    """Lower bound on the longest tour: max of (a) the farthest round trip from the depot,
-    max_v cost[depot, v] + cost[v, depot] (needs the triangle inequality), and (b) the Held-Karp
-    bound of the TSP / m (the m tours together form one closed walk through all cities)."""
-    c = np.asarray(cost, dtype=float)
+    """Lower bound on the longest tour, valid without the triangle inequality: on the shortest-path
+    closure d of the costs (every tour costs at least its closure cost), max of (a) the farthest
+    round trip max_v d[depot, v] + d[v, depot], and (b) the Held-Karp bound of the TSP on d / m
+    (the m tours form one closed walk through all cities, which shortcuts on d to a tour)."""
+    from robocell.balancing.routing import _closure
+    c = _closure(np.asarray(cost, dtype=float))
     others = [v for v in range(len(c)) if v != depot]
     if not others:
         return 0.0
