@@ -3,7 +3,7 @@ and against simulated executions with random durations."""
 import numpy as np
 import pytest
 
-from robocell.pipeline.optimize import _never, concurrent_pairs
+from robocell.pipeline.coordinate import _never, concurrent_pairs
 
 
 def random_programs(rng, num_robots=3, max_segments=6, num_arcs=5):

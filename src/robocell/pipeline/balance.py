@@ -1,0 +1,221 @@
+"""Balancing and sequencing for the station pipeline: the routing problem on motion-time lower
+bounds, the proven lower bound, partitioning conflicts (thesis model 3.3) and the balancing
+feedback from coordination waits."""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from robocell.pipeline.segments import RobotProgram
+from robocell.pipeline.context import Context, RobotGraph
+
+if TYPE_CHECKING:
+    from robocell.pipeline.coordinate import Coordinated
+
+
+# ----------------------------------------------------------------------------------------------
+# routing (balancing + sequencing)
+
+def routing_problem(ctx: Context, graphs: dict[str, RobotGraph]):
+    from robocell.balancing import RoutingProblem
+    st = ctx.station
+    robots = list(st.robot_names)
+    tasks = list(st.task_names)
+    alternatives = []
+    process = np.full((len(tasks), len(robots)), np.inf)
+    for ti, task in enumerate(st.tasks):
+        row = []
+        for ri, r in enumerate(robots):
+            g = graphs[r]
+            nodes = [n for n, tn in enumerate(g.node_task) if tn == task.name]
+            if r not in st.allowed(task):
+                nodes = []
+            row.append(nodes)
+            if nodes:
+                process[ti, ri] = task.time_for(r)
+        alternatives.append(row)
+    prec = [(tasks.index(p.before), tasks.index(p.after)) for p in st.precedences]
+    return RoutingProblem(robots=robots, start_node=[0] * len(robots),
+                          cost=[graphs[r].cost for r in robots], alternatives=alternatives,
+                          process_time=process, precedences=prec, closed=True)
+
+
+def routing_lower_bound(problem, *, time_limit: float = 10.0, seed: int = 0):
+    """A proven lower bound on the min-max routing makespan by R||Cmax with alternatives: every
+    task a robot does at node v is entered by exactly one arc, whose motion time is at least the
+    cheapest arc into v from a node of another task or home. Returns (bound, SolveResult)."""
+    from robocell.balancing import RcmaxProblem, solve_rcmax
+    alts = _min_in_times(problem)
+    times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
+    res = solve_rcmax(RcmaxProblem(times, alternatives=alts), time_limit=time_limit, seed=seed)
+    return res.bound, res
+
+
+def _min_in_times(problem):
+    """Per task, robot and alternative node: process time + the cheapest arc into the node."""
+    R = len(problem.robots)
+    alts = []
+    for i, row in enumerate(problem.alternatives):
+        out = []
+        for r in range(R):
+            C = np.asarray(problem.cost[r])
+            nodes = list(row[r])
+            mask = np.ones(len(C), dtype=bool)
+            mask[nodes] = False
+            out.append([float(problem.process_time[i, r] + C[mask, v].min()) for v in nodes])
+        alts.append(out)
+    return alts
+
+
+def task_conflicts(ctx: Context, graphs, *, margin: float = 0.05):
+    """Pairs (task i by robot r, task j by robot s), r != s, whose robots come closer than the
+    robot-robot clearance + `margin` for some choice of their configurations: the partitioning
+    conflicts of thesis model 3.3, which keep two robots out of each other's working area."""
+    from robocell.geometry import capsule_distance_matrix
+    st = ctx.station
+    thr = st.requirements.clearance_robot_robot + margin
+    caps = {}
+    for r, g in graphs.items():
+        for n in range(1, len(g.configs)):
+            a, b, rad, _ = ctx.world.capsules(r, g.configs[n])
+            lo = np.minimum(a, b).min(axis=0) - rad.max()
+            hi = np.maximum(a, b).max(axis=0) + rad.max()
+            caps[(r, n)] = (a.copy(), b.copy(), rad, lo, hi)
+    nodes_of = {r: {} for r in graphs}
+    for r, g in graphs.items():
+        for n, t in enumerate(g.node_task):
+            if t is not None:
+                nodes_of[r].setdefault(t, []).append(n)
+    box = {}
+    for r in graphs:
+        for t, ns in nodes_of[r].items():
+            box[(r, t)] = (np.min([caps[(r, n)][3] for n in ns], axis=0),
+                           np.max([caps[(r, n)][4] for n in ns], axis=0))
+    tasks = list(st.task_names)
+    out = []
+    robots = list(st.robot_names)
+    for ri, r in enumerate(robots):
+        for s in robots[ri + 1:]:
+            for i, ti in enumerate(tasks):
+                for j, tj in enumerate(tasks):
+                    if i == j or ti not in nodes_of[r] or tj not in nodes_of[s]:
+                        continue
+                    (alo, ahi), (blo, bhi) = box[(r, ti)], box[(s, tj)]
+                    if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
+                        continue
+                    hit = False
+                    for n in nodes_of[r][ti]:
+                        a0, a1, ra, alo, ahi = caps[(r, n)]
+                        for m in nodes_of[s][tj]:
+                            b0, b1, rb, blo, bhi = caps[(s, m)]
+                            if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
+                                continue
+                            if capsule_distance_matrix(a0, a1, ra, b0, b1, rb).min() < thr:
+                                hit = True
+                                break
+                        if hit:
+                            break
+                    if hit:
+                        out.append((i, r, j, s))
+    return out
+
+
+def _segment_tasks(prog: RobotProgram, first: int, last: int) -> set:
+    """Tasks a robot works on or moves to in segments first..last."""
+    out = set()
+    segs = prog.segments
+    for k in range(first, last + 1):
+        if segs[k].task is not None:
+            out.add(segs[k].task)
+        elif k + 1 < len(segs) and segs[k + 1].task is not None:
+            out.add(segs[k + 1].task)
+        elif k > 0 and segs[k - 1].task is not None:
+            out.add(segs[k - 1].task)
+    return out
+
+
+def conflicts_from_waits(ctx: Context, co: "Coordinated", *, min_wait: float = 0.3) -> list:
+    """Coordination feedback into balancing: for every wait of the schedule, the zone that binds
+    it (the waiting robot enters when the other leaves) names two tasks of two robots that should
+    not be split between those robots; returned as conflicts (task i, robot r, task j, robot s)."""
+    tasks = list(ctx.station.task_names)
+    out = set()
+    ends = {r: [st + d for st, d in zip(co.starts[r], co.programs[r].durations)] for r in co.programs}
+    first = {int(z): f for z, f in co.orders}
+    for zi, z in enumerate(co.zones):
+        f = first.get(zi)
+        if f is None:
+            continue
+        if f == z.a:
+            p, pf, pl, q, qf, ql = z.a, z.a_first, z.a_last, z.b, z.b_first, z.b_last
+        else:
+            p, pf, pl, q, qf, ql = z.b, z.b_first, z.b_last, z.a, z.a_first, z.a_last
+        start_q = co.starts[q][qf]
+        prev_end = ends[q][qf - 1] if qf > 0 else 0.0
+        if start_q - prev_end < min_wait or abs(start_q - ends[p][pl]) > 1e-6:
+            continue  # no wait here, or the wait is not bound by this zone
+        for tp in _segment_tasks(co.programs[p], pf, pl):
+            for tq in _segment_tasks(co.programs[q], qf, ql):
+                if tp != tq:
+                    out.add((tasks.index(tp), p, tasks.index(tq), q))
+    return sorted(out)
+
+
+def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_limit: float):
+    """Load balancing with partitioning conflicts (R||Cmax, thesis 2.2.1 + model 3.3) on motion-
+    time lower bounds, then one GTSP per robot (home fixed, closed, precedences): a routing
+    solution in the layout of solve_routing."""
+    from robocell.balancing import RcmaxProblem, solve_rcmax
+    from robocell.sequencing import GTSPProblem, solve_gtsp
+    robots = list(problem.robots)
+    alts = _min_in_times(problem)
+    times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
+    ok = lambda i, r: bool(problem.alternatives[i][robots.index(r)])  # noqa: E731
+    others = lambda i, r: any(ok(i, q) for q in robots if q != r)  # noqa: E731
+    # a conflict must be avoidable: first keep those where either task has another robot, and if
+    # that leaves no feasible assignment, only those one robot resolves by doing both tasks
+    loose = [c for c in conflicts if c[1] != c[3] and (others(c[0], c[1]) or others(c[2], c[3]))]
+    strict = [c for c in loose if ok(c[0], c[3]) and ok(c[2], c[1])]
+    for chosen in (loose, strict):
+        conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in chosen]
+        res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
+                          seed=ctx.seed)
+        if res.objective is not None:
+            break
+    if res.objective is None:
+        return None, res
+    machine = res.solution["machines"]
+    routes = {}
+    tasks = list(ctx.station.task_names)
+    for ri, r in enumerate(robots):
+        mine = [i for i, m in enumerate(machine) if int(m) == ri]
+        g = graphs[r]
+        clusters = [[0]] + [list(problem.alternatives[i][ri]) for i in mine]
+        nodes = sorted({n for c in clusters for n in c})
+        pos = {n: k for k, n in enumerate(nodes)}
+        C = g.cost[np.ix_(nodes, nodes)]
+        tpos = {i: k + 1 for k, i in enumerate(mine)}
+        prec = [(tpos[a], tpos[b]) for a, b in problem.precedences if a in tpos and b in tpos]
+        if not mine:
+            routes[r] = []
+            continue
+        gres = solve_gtsp(GTSPProblem(C, [[pos[n] for n in c] for c in clusters], precedences=prec,
+                                      start_cluster=0, closed=True),
+                          time_limit=max(0.5, time_limit / len(robots)), seed=ctx.seed)
+        tour = [nodes[k] for k in gres.solution["tour"]]
+        routes[r] = [[tasks.index(g.node_task[n]), n] for n in tour if n != 0]
+    return {"routes": routes}, res
+
+
+def routes_from_solution(ctx, graphs, solution) -> dict[str, list[tuple[str, np.ndarray]]]:
+    tasks = list(ctx.station.task_names)
+    out = {}
+    for r, route in solution["routes"].items():
+        g = graphs[r]
+        seq = []
+        for task, node in route:
+            name = tasks[task] if isinstance(task, (int, np.integer)) else task
+            seq.append((name, g.configs[int(node)]))
+        out[r] = seq
+    return out

@@ -1,0 +1,141 @@
+"""What the pipeline stages share: the context (station, robot models, collision world, task
+plan, caches), the routing graph of each robot, motions and the robots' programs as segments."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from robocell.pipeline.segments import RobotProgram, Segment
+from robocell.station.model import Station
+
+
+@dataclass
+class StageLog:
+    entries: list[dict] = field(default_factory=list)
+
+    def add(self, name: str, seconds: float, status: str = "ok", **extra) -> None:
+        self.entries.append({"name": name, "seconds": round(seconds, 4), "status": status, **extra})
+
+
+@dataclass
+class Context:
+    """What the stages share: the station, robot models, collision world, task plan, caches."""
+    station: Station
+    models: dict
+    world: object
+    taskplan: object
+    seed: int
+    motion_cache: dict = field(default_factory=dict)
+    pair_cache: dict = field(default_factory=dict)
+    blocked: set = field(default_factory=set)   # (robot, q0, q1) motions blocked by a robot at home
+    num_pair_checks: int = 0
+    num_distance_queries: int = 0
+
+# ----------------------------------------------------------------------------------------------
+# motion-time lower bounds (synchronized trapezoidal PTP) for the routing graph
+
+def ptp_times(model, Q0: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+    """Motion-time lower bounds for every pair (rows of Q0 x rows of Q1): the per-axis
+    time-optimal PTP time of the slowest axis (robocell.motion.ptp_lower_bound)."""
+    from robocell.motion import ptp_lower_bound
+    return ptp_lower_bound(model.qd_max, model.qdd_max, Q0, Q1)
+
+
+@dataclass(frozen=True)
+class RobotGraph:
+    """Nodes of one robot's routing graph: node 0 = home, then one node per (task, configuration)."""
+    robot: str
+    configs: np.ndarray          # (n, 6)
+    node_task: list              # node -> task name (None for home)
+    cost: np.ndarray             # (n, n) PTP lower bounds, s
+
+
+def usable_configs(ctx: Context) -> dict:
+    """The task plan's configurations without those that collide with another robot standing at
+    its home: such a configuration could only be used while that robot is away, and robots start
+    and end their cycle at home. A (task, robot) pair keeps its configurations when the filter
+    would leave the task with no robot at all."""
+    st = ctx.station
+    clearance = st.requirements.clearance_robot_robot
+    data = ctx.world.create_data()
+    out = {}
+    for task in st.tasks:
+        kept = {}
+        for r in st.robot_names:
+            Q = ctx.taskplan.configs_for(task.name, r)
+            if len(Q) == 0:
+                continue
+            ok = [q for q in Q if all(
+                ctx.world.pair_distance(r, q, o.name, o.q_home, data) >= clearance
+                for o in st.robots if o.name != r)]
+            kept[r] = np.asarray(ok) if ok else np.empty((0, 6))
+        if not any(len(v) for v in kept.values()):
+            kept = {r: ctx.taskplan.configs_for(task.name, r) for r in kept}
+        for r, Q in kept.items():
+            if len(Q):
+                out[(task.name, r)] = Q
+    return out
+
+
+def build_graphs(ctx: Context) -> dict[str, RobotGraph]:
+    configs_of = usable_configs(ctx)
+    graphs = {}
+    for r in ctx.station.robots:
+        configs = [r.q_home]
+        node_task = [None]
+        for task in ctx.station.tasks:
+            Q = configs_of.get((task.name, r.name))
+            if Q is None or len(Q) == 0:
+                continue
+            for q in Q:
+                configs.append(np.asarray(q, dtype=float))
+                node_task.append(task.name)
+        C = np.asarray(configs)
+        graphs[r.name] = RobotGraph(r.name, C, node_task, ptp_times(ctx.models[r.name], C, C))
+    return graphs
+
+# ----------------------------------------------------------------------------------------------
+# motions
+
+def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
+    from robocell.motion import plan_motion
+    from robocell.motion import reverse_motion
+    key = (robot, np.round(q0, 9).tobytes(), np.round(q1, 9).tobytes())
+    m = ctx.motion_cache.get(key)
+    if m is None:
+        back = ctx.motion_cache.get((robot, key[2], key[1]))
+        if back is not None:   # the same certified path backwards (keeps segment keys symmetric)
+            m = reverse_motion(ctx.models[robot], back)
+        else:
+            m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed)
+        ctx.motion_cache[key] = m
+    return m
+
+
+HOLD_TIME = 1e-3   # s: the settle time of the holds at home (segments must have positive length)
+
+
+def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]]) -> RobotProgram:
+    """The robot's program as segments: a short hold at home (HOLD_TIME), then motion / process pairs
+    for the route, the motion back home and a hold at home again.
+
+    The holds make the robot standing at home (before it starts, after it is done) a segment of
+    its own, so that the coordination checks "standing at home while the other robot moves"
+    exactly (a static configuration against a motion) instead of through the first or last motion."""
+    from robocell.motion import static_motion
+    setup = ctx.station.robot(robot)
+    home = np.asarray(setup.q_home, dtype=float)
+    hold = static_motion(robot, home)
+    segs = [Segment("motion", HOLD_TIME, home, home, motion=hold)]
+    q = home
+    for task_name, qt in route:
+        m = get_motion(ctx, robot, q, qt)
+        segs.append(Segment("motion", float(m.duration), q, qt, motion=m))
+        p = ctx.station.task(task_name).time_for(robot)
+        segs.append(Segment("process", float(p), qt, qt, task=task_name))
+        q = qt
+    m = get_motion(ctx, robot, q, home)
+    segs.append(Segment("motion", float(m.duration), q, home, motion=m))
+    segs.append(Segment("motion", HOLD_TIME, home, home, motion=hold))
+    return RobotProgram(robot, home, tuple((t, np.asarray(c)) for t, c in route), tuple(segs))
