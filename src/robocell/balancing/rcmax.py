@@ -269,25 +269,9 @@ def _best_alt(problem: RcmaxProblem, i: int, r: int) -> int:
 
 # ----------------------------------------------------------------------------------- MILP (HiGHS)
 def _quiet_highs(highspy):
-    """A Highs instance with output off; its constructor prints a banner on the C-level stdout,
-    which would corrupt `--json` output, so fd 1 is pointed at /dev/null while it runs."""
-    import os
-    import sys
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):
-        h = highspy.Highs()
-    else:
-        try:
-            with open(os.devnull, "w") as null:
-                os.dup2(null.fileno(), 1)
-                h = highspy.Highs()
-        finally:
-            os.dup2(saved, 1)
-            os.close(saved)
-    h.setOptionValue("output_flag", False)
-    return h
+    """A quiet Highs instance (robocell.highs.new_highs)."""
+    from robocell.highs import new_highs
+    return new_highs()
 
 
 def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,

@@ -10,32 +10,16 @@ schedule.
 """
 from __future__ import annotations
 
-import contextlib
-import os
 import time
 
 import numpy as np
 
+from robocell.highs import new_highs
 from robocell.result import SolveResult, Status
 
 from .problem import CoordinationProblem, earliest_starts, makespan, solution_dict
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """HiGHS prints its banner to C-level stdout on construction; keep stdout clean for --json."""
-    try:
-        fd = os.dup(1)
-    except OSError:
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(fd, 1)
-        os.close(fd)
 
 
 def solve_milp(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: int = 0,
@@ -79,9 +63,7 @@ def solve_milp(problem: CoordinationProblem, *, time_limit: float = 10.0, seed: 
         row(da - M, [offs[b] + z.b_first, offs[a] + z.a_last, bz], [1.0, -1.0, -M])
         # s_a[af] - s_b[bl] + M b >= db
         row(db, [offs[a] + z.a_first, offs[b] + z.b_last, bz], [1.0, -1.0, M])
-    with _quiet_stdout():
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = new_highs()
     h.setOptionValue("time_limit", float(max(time_limit, 1e-3)))
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("threads", int(threads))

@@ -24,14 +24,12 @@ one unit flow per zone that may use a candidate arc only when it is chosen).
 """
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from robocell.highs import new_highs
 from robocell.sync.problem import TIME_TOL, Precedence, SyncInput
 
 BIG = 1 << 30
@@ -333,9 +331,7 @@ def cover_milp(inp: SyncInput, cands: list[Candidate], *, time_limit=30.0, seed=
                 rows.append(({col_of[e]: 1.0, c_idx: -1.0}, -highspy.kHighsInf, 0.0))
         flow_cols.append((src, dst, col_of))
 
-    with _quiet_stdout():
-        h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = new_highs()
     h.setOptionValue("time_limit", float(time_limit))
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("threads", 1)
@@ -417,19 +413,3 @@ def _warm_start(warm, cands, edges, flow_cols, ncol):
     return x
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """HiGHS prints a banner to the C-level stdout when created; keep stdout clean."""
-    try:
-        sys.stdout.flush()
-        fd = os.dup(1)
-    except (OSError, ValueError):
-        yield
-        return
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        os.dup2(fd, 1)
-        os.close(fd)
