@@ -81,6 +81,15 @@ def test_cli_optimize_and_verify(tmp_path, capsys):
     assert main(["verify", "cell-2r", str(tmp_path / "bad.json")]) == 1
 
 
+def test_out_folder_with_other_files_is_refused(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    assert main(["optimize", "cell-2r", "--out", str(out)]) == 2
+    assert "not an earlier robocell output" in capsys.readouterr().err
+    assert (out / "notes.txt").read_text() == "keep me"
+
+
 def test_bad_station_file_is_one_line_error(tmp_path, capsys):
     f = tmp_path / "st.yaml"
     f.write_text("name: x\nrobots: []\nbogus_key: 1\n")

@@ -1,7 +1,8 @@
 """`run_optimize`: optimize a station and write its outputs (plan.json, programs/, report.html).
 
 Everything is written into a temporary folder beside DIR and moved into place at the end, so a
-failed run leaves no half-written output (an existing DIR is replaced only when the run succeeds).
+failed run leaves no half-written output. An existing DIR is replaced only when the run succeeds,
+and only when it is empty or an earlier output folder (it has a plan.json).
 """
 from __future__ import annotations
 
@@ -54,8 +55,13 @@ def write_outputs(plan: dict, out_dir: Path, station=None) -> None:
 
 def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int = 0,
                  runs: int = 1000, perturbation: float = 0.1) -> RunOutput:
+    from robocell.errors import StationError
     from robocell.pipeline.optimize import optimize
     out_dir = Path(out_dir)
+    if out_dir.exists() and (not out_dir.is_dir() or (
+            any(out_dir.iterdir()) and not (out_dir / "plan.json").exists())):
+        raise StationError("exists and is not an earlier robocell output folder (no plan.json)",
+                           file=str(out_dir), fix="choose a new or empty folder for --out")
     t0 = time.perf_counter()
     result = optimize(station, time_limit=time_limit, seed=seed, runs=runs, perturbation=perturbation)
     plan = result.plan
