@@ -7,9 +7,16 @@
 `plan` is a dict with the plan.json layout (docs/contracts.md); robocell.report.fixture makes an
 example plan without running the optimizer.
 """
-from robocell.report.html import read_plan, render_report, write_report
-from robocell.report.plots import (plot_gantt, plot_gcd_3d, plot_pair_diagram, plot_robustness,
-                                   plot_station, robot_colors)
+_LAZY = {name: "robocell.report.html" for name in ("read_plan", "render_report", "write_report")}
+_LAZY.update({name: "robocell.report.plots" for name in (
+    "plot_gantt", "plot_gcd_3d", "plot_pair_diagram", "plot_robustness", "plot_station",
+    "robot_colors")})
 
-__all__ = ["write_report", "render_report", "read_plan", "plot_gantt", "plot_pair_diagram",
-           "plot_gcd_3d", "plot_station", "plot_robustness", "robot_colors"]
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name):  # matplotlib is imported on first use, so that the CLI starts fast
+    if name in _LAZY:
+        import importlib
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'robocell.report' has no attribute {name!r}")
