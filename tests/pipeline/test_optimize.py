@@ -99,3 +99,14 @@ def test_bad_station_file_is_one_line_error(tmp_path, capsys):
     assert code == 2
     assert err.count("\n") == 1 and "st.yaml" in err
     assert not out.exists()
+
+
+def test_example_station_with_same_robot_precedence_verifies():
+    """examples/station.yaml has a same_robot precedence and shared zones: the plan keeps both."""
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "examples" / "station.yaml"
+    st = load_station(str(path))
+    assert any(p.same_robot for p in st.precedences)
+    res = optimize(st, time_limit=15, seed=0, runs=100)
+    rep = verify(st, res.plan)
+    assert rep.ok, rep.violations

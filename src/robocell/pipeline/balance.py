@@ -162,12 +162,40 @@ def conflicts_from_waits(ctx: Context, co: "Coordinated", *, min_wait: float = 0
     return sorted(out)
 
 
+def precedence_conflicts(ctx: Context, problem) -> list:
+    """The station's same-robot / different-robot precedences as hard R||Cmax conflicts
+    (task i by robot r, task j by robot s): same_robot=True forbids every r != s, False every
+    r == s."""
+    tasks = list(ctx.station.task_names)
+    robots = list(problem.robots)
+    out = []
+    for p in ctx.station.precedences:
+        if p.same_robot is None:
+            continue
+        i, j = tasks.index(p.before), tasks.index(p.after)
+        for r in robots:
+            for s in robots:
+                if (r != s) == bool(p.same_robot):
+                    out.append((i, r, j, s))
+    return out
+
+
+def same_robot_rules_hold(ctx: Context, routes: dict) -> bool:
+    """Whether an assignment keeps the station's same_robot flags of its precedences."""
+    robot_of = {t: r for r, route in routes.items() for t, _ in route}
+    for p in ctx.station.precedences:
+        if p.same_robot is None:
+            continue
+        if (robot_of.get(p.before) == robot_of.get(p.after)) != bool(p.same_robot):
+            return False
+    return True
+
+
 def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_limit: float):
     """Load balancing with partitioning conflicts (R||Cmax, thesis 2.2.1 + model 3.3) on motion-
     time lower bounds, then one GTSP per robot (home fixed, closed, precedences): a routing
     solution in the layout of solve_routing."""
     from robocell.balancing import RcmaxProblem, solve_rcmax
-    from robocell.sequencing import GTSPProblem, solve_gtsp
     robots = list(problem.robots)
     alts = _min_in_times(problem)
     times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
@@ -177,19 +205,31 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
     # that leaves no feasible assignment, only those one robot resolves by doing both tasks
     loose = [c for c in conflicts if c[1] != c[3] and (others(c[0], c[1]) or others(c[2], c[3]))]
     strict = [c for c in loose if ok(c[0], c[3]) and ok(c[2], c[1])]
+    hard = precedence_conflicts(ctx, problem)
     for chosen in (loose, strict):
-        conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in chosen]
+        conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in chosen + hard]
         res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
                           seed=ctx.seed)
         if res.objective is not None:
             break
     if res.objective is None:
         return None, res
-    machine = res.solution["machines"]
+    return sequence_assignment(ctx, graphs, problem, res.solution["machines"],
+                               time_limit=time_limit), res
+
+
+def sequence_assignment(ctx: Context, graphs, problem, machine, *, time_limit: float) -> dict:
+    """One GTSP per robot (home fixed, closed tour, precedences among its tasks) for a given
+    assignment `machine[task] = robot index`: a routing solution in the layout of solve_routing."""
+    from robocell.sequencing import GTSPProblem, solve_gtsp
+    robots = list(problem.robots)
     routes = {}
     tasks = list(ctx.station.task_names)
     for ri, r in enumerate(robots):
         mine = [i for i, m in enumerate(machine) if int(m) == ri]
+        if not mine:
+            routes[r] = []
+            continue
         g = graphs[r]
         clusters = [[0]] + [list(problem.alternatives[i][ri]) for i in mine]
         nodes = sorted({n for c in clusters for n in c})
@@ -197,15 +237,42 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
         C = g.cost[np.ix_(nodes, nodes)]
         tpos = {i: k + 1 for k, i in enumerate(mine)}
         prec = [(tpos[a], tpos[b]) for a, b in problem.precedences if a in tpos and b in tpos]
-        if not mine:
-            routes[r] = []
-            continue
         gres = solve_gtsp(GTSPProblem(C, [[pos[n] for n in c] for c in clusters], precedences=prec,
                                       start_cluster=0, closed=True),
                           time_limit=max(0.5, time_limit / len(robots)), seed=ctx.seed)
         tour = [nodes[k] for k in gres.solution["tour"]]
         routes[r] = [[tasks.index(g.node_task[n]), n] for n in tour if n != 0]
-    return {"routes": routes}, res
+    return {"routes": routes}
+
+
+def repair_same_robot(ctx: Context, graphs, problem, solution, *, time_limit: float):
+    """A routing solution whose assignment breaks same_robot flags, repaired: the `after` task
+    (or else the `before` task) moves to its partner's robot (same_robot=True), or to another
+    capable robot (False), and the changed robots are sequenced again. None if impossible."""
+    tasks = list(ctx.station.task_names)
+    robots = list(problem.robots)
+    machine = [None] * len(tasks)
+    for r, route in solution["routes"].items():
+        for t, _ in route:
+            machine[t if isinstance(t, (int, np.integer)) else tasks.index(t)] = robots.index(r)
+    ok = lambda i, ri: bool(problem.alternatives[i][ri])  # noqa: E731
+    for p in ctx.station.precedences:
+        if p.same_robot is None:
+            continue
+        i, j = tasks.index(p.before), tasks.index(p.after)
+        if p.same_robot and machine[i] != machine[j]:
+            if ok(j, machine[i]):
+                machine[j] = machine[i]
+            elif ok(i, machine[j]):
+                machine[i] = machine[j]
+            else:
+                return None
+        elif p.same_robot is False and machine[i] == machine[j]:
+            other = [ri for ri in range(len(robots)) if ri != machine[i] and ok(j, ri)]
+            if not other:
+                return None
+            machine[j] = other[0]
+    return sequence_assignment(ctx, graphs, problem, machine, time_limit=time_limit)
 
 
 def routes_from_solution(ctx, graphs, solution) -> dict[str, list[tuple[str, np.ndarray]]]:

@@ -24,9 +24,12 @@ def baseline_routes(ctx: Context, graphs) -> dict:
         capable[task.name] = [r for r in st.allowed(task) if task.name in graphs[r].node_task]
     order = sorted(st.tasks, key=lambda t: (len(capable[t.name]), -max(
         t.time_for(r) for r in capable[t.name]) if capable[t.name] else 0))
+    forced = {}   # same_robot precedences: the partner's robot, once it is assigned
     for task in order:
         best = None
         for r in capable[task.name]:
+            if task.name in forced and forced[task.name] != r and forced[task.name] in capable[task.name]:
+                continue
             dist = float(np.linalg.norm(task.position - st.robot(r).T_world_base[:3, 3]))
             key = (round(load[r] + task.time_for(r), 6), dist)
             if best is None or key < best[0]:
@@ -34,6 +37,9 @@ def baseline_routes(ctx: Context, graphs) -> dict:
         r = best[1]
         load[r] += task.time_for(r) + 0.5   # rough motion allowance of a planner by hand
         assign[r].append(task.name)
+        for p in st.precedences:
+            if p.same_robot and task.name in (p.before, p.after):
+                forced[p.after if task.name == p.before else p.before] = r
     routes = {}
     for r in st.robot_names:
         g = graphs[r]

@@ -113,7 +113,8 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
     return m
 
 
-HOLD_TIME = 1e-3   # s: the settle time of the holds at home (segments must have positive length)
+HOLD_TIME = 1e-3   # s: the settle time of the holds at home, and the shortest segment (a motion
+                   # between equal configurations); coordination segments must have positive length
 
 
 def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]]) -> RobotProgram:
@@ -131,11 +132,11 @@ def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]])
     q = home
     for task_name, qt in route:
         m = get_motion(ctx, robot, q, qt)
-        segs.append(Segment("motion", float(m.duration), q, qt, motion=m))
+        segs.append(Segment("motion", max(float(m.duration), HOLD_TIME), q, qt, motion=m))
         p = ctx.station.task(task_name).time_for(robot)
-        segs.append(Segment("process", float(p), qt, qt, task=task_name))
+        segs.append(Segment("process", max(float(p), HOLD_TIME), qt, qt, task=task_name))
         q = qt
     m = get_motion(ctx, robot, q, home)
-    segs.append(Segment("motion", float(m.duration), q, home, motion=m))
+    segs.append(Segment("motion", max(float(m.duration), HOLD_TIME), q, home, motion=m))
     segs.append(Segment("motion", HOLD_TIME, home, home, motion=hold))
     return RobotProgram(robot, home, tuple((t, np.asarray(c)) for t, c in route), tuple(segs))

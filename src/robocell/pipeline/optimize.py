@@ -19,6 +19,7 @@ from robocell.errors import RobocellError
 from robocell.progress import stage
 from robocell.station.model import Station
 from robocell.pipeline.balance import (balance_with_conflicts, conflicts_from_waits,
+                                      repair_same_robot, same_robot_rules_hold,
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflicts)
 from robocell.pipeline.baseline import run_baseline
@@ -73,7 +74,11 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         first = solve_routing(problem, method="auto", time_limit=budget, seed=seed)
         if first.objective is None:
             raise RobocellError(f"routing found no solution: {first.summary()}")
-        candidates.append(_Candidate("routing", first.solution))
+        sol = first.solution
+        if not same_robot_rules_hold(ctx, routes_from_solution(ctx, graphs, sol)):
+            sol = repair_same_robot(ctx, graphs, problem, sol, time_limit=max(1.0, budget / 4))
+        if sol is not None:
+            candidates.append(_Candidate("routing", sol))
         rc_bound, _ = routing_lower_bound(problem, time_limit=max(1.0, budget / 2), seed=seed)
         routing_bound = max(first.bound or 0.0, rc_bound or 0.0)
         # the feedback of coordination into balancing: a partitioned assignment (robots kept out
@@ -99,6 +104,11 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             k += 1
             cand = candidates[k]
             routes = routes_from_solution(ctx, graphs, cand.solution)
+            if not same_robot_rules_hold(ctx, routes):
+                tried.append({"candidate": cand.name,
+                              "error": "breaks a same_robot precedence flag (routing ignores them)"})
+                advance()
+                continue
             sig = tuple((r, tuple(t for t, _ in routes[r])) for r in sorted(routes))
             if sig in seen:
                 advance()
