@@ -22,6 +22,7 @@ Returns a list of violations (strings); empty means the plan is verified.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -73,6 +74,10 @@ def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: flo
     from robocell.kinematics import build_robot_model
 
     rep = VerifyReport()
+    made_for = str(plan.get("station", ""))
+    known = {station.name, str(station.source or "").removeprefix("builtin:")}
+    if made_for and made_for not in known and not made_for.endswith(Path(str(station.source)).name):
+        rep.add(f"the plan was made for station {made_for!r}, not {station.name!r}")
     robots_plan = {r["name"]: r for r in plan.get("robots", [])}
     for name in robots_plan:
         if name not in station.robot_names:
