@@ -233,10 +233,20 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
     # summary
     rows = [[f"{k}", v] for k, v in summary_rows(plan)]
     stages = plan.get("stages") or []
+    def value(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
+            # the coordination candidates: name and cycle time, or why they failed
+            return "; ".join(f"{x.get('candidate', '?')} "
+                             + (f"{x['cycle_time']:.2f} s" if "cycle_time" in x else "failed: "
+                                + str(x.get("error", ""))[:60]) for x in v)
+        return str(v)
+
     def details(s):
         extra = {k: v for k, v in s.items() if k not in ("name", "seconds", "status")}
-        text = ", ".join(f"{k} {v}" for k, v in extra.items())
-        return html.escape(text if len(text) <= 160 else text[:157] + "...")
+        text = ", ".join(f"{k.replace('_', ' ')} {value(v)}" for k, v in extra.items())
+        return html.escape(text if len(text) <= 400 else text[:397] + "...")
     st = _table(["stage", "seconds", "status", "details"],
                 [[html.escape(s["name"]), f"{s.get('seconds') or 0:.2f}", html.escape(str(s.get("status", ""))),
                   details(s)] for s in stages], "stages") if stages else "<p>No stage timings in the plan.</p>"
