@@ -110,3 +110,16 @@ def test_example_station_with_same_robot_precedence_verifies():
     res = optimize(st, time_limit=15, seed=0, runs=100)
     rep = verify(st, res.plan)
     assert rep.ok, rep.violations
+    # robustness completion: no colliding segment pair can run at the same time under the
+    # synchronization signals, whatever the timing (the oracle is the certified pair check)
+    from robocell.pipeline.coordinate import _never, candidate_pairs, concurrent_pairs, make_oracle
+    co, ctx = res.coordinated, res.context
+    names = list(co.programs)
+    F = concurrent_pairs(names, [len(co.programs[n].segments) for n in names], co.sync.arcs())
+    oracle = make_oracle(ctx, co.programs)
+    kept_apart = 0
+    for ra, i, rb, j in candidate_pairs(ctx, co.programs):
+        if oracle(ra, i, rb, j):
+            assert _never(F, names, ra, i, rb, j), (ra, i, rb, j)
+            kept_apart += 1
+    assert kept_apart > 0   # the example station has robots that must be kept apart

@@ -249,9 +249,11 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
                 new_hit = True
         for key, v in asked.items():
             known[key] = v
-        if not new_hit or time.perf_counter() > deadline:
+        if not new_hit:
             break
-        # the new colliding cells become zones in the next round: seed the loop with them
+        # the new colliding cells become zones in the next round (through `known`). The loop ends:
+        # every round learns at least one more colliding pair, and there are finitely many. It is
+        # never cut by the time limit, which would hand on zones the signals do not enforce.
     num_pairs = lazy.num_segment_pairs
     return Coordinated(
         programs=programs, lazy=lazy, zones=zones, orders=orders, starts=starts, sync=sync,
