@@ -41,6 +41,17 @@ def _program_json(ctx, prog: RobotProgram, starts, sync_entries, dt):
             "trajectory": [[_r(v, 9) for v in row] for row in traj], "sync": sync_entries}
 
 
+def _station_ref(st) -> str:
+    """The built-in name, or the station file as an absolute path (so that report, viewer and
+    verify find it from any folder)."""
+    from pathlib import Path
+    src = st.source or st.name
+    if src.startswith("builtin:"):
+        return src.removeprefix("builtin:")
+    p = Path(src)
+    return str(p.resolve()) if p.exists() else src
+
+
 def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, lower_bound,
                routing, seconds, dt: float = 0.05) -> dict:
     st = ctx.station
@@ -59,7 +70,7 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
         pairs.append({"a": ra, "b": rb, "cells": [[i, j, bool(v)] for (i, j), v in sorted(cells.items())]})
     plan = {
         "robocell_version": __version__,
-        "station": st.source.removeprefix("builtin:") if st.source else st.name,
+        "station": _station_ref(st),
         "status": co.status,
         "cycle_time": _r(co.cycle_time),
         "schedule_makespan": _r(co.makespan),
