@@ -142,3 +142,92 @@ def test_rcmax_cli_json(tmp_path, capsys):
     p = RcmaxProblem(np.array([[3, np.inf], [2, 2], [4, 1]], float), conflicts=(((1, 0, 0), (2, 1, 0)),))
     assert js["status"] == "optimal" and js["objective"] == brute_force(p) == 3.0
     assert not check_rcmax(p, js["solution"])
+
+
+def _all_schedules(t):
+    """Every assignment (robot per task) of the (tasks, robots) matrix t (inf = not allowed)."""
+    n, m = t.shape
+    allowed = [[r for r in range(m) if np.isfinite(t[i, r])] for i in range(n)]
+    for combo in itertools.product(*allowed):
+        loads = np.zeros(m)
+        for i, r in enumerate(combo):
+            loads[r] += t[i, r]
+        yield combo, loads.max()
+
+
+def test_lagrangian_probe_certificates_against_enumeration():
+    """Probe at every C around the optimum: 'proven' only when no schedule has makespan <= C, no
+    schedule of makespan <= C uses a fixed pair, and a schedule found by the Lagrangian heuristic
+    has makespan <= C."""
+    from robocell.balancing import _rcmax_fast as fast
+    rng = np.random.default_rng(11)
+    for k in range(10):
+        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+        t = rng.integers(1, 15, size=(n, m)).astype(float)
+        t[rng.random((n, m)) < 0.2] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
+        scheds = list(_all_schedules(t))
+        opt = min(v for _, v in scheds)
+        T = np.where(np.isfinite(t), t, -1).astype(np.int64)
+        P = np.where(np.isfinite(t), t, 1e18)
+        for C in range(int(opt) - 3, int(opt) + 2):
+            proven, fixed, g, it, found = fast.lagrangian_probe_ls(T, C, 0.2, k, P)
+            if proven:
+                assert opt > C, (k, C)
+            for combo, v in scheds:
+                if v <= C:
+                    assert not any(fixed[i, r] for i, r in enumerate(combo)), (k, C)
+            if found is not None:
+                loads = np.zeros(m)
+                for i, r in enumerate(found):
+                    assert np.isfinite(t[i, r])
+                    loads[r] += t[i, r]
+                assert loads.max() <= C
+
+
+def test_vnd_never_worsens_and_stays_valid():
+    from robocell.balancing import _rcmax_fast as fast
+    rng = np.random.default_rng(5)
+    for k in range(20):
+        n, m = int(rng.integers(5, 30)), int(rng.integers(2, 6))
+        t = rng.integers(1, 50, size=(n, m)).astype(float)
+        t[rng.random((n, m)) < 0.3] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 50, n)
+        P = np.where(np.isfinite(t), t, 1e18)
+        a = np.array([int(rng.choice(np.nonzero(np.isfinite(t[i]))[0])) for i in range(n)], dtype=np.int64)
+        loads = np.zeros(m)
+        for i, r in enumerate(a):
+            loads[r] += t[i, r]
+        before = loads.max()
+        fast.vnd(P, a, loads)
+        check = np.zeros(m)
+        for i, r in enumerate(a):
+            assert np.isfinite(t[i, r])
+            check[r] += t[i, r]
+        assert np.allclose(check, loads)
+        assert loads.max() <= before + 1e-9
+
+
+def test_lagrangian_matches_highs_on_medium_instances():
+    """Instances too large for brute force (12-16 tasks, 3-4 robots; some with alternatives):
+    the dedicated method and HiGHS must agree on the proven optimum."""
+    rng = np.random.default_rng(21)
+    for k in range(6):
+        n, m = int(rng.integers(12, 17)), int(rng.integers(3, 5))
+        if k % 2:
+            alts = [[[float(rng.integers(5, 40)) for _ in range(int(rng.integers(0, 3)))]
+                     for _ in range(m)] for _ in range(n)]
+            for i in range(n):
+                if not any(alts[i]):
+                    alts[i][0] = [20.0]
+            p = RcmaxProblem(np.zeros((n, m)), alternatives=alts)
+        else:
+            t = rng.integers(5, 40, size=(n, m)).astype(float)
+            t[rng.random((n, m)) < 0.25] = np.inf
+            t[np.arange(n), rng.integers(0, m, n)] = rng.integers(5, 40, n)
+            p = RcmaxProblem(t)
+        a = solve_rcmax(p, method="lagrangian", time_limit=5, seed=k)
+        b = solve_rcmax(p, method="milp", time_limit=20, seed=k)
+        assert not check_rcmax(p, a.solution)
+        assert a.status == Status.OPTIMAL and b.status == Status.OPTIMAL, (k, a.status, b.status)
+        assert a.objective == pytest.approx(b.objective), k

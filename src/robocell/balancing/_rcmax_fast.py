@@ -22,6 +22,50 @@ def _loads(P, assign):
 
 
 @njit(cache=True)
+def _chain_step(P, assign, loads, k, best):
+    """Ejection chain of length 2 off the critical robot k: task j k -> i, task l i -> h, with all
+    three changed loads below `best`. First improvement; True when applied."""
+    n, m = P.shape
+    # tasks per robot
+    cnt = np.zeros(m, dtype=np.int64)
+    for j in range(n):
+        cnt[assign[j]] += 1
+    start = np.zeros(m + 1, dtype=np.int64)
+    for i in range(m):
+        start[i + 1] = start[i] + cnt[i]
+    pos = start[:m].copy()
+    lst = np.empty(n, dtype=np.int64)
+    for j in range(n):
+        lst[pos[assign[j]]] = j
+        pos[assign[j]] += 1
+    for q in range(start[k], start[k + 1]):
+        j = lst[q]
+        newk = loads[k] - P[j, k]
+        if newk >= best:
+            continue
+        for i in range(m):
+            if i == k or P[j, i] >= BIG:
+                continue
+            newi = loads[i] + P[j, i]
+            for r in range(start[i], start[i + 1]):
+                l = lst[r]
+                ni = newi - P[l, i]
+                if ni >= best:
+                    continue
+                for h in range(m):
+                    if h == i or h == k or P[l, h] >= BIG:
+                        continue
+                    if loads[h] + P[l, h] < best:
+                        loads[k] = newk
+                        loads[i] = ni
+                        loads[h] += P[l, h]
+                        assign[j] = i
+                        assign[l] = h
+                        return True
+    return False
+
+
+@njit(cache=True)
 def local_search(P, assign, loads):
     """Moves and swaps that lower the load of the critical robot below the current makespan."""
     n, m = P.shape
@@ -58,7 +102,9 @@ def local_search(P, assign, loads):
                     if v < best:
                         best, bj, bi, bl = v, j, i, l
         if bj < 0:
-            return
+            if not _chain_step(P, assign, loads, k, best):
+                return
+            continue
         loads[k] -= P[bj, k]
         loads[bi] += P[bj, bi]
         assign[bj] = bi
@@ -66,6 +112,56 @@ def local_search(P, assign, loads):
             loads[bi] -= P[bl, bi]
             loads[k] += P[bl, k]
             assign[bl] = k
+
+
+@njit(cache=True)
+def _work_step(P, assign, loads):
+    """One move or swap between any two robots that lowers the total work (sum of loads) while
+    both changed loads stay strictly below the makespan (the makespan never grows). First
+    improvement; returns True when a step was applied."""
+    n, m = P.shape
+    cmax = loads.max()
+    eps = 1e-9 * max(1.0, cmax)
+    lim = cmax - eps
+    for j in range(n):
+        a = assign[j]
+        for b in range(m):
+            if b == a or P[j, b] >= BIG:
+                continue
+            if P[j, b] < P[j, a] - eps and loads[b] + P[j, b] < lim:
+                loads[a] -= P[j, a]
+                loads[b] += P[j, b]
+                assign[j] = b
+                return True
+    for j in range(n):
+        a = assign[j]
+        for l in range(j + 1, n):
+            b = assign[l]
+            if a == b or P[j, b] >= BIG or P[l, a] >= BIG:
+                continue
+            d = P[j, b] + P[l, a] - P[j, a] - P[l, b]
+            if d >= -eps:
+                continue
+            na = loads[a] - P[j, a] + P[l, a]
+            nb = loads[b] - P[l, b] + P[j, b]
+            if na < lim and nb < lim:
+                loads[a] = na
+                loads[b] = nb
+                assign[j] = b
+                assign[l] = a
+                return True
+    return False
+
+
+@njit(cache=True)
+def vnd(P, assign, loads):
+    """Critical-robot moves/swaps (local_search), then total-work-reducing moves/swaps between
+    any robots below the makespan, repeated until neither improves. The makespan never grows;
+    terminates because (makespan, total work) decreases lexicographically."""
+    while True:
+        local_search(P, assign, loads)
+        if not _work_step(P, assign, loads):
+            return
 
 
 @njit(cache=True)
@@ -137,7 +233,7 @@ def _ils_rounds(P, assign, best_assign, rounds, seed, temp):
                     bi, bv, bp = i, v, P[j, i]
             assign[j] = bi
             loads[bi] += P[j, bi]
-        local_search(P, assign, loads)
+        vnd(P, assign, loads)
         v = loads.max()
         if v <= cur + 1e-9 or np.random.random() < np.exp(-(v - cur) / temp):
             cur = v
@@ -150,9 +246,11 @@ def _ils_rounds(P, assign, best_assign, rounds, seed, temp):
     return best
 
 
-def iterated_local_search(P: np.ndarray, time_limit: float, seed: int, init=None) -> np.ndarray:
+def iterated_local_search(P: np.ndarray, time_limit: float, seed: int, init=None,
+                          target: float = -np.inf) -> np.ndarray:
     """Best assignment (robot per task) found by greedy + iterated local search within time_limit s
-    (warm start from `init` when given)."""
+    (warm start from `init` when given); stops early once the makespan is <= target (a lower
+    bound: nothing better exists)."""
     t_end = time.perf_counter() + time_limit
     P = np.ascontiguousarray(P, dtype=float)
     cands = []
@@ -160,16 +258,18 @@ def iterated_local_search(P: np.ndarray, time_limit: float, seed: int, init=None
     for fastest in starts:
         a = np.array(init, dtype=np.int64) if fastest is None else _greedy(P, fastest)
         loads = _loads(P, a)
-        local_search(P, a, loads)
+        vnd(P, a, loads)
         cands.append((loads.max(), a))
     cands.sort(key=lambda t: t[0])
     best = cands[0][1].copy()
     cur = best.copy()
     rnd = 0
     fin = P[P < BIG]
-    temp = max(1e-9, 0.05 * float(fin.mean()) if fin.size else 1.0)
-    while time.perf_counter() < t_end:
-        _ils_rounds(P, cur, best, 200, seed * 1000003 + rnd, temp)
+    temp = max(1e-9, 0.01 * float(fin.mean()) if fin.size else 1.0)
+    val = cands[0][0]
+    tol = 1e-9 * max(1.0, abs(target)) if np.isfinite(target) else 0.0
+    while val > target + tol and time.perf_counter() < t_end:
+        val = _ils_rounds(P, cur, best, 50, seed * 1000003 + rnd, temp)
         rnd += 1
     return best
 
@@ -229,18 +329,61 @@ def _fixings(T, C, u, g, V, fixed):
                 fixed[j, i] = True
 
 
+@njit(cache=True)
+def _lagr_repair(P, x):
+    """Lagrangian heuristic: schedule from the knapsack solutions x (n, m): each task (longest
+    first) goes to the least loaded robot whose knapsack took it, else where the makespan grows
+    least; then vnd. Returns (assignment, makespan)."""
+    n, m = P.shape
+    mins = np.empty(n)
+    for j in range(n):
+        mins[j] = P[j].min()
+    order = np.argsort(-mins)
+    assign = np.zeros(n, dtype=np.int64)
+    loads = np.zeros(m)
+    for j in order:
+        bi, bv = -1, np.inf
+        for i in range(m):
+            if x[j, i] == 1 and P[j, i] < BIG and loads[i] + P[j, i] < bv:
+                bi, bv = i, loads[i] + P[j, i]
+        if bi < 0:
+            base = loads.max()
+            bp = np.inf
+            for i in range(m):
+                if P[j, i] >= BIG:
+                    continue
+                v = max(base, loads[i] + P[j, i])
+                if v < bv or (v == bv and P[j, i] < bp):
+                    bi, bv, bp = i, v, P[j, i]
+        assign[j] = bi
+        loads[bi] += P[j, bi]
+    vnd(P, assign, loads)
+    return assign, loads.max()
+
+
 def lagrangian_probe(T: np.ndarray, C: int, time_limit: float, seed: int):
     """Try to prove that no assignment has makespan <= C (integer times T, -1 = not allowed).
 
     Returns (proven, fixed, best_g, iterations): fixed[j, i] = pair proven absent from every
     schedule with makespan <= C (union over all multipliers tried; each is a valid certificate).
     """
+    return lagrangian_probe_ls(T, C, time_limit, seed)[:4]
+
+
+def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=None,
+                        repair_every: int = 5):
+    """lagrangian_probe plus the Lagrangian heuristic (P given: float times, 1e18 = not allowed):
+    every `repair_every` iterations the knapsack solutions are repaired into a schedule; the probe
+    stops as soon as one has makespan <= C. Returns (proven, fixed, best_g, iterations, found)
+    with found = that assignment or None."""
     T = np.ascontiguousarray(T, dtype=np.int64)
+    if P is not None:
+        P = np.ascontiguousarray(P, dtype=float)
     n, m = T.shape
     fixed = np.zeros((n, m), dtype=np.bool_)
     if C < 0:
         fixed[:] = True
-        return True, fixed, 1.0, 0
+        return True, fixed, 1.0, 0, None
     allowed = T >= 0
     mins = np.where(allowed, T, np.iinfo(np.int64).max).min(axis=1).astype(float)
     u = mins.copy()
@@ -254,10 +397,14 @@ def lagrangian_probe(T: np.ndarray, C: int, time_limit: float, seed: int):
         g = u.sum() - kp
         it += 1
         if g > 1e-7 * max(1.0, u.sum()):
-            return True, fixed, g, it
+            return True, fixed, g, it, None
         _fixings(T, C, u, g, V, fixed)
         if np.any(fixed.all(axis=1)):
-            return True, fixed, g, it
+            return True, fixed, g, it, None
+        if P is not None and it % repair_every == 1:
+            a, val = _lagr_repair(P, x)
+            if val <= C + 1e-9:
+                return False, fixed, best_g if best_g > -np.inf else g, it, a
         if best_g == -np.inf or g > best_g + 1e-9 * max(1.0, abs(best_g)):
             best_g, stall = g, 0
         else:
@@ -271,4 +418,4 @@ def lagrangian_probe(T: np.ndarray, C: int, time_limit: float, seed: int):
             break
         target = max(1.0, 0.02 * abs(g))
         u = np.maximum(0.0, u + theta * (target - g) / ss * s)
-    return False, fixed, best_g, it
+    return False, fixed, best_g, it, None

@@ -231,6 +231,13 @@ def _trivial_bound(problem: RcmaxProblem) -> float:
     return float(max(mins.max(), mins.sum() / problem.num_robots))
 
 
+def _lb_target(problem: RcmaxProblem, lb: float) -> float:
+    """Makespan at which the local search may stop: the lower bound (rounded up for integer data)."""
+    if not math.isfinite(lb):
+        return -math.inf
+    return float(math.ceil(lb - 1e-9)) if problem.is_integral else float(lb)
+
+
 def _solution(problem: RcmaxProblem, machines, alts) -> dict:
     machines = [int(r) for r in machines]
     alts = [int(a) for a in alts]
@@ -485,8 +492,9 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     best = None
     if not has_conf:
         P = np.where(np.isfinite(problem.times), problem.times, 1e18)
-        ls_time = min(0.15 * time_limit, 0.05 + 0.002 * n * m)
-        mach = fast.iterated_local_search(P, ls_time, int(seed))
+        # short first run (stops at the trivial bound); the probe below tells whether more is needed
+        ls_time = min(0.05 * time_limit, 0.05 + 0.0002 * n * m)
+        mach = fast.iterated_local_search(P, ls_time, int(seed), target=_lb_target(problem, lb))
         alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
         best = (list(map(int, mach)), alts)
         ub = rcmax_makespan(problem, *best)
@@ -506,30 +514,59 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
         T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
         stats["lagrangian_iterations"] = 0
-        for phase in range(2):
-            share = 0.2 if phase == 0 else 0.1
-            budget = max(0.05, min(0.5 * (deadline - time.perf_counter()), share * time_limit))
-            C = int(round(ub)) - 1
-            proven, fixed, g, iters = fast.lagrangian_probe(T, C, budget, int(seed))
-            stats["lagrangian_iterations"] += int(iters)
-            stats["lagrangian_value"] = float(g)
-            if proven:
-                lb = ub
-                break
-            forbidden = fixed if forbidden is None else (forbidden | fixed)
-            stats["fixed_pairs"] = int(forbidden.sum())
-            if phase == 1 or has_conf:
-                break
-            # more local search (warm start); probe again only if it found a better schedule
-            mach = fast.iterated_local_search(P, 0.25 * time_limit, int(seed) + 1, init=best[0])
-            alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
-            val = rcmax_makespan(problem, mach, alts)
-            if val >= ub:
-                break
-            best, ub = (list(map(int, mach)), alts), val
-            stats["heuristic"] = ub
-            if ub - math.ceil(lb - 1e-9) < 1:
-                break
+        Pr = None if has_conf else P   # the Lagrangian heuristic ignores conflicts: off with them
+        stats["lagrangian_heuristic"] = 0
+
+        def probe(budget):
+            """Probe at C = ub - 1 (repeated while the Lagrangian heuristic improves ub); True
+            when ub is proven optimal. Fixings stay valid when C decreases."""
+            nonlocal best, ub, lb, forbidden
+            while True:
+                if ub - math.ceil(lb - 1e-9) < 1:
+                    lb = max(lb, ub)
+                    return True
+                b = max(0.02, min(budget, deadline - time.perf_counter()))
+                proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, int(round(ub)) - 1, b,
+                                                                          int(seed), Pr)
+                stats["lagrangian_iterations"] += int(iters)
+                stats["lagrangian_value"] = float(g)
+                if proven:
+                    lb = ub
+                    return True
+                forbidden = fixed if forbidden is None else (forbidden | fixed)
+                stats["fixed_pairs"] = int(forbidden.sum())
+                if found is None:
+                    return False
+                alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(found)]
+                val = rcmax_makespan(problem, found, alts)
+                if val >= ub:
+                    return False
+                best, ub = (list(map(int, found)), alts), val
+                stats["heuristic"] = ub
+                stats["lagrangian_heuristic"] += 1
+                if time.perf_counter() >= deadline:
+                    return False
+
+        # short probe (easy instances are proven here); then more local search in chunks, a
+        # quick probe after each improvement; then a longer probe at the incumbent.
+        done = probe(0.05 * time_limit)
+        if not done and not has_conf:
+            ls_end = time.perf_counter() + 0.3 * time_limit
+            chunk = 0
+            while not done and time.perf_counter() < ls_end:
+                mach = fast.iterated_local_search(P, min(0.05 * time_limit, ls_end - time.perf_counter()),
+                                                  int(seed) + 1 + chunk, init=best[0],
+                                                  target=_lb_target(problem, lb))
+                chunk += 1
+                alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
+                val = rcmax_makespan(problem, mach, alts)
+                if val < ub:
+                    best, ub = (list(map(int, mach)), alts), val
+                    stats["heuristic"] = ub
+                    done = probe(0.03 * time_limit)
+            stats["heuristic_chunks"] = chunk
+        if not done:
+            probe(0.15 * time_limit)
     if lb >= ub - 1e-9 * max(1, ub):
         return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
     remaining = deadline - time.perf_counter()
