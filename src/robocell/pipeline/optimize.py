@@ -96,7 +96,9 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     coord_budget = max(5.0, 0.5 * time_limit)
     seen = set()
     tried = []
-    max_feedback = 3
+    learned: set = set()          # balancing conflicts learned from coordination waits
+    tried_conflicts: set = set()
+    max_feedback = 5
     deadline_all = t_all + time_limit
     with stage("motions and coordination", total=len(candidates) + max_feedback) as advance:
         k = -1
@@ -139,15 +141,20 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             advance()
             if time.perf_counter() > deadline_all:
                 break
-            # feedback: the waits of this schedule become balancing conflicts of a new candidate
+            # feedback: the waits of every schedule so far become balancing conflicts, added to
+            # those of the best candidate, for a new candidate (thesis 2.5: what coordination
+            # learned goes back into balancing)
+            learned |= set(conflicts_from_waits(ctx, co))
             feedback = sum(1 for c in candidates if c.name.startswith("feedback"))
-            if co is best and feedback < max_feedback and time.perf_counter() < deadline_all - per:
-                extra = set(cand.conflicts) | set(conflicts_from_waits(ctx, co))
-                if len(extra) > len(cand.conflicts):
-                    sol, _ = balance_with_conflicts(ctx, graphs, problem, sorted(extra),
+            if feedback < max_feedback and time.perf_counter() < deadline_all - per:
+                base = next(c for c in candidates if c.name == best.candidate)
+                extra = tuple(sorted(set(base.conflicts) | learned))
+                if extra not in tried_conflicts:
+                    tried_conflicts.add(extra)
+                    sol, _ = balance_with_conflicts(ctx, graphs, problem, list(extra),
                                                     time_limit=max(1.0, budget / 2))
                     if sol is not None:
-                        candidates.append(_Candidate(f"feedback{feedback + 1}", sol, tuple(sorted(extra))))
+                        candidates.append(_Candidate(f"feedback{feedback + 1}", sol, extra))
     if best is None:
         raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
             t.get("error", "") for t in tried))
