@@ -282,12 +282,14 @@ def _quiet_highs(highspy):
 
 
 def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
-               upper_bound: float | None = None, hint=None, forbidden=None) -> SolveResult:
+               upper_bound: float | None = None, hint=None, forbidden=None,
+               max_solutions: int | None = None) -> SolveResult:
     """MILP 3.3 on HiGHS (one thread). Bound = HiGHS' dual bound.
 
     upper_bound: only schedules with makespan <= upper_bound are searched (status INFEASIBLE with
     stats {"below": upper_bound} when there is none); forbidden: (tasks, robots) bool mask of pairs
-    left out (reduced-cost fixing of the dedicated method)."""
+    left out (reduced-cost fixing of the dedicated method); max_solutions: stop after that many
+    improving solutions (status FEASIBLE unless HiGHS proved optimality)."""
     import highspy
     t0 = time.perf_counter()
     n, m = problem.num_tasks, problem.num_robots
@@ -313,6 +315,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     h.setOptionValue("mip_rel_gap", 0.0)
     if problem.is_integral:
         h.setOptionValue("mip_abs_gap", 0.999)
+    if max_solutions is not None:
+        h.setOptionValue("mip_max_improving_sols", int(max_solutions))
     inf = highspy.kHighsInf
     # columns: options 0..k-1, then c
     ncol = k + 1
@@ -493,7 +497,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     if not has_conf:
         P = np.where(np.isfinite(problem.times), problem.times, 1e18)
         # short first run (stops at the trivial bound); the probe below tells whether more is needed
-        ls_time = min(0.05 * time_limit, 0.05 + 0.0002 * n * m)
+        ls_time = min(0.1 * time_limit, 0.05 + 0.0005 * n * m)
         mach = fast.iterated_local_search(P, ls_time, int(seed), target=_lb_target(problem, lb))
         alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
         best = (list(map(int, mach)), alts)
@@ -511,6 +515,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         else:
             ub = math.inf
     forbidden = None
+    probe = None
     if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
         T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
         stats["lagrangian_iterations"] = 0
@@ -549,12 +554,12 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
 
         # short probe (easy instances are proven here); then more local search in chunks, a
         # quick probe after each improvement; then a longer probe at the incumbent.
-        done = probe(0.05 * time_limit)
+        done = probe(0.2 * time_limit)
         if not done and not has_conf:
-            ls_end = time.perf_counter() + 0.3 * time_limit
+            ls_end = time.perf_counter() + 0.25 * time_limit
             chunk = 0
             while not done and time.perf_counter() < ls_end:
-                mach = fast.iterated_local_search(P, min(0.05 * time_limit, ls_end - time.perf_counter()),
+                mach = fast.iterated_local_search(P, min(0.1 * time_limit, ls_end - time.perf_counter()),
                                                   int(seed) + 1 + chunk, init=best[0],
                                                   target=_lb_target(problem, lb))
                 chunk += 1
@@ -566,28 +571,45 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                     done = probe(0.03 * time_limit)
             stats["heuristic_chunks"] = chunk
         if not done:
-            probe(0.15 * time_limit)
+            probe(0.1 * time_limit)
     if lb >= ub - 1e-9 * max(1, ub):
         return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
     remaining = deadline - time.perf_counter()
     if remaining <= 0.01:
         return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
     step = 1.0 if problem.is_integral else 0.0
-    r = solve_milp(problem, time_limit=remaining, seed=seed,
-                   upper_bound=(ub - step) if math.isfinite(ub) and step else None,
-                   forbidden=forbidden, hint=best if step == 0 else None)
-    stats["milp"] = r.status.value
-    if r.status == Status.INFEASIBLE and best is not None:     # nothing below ub: ub optimal
-        return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
-    if r.objective is not None and r.objective < ub:
-        best = (r.solution["machines"], r.solution["alternatives"])
-        ub = r.objective
+    # HiGHS on the reduced model below the incumbent. With the Lagrangian probe available it stops
+    # at its first (improving) solution, the probe is retried at the new incumbent, and HiGHS
+    # restarts below it: a schedule found by HiGHS often makes the probe's proof easy.
+    stepwise = probe is not None
+    stats["milp_runs"] = 0
+    while True:
+        remaining = deadline - time.perf_counter()
+        if remaining <= 0.01:
+            return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
+        r = solve_milp(problem, time_limit=remaining, seed=seed,
+                       upper_bound=(ub - step) if math.isfinite(ub) and step else None,
+                       forbidden=forbidden, hint=best if step == 0 else None,
+                       max_solutions=1 if stepwise else None)
+        stats["milp_runs"] += 1
+        stats["milp"] = r.status.value
+        if r.status == Status.INFEASIBLE and best is not None:     # nothing below ub: ub optimal
+            return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
+        improved = r.objective is not None and r.objective < ub
+        if improved:
+            best = (r.solution["machines"], r.solution["alternatives"])
+            ub = r.objective
+        if r.status == Status.OPTIMAL and r.objective is not None and r.objective <= ub:
+            return _result(problem, "lagrangian", t0, *best, lb, True, "time", stats)
+        if not (stepwise and improved):
+            break
+        if probe(min(0.05 * time_limit, 0.3 * (deadline - time.perf_counter()))):
+            return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
     if r.bound is not None and r.status != Status.INFEASIBLE:
         lb = max(lb, min(r.bound, ub))
-    proven = r.status == Status.OPTIMAL and r.objective is not None and r.objective <= ub
     if best is None:
         return _result(problem, "lagrangian", t0, None, None, lb, False, "time", stats)
-    return _result(problem, "lagrangian", t0, *best, lb, proven, "time", stats)
+    return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
 
 
 def solve_heuristic(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
