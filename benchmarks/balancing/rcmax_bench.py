@@ -19,6 +19,8 @@ def main():
     ap.add_argument("--methods", default=",".join(METHODS), help="comma list of methods")
     ap.add_argument("--size", default=None, help="only this n:m, e.g. 200:20")
     ap.add_argument("--out", default="rcmax", help="name of the section file in out/")
+    ap.add_argument("--save-solutions", action="store_true",
+                    help="also write out/<out>_solutions.json (machine per job, per method) for re-checking")
     args = ap.parse_args()
     methods = args.methods.split(",")
     d = Path(args.data_dir) / "rcmax_fanjul_ruiz"
@@ -45,6 +47,14 @@ def main():
             row[m] = r
             print(f, m, r.status.value, r.objective, r.bound, round(r.seconds, 2), flush=True)
         rows.append(row)
+    if args.save_solutions:
+        import json
+        from common import OUT
+        OUT.mkdir(exist_ok=True)
+        sols = {row["file"]: {m: {"objective": row[m].objective, "status": row[m].status.value,
+                                  "machines": row[m].solution.get("machines")} for m in methods}
+                for row in rows}
+        (OUT / f"{args.out}_solutions.json").write_text(json.dumps(sols))
     lines = [header("R||Cmax — Fanjul-Peyro & Ruiz sample" + ("" if args.out == "rcmax" else f" ({args.out})"), args),
              f"Sample: replicate(s) {args.reps} of each of the 7 families x n in {{100, 200}} x m in "
              f"{{10..50}}{'' if args.size is None else f' restricted to n:m = {args.size}'} = {len(rows)} instances. `bk` = best known (min of LR 300 s, Gurobi 300 s, "

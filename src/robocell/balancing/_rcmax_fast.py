@@ -371,11 +371,12 @@ def lagrangian_probe(T: np.ndarray, C: int, time_limit: float, seed: int):
 
 
 def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=None,
-                        repair_every: int = 5):
+                        repair_every: int = 5, state: dict | None = None):
     """lagrangian_probe plus the Lagrangian heuristic (P given: float times, 1e18 = not allowed):
     every `repair_every` iterations the knapsack solutions are repaired into a schedule; the probe
     stops as soon as one has makespan <= C. Returns (proven, fixed, best_g, iterations, found)
-    with found = that assignment or None."""
+    with found = that assignment or None. `state` (a dict, optional) carries the multipliers and
+    step size from one call to the next (warm start; any u >= 0 gives valid certificates)."""
     T = np.ascontiguousarray(T, dtype=np.int64)
     if P is not None:
         P = np.ascontiguousarray(P, dtype=float)
@@ -387,11 +388,15 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
     allowed = T >= 0
     mins = np.where(allowed, T, np.iinfo(np.int64).max).min(axis=1).astype(float)
     u = mins.copy()
+    theta0 = 1.0
+    if state is not None and "u" in state and len(state["u"]) == n:
+        u = np.array(state["u"], dtype=float)
+        theta0 = max(1e-3, float(state.get("theta", 1.0)))
     x = np.zeros((n, m), dtype=np.int64)
     V = np.zeros((m, C + 1))
     keep = np.zeros((n, C + 1), dtype=np.bool_)
     t_end = time.perf_counter() + time_limit
-    theta, best_g, stall, it = 1.0, -np.inf, 0, 0
+    theta, best_g, stall, it = theta0, -np.inf, 0, 0
     while time.perf_counter() < t_end and theta > 1e-4:
         kp = _knapsack_all(T, C, u, x, V, keep)
         g = u.sum() - kp
@@ -418,4 +423,7 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
             break
         target = max(1.0, 0.02 * abs(g))
         u = np.maximum(0.0, u + theta * (target - g) / ss * s)
+        if state is not None:
+            state["u"] = u
+            state["theta"] = theta
     return False, fixed, best_g, it, None

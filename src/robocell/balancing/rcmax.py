@@ -521,6 +521,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         stats["lagrangian_iterations"] = 0
         Pr = None if has_conf else P   # the Lagrangian heuristic ignores conflicts: off with them
         stats["lagrangian_heuristic"] = 0
+        pstate = {}   # multipliers carried from probe to probe
 
         def probe(budget):
             """Probe at C = ub - 1 (repeated while the Lagrangian heuristic improves ub); True
@@ -532,7 +533,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                     return True
                 b = max(0.02, min(budget, deadline - time.perf_counter()))
                 proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, int(round(ub)) - 1, b,
-                                                                          int(seed), Pr)
+                                                                          int(seed), Pr, state=pstate)
                 stats["lagrangian_iterations"] += int(iters)
                 stats["lagrangian_value"] = float(g)
                 if proven:
