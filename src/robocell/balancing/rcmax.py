@@ -472,15 +472,18 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
 def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
     """Dedicated exact method (after Åblad, Strömberg & Spensieri 2021, simplified):
 
-    1. upper bound: greedy + iterated local search (moves and swaps on the critical robot, numba);
+    1. upper bound: greedy + iterated local search (moves, swaps and length-2 ejection chains off
+       the critical robot, total-work-reducing moves/swaps between any robots; numba);
     2. lower bound: max(trivial bound, LP-free Lagrangian bound): for a trial makespan C the
        assignment constraints are relaxed with multipliers u >= 0 and each robot solves a 0-1
        knapsack (capacity C, weights t, profits u) by dynamic programming; if
        sum(u) - sum_r KP_r(u) > 0, no schedule has makespan <= C.  Subgradient ascent on u at
-       C = UB - 1 (integer data) either proves the incumbent optimal or
-    3. fixes (task, robot) pairs that cannot be in any better schedule (Lagrangian reduced costs),
-       and HiGHS solves the reduced model restricted to makespan <= UB - 1 for the rest of the
-       time (infeasible = the incumbent is optimal).
+       C = UB - 1 (integer data; multipliers carried over between probes); the knapsack solutions
+       are repaired into schedules (Lagrangian heuristic, no conflicts), which lower UB;
+    3. the probe either proves the incumbent optimal or fixes (task, robot) pairs that cannot be
+       in any better schedule (Lagrangian reduced costs), and HiGHS solves the reduced model
+       restricted to makespan <= UB - 1 for the rest of the time (infeasible = the incumbent is
+       optimal), stopping at each improving solution to retry the probe at the new incumbent.
     Conflicts and alternatives are relaxed in the bound (still a valid bound) and respected by the
     heuristic and the MILP. Non-integer data skip step 2 (MILP on the full model with the hint).
     """
@@ -497,7 +500,8 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     if not has_conf:
         P = np.where(np.isfinite(problem.times), problem.times, 1e18)
         # short first run (stops at the trivial bound); the probe below tells whether more is needed
-        ls_time = min(0.1 * time_limit, 0.05 + 0.0005 * n * m)
+        ls_time = (min(0.1 * time_limit, 0.05 + 0.0005 * n * m) if problem.is_integral
+                   else min(0.15 * time_limit, 0.05 + 0.002 * n * m))   # no probe follows
         mach = fast.iterated_local_search(P, ls_time, int(seed), target=_lb_target(problem, lb))
         alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(mach)]
         best = (list(map(int, mach)), alts)
