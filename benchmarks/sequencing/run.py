@@ -134,7 +134,8 @@ def bench_gtsp(data, tl, seeds, lines, ortools_tl=None):
 def bench_exact(data, tl, lines):
     rows = list(csv.DictReader(open(data / "gtsplib/index.csv")))
     lines += ["## GTSP-LIB, instances with <= 40 clusters: exact methods", "",
-              f"method auto when Held-Karp is small, else milp (HiGHS, lazy cluster cuts); time "
+              f"method held_karp when the DP is small, else milp (HiGHS: root LP with cluster-union "
+              f"and cluster-pair subtour cuts, lns incumbent, then MILP); time "
               f"limit {tl} s each. 'optimal' = proven.", "",
               "| instance | clusters | nodes | method | status | objective | bound | s |",
               "|---|---|---|---|---|---|---|---|"]

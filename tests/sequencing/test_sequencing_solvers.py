@@ -148,3 +148,43 @@ def test_auto_on_many_clusters_uses_heuristic():
     r = solve_tsp(cost, time_limit=2.0)
     assert r.method == "lns" and r.status == Status.FEASIBLE
     assert sorted(r.solution["tour"]) == list(range(120))
+
+
+def _clustered(rng, m, sym, integral):
+    sizes = rng.integers(1, 5, size=m)
+    n = int(sizes.sum())
+    perm = rng.permutation(n)
+    clusters, k = [], 0
+    for s in sizes:
+        clusters.append([int(v) for v in perm[k:k + s]])
+        k += s
+    if sym:
+        pts = rng.uniform(0, 100, (n, 2))
+        cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+    else:
+        cost = rng.uniform(0, 100, (n, n))
+    if integral:
+        cost = np.round(cost)
+    return GTSPProblem(cost, clusters)
+
+
+def test_milp_cuts_valid_and_exact_vs_held_karp():
+    """The MILP on its own (no heuristic hint): the root LP bound with the cluster-pair subtour
+    cuts never exceeds the Held-Karp optimum, and the MILP proves the same optimum."""
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.milp import solve_milp
+    rng = np.random.default_rng(11)
+    ncuts = 0
+    for trial in range(12):
+        p = _clustered(rng, int(rng.integers(6, 10)), sym=trial % 2 == 0, integral=trial % 3 != 0)
+        _, opt = held_karp(p)
+        _, _, lp, _, st = solve_milp(p, time_limit=10, lp_only=True)
+        ncuts += st["cuts"]
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        tour, obj, bound, proven, _ = solve_milp(p, time_limit=10)
+        assert proven
+        assert check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+        assert bound == pytest.approx(opt, abs=1e-6)
+    assert ncuts > 0
+

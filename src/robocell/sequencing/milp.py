@@ -1,12 +1,23 @@
-"""Exact GTSP by a MILP on HiGHS with lazily added cluster subtour cuts (closed tours).
+"""Exact GTSP by a MILP on HiGHS with a root cutting-plane loop (closed tours).
 
 Variables: y_v (node v visited), and x_e per edge (symmetric costs) or x_uv per arc (asymmetric)
 between nodes of different clusters. Constraints: one node per cluster; degree 2 y_v (symmetric) or
-in = out = y_v (asymmetric). Integer solutions with several cycles are cut off by the cluster-union
-subtour cut (Fischetti, Salazar & Toth 1997): for the node set W of all clusters touched by one
-cycle, x(delta(W)) >= 2 (symmetric) or x(out(W)) >= 1 (asymmetric) -- valid because every cluster
-is visited exactly once. The loop re-solves until one cycle remains (then optimal) or time runs out
-(the last MILP dual bound is still a valid lower bound).
+in = out = y_v (asymmetric); x(v : K) <= y_v.
+
+Root LP: repeatedly solve and add violated
+  * cluster-union subtour cuts (Fischetti, Salazar & Toth 1997): for W a union of clusters,
+    x(delta(W)) >= 2 (sym) / x(out(W)) >= 1 (asym), separated exactly by Stoer-Wagner on the
+    cluster-contracted support graph;
+  * cluster-pair GSECs: for clusters K_a != K_b and a node set S,
+    x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (asym: x(out(S)) >= y(S & K_a) + y(K_b - S) - 1),
+    valid because a tour through a node of K_a in S and a node of K_b outside S leaves S; separated
+    exactly by one max-flow per cluster pair (see ``_pair_cuts``).
+Cuts go in the sparse equivalent form x(E(T)) <= ... (T the smaller side, by the degree
+equations); cuts with slack are dropped between rounds. When the (integer-rounded) LP bound reaches
+the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
+binding cuts, the heuristic tour as incumbent, and lazy cluster-union cuts at integer solutions
+with several cycles, until one cycle remains (then optimal) or time runs out (the last dual bound
+is still a valid lower bound).
 
 Handles closed tours without precedences (start_cluster is free by rotation); other problems go to
 the CP-SAT model.
@@ -16,13 +27,20 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numba import njit
 
+from robocell.highs import new_highs
 from robocell.sequencing.problem import GTSPProblem
+
+LP_SHARE = 0.75     # share of the time limit for the root cutting-plane loop (the rest: MILP)
 
 
 def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
-               hint_objective: float | None = None, verbose: bool = False):
-    """Returns (tour | None, objective | None, bound | None, proven: bool, stats)."""
+               hint_objective: float | None = None, hint_tour=None, lp_only: bool = False,
+               verbose: bool = False):
+    """Returns (tour | None, objective | None, bound | None, proven: bool, stats).
+
+    ``lp_only``: stop after the root LP cutting-plane loop (bound only; used by the tests)."""
     import highspy
 
     t0 = time.perf_counter()
@@ -39,8 +57,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     keep = node_cl[iu] != node_cl[ju]
     iu, ju = iu[keep], ju[keep]
     ne = len(iu)
-    h = highspy.Highs()
-    h.setOptionValue("output_flag", False)
+    h = new_highs()
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("threads", 1)
     inf = highspy.kHighsInf
@@ -122,9 +139,12 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     allv = np.arange(nv, dtype=np.int32)
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
     added = set()
+    cut_keys = []                   # key of each cut row, in row order after the nbase model rows
+    nbase = h.getNumRow()
     lp_rounds = 0
-    while time.perf_counter() - t0 < 0.5 * time_limit and lp_rounds < 500:
-        h.setOptionValue("time_limit", float(max(0.05, 0.5 * time_limit - (time.perf_counter() - t0))))
+    while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
+        h.setOptionValue("time_limit",
+                         float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             break
@@ -138,11 +158,24 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
                      "seconds": time.perf_counter() - t0}
             return None, None, _rounded_bound(problem, lp_obj), False, stats
-        xs = np.asarray(h.getSolution().col_value)[:ne]
+        sol = h.getSolution()
+        xs = np.asarray(sol.col_value)[:ne]
+        if len(cut_keys) > 200:
+            # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
+            rv = np.asarray(sol.row_value)[nbase:]
+            ru = np.array([up for _, up in cut_keys])
+            slack = np.flatnonzero(ru - rv > 1e-3)
+            if len(slack) > 0:
+                h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
+                drop = set(slack.tolist())
+                for i in slack:
+                    added.discard(cut_keys[i][0])
+                cut_keys = [k for i, k in enumerate(cut_keys) if i not in drop]
         Wc = np.zeros((m, m))
         np.add.at(Wc, (node_cl[iu], node_cl[ju]), xs)
         Wc = Wc + Wc.T
         new = 0
+        buf = _RowBuffer()
         for val, side in _phase_cuts(Wc):
             if val >= 2.0 - 1e-6:
                 continue
@@ -150,29 +183,55 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if key in added:
                 continue
             added.add(key)
-            _add_cut(h, problem, key, iu, ju, sym, n, inf)
+            cut_keys.append((key, _add_cut(buf, problem, key, iu, ju, sym, n, inf)))
             cuts += 1
             new += 1
-        if new == 0:
-            ys = np.asarray(h.getSolution().col_value)[ne:]
-            for S, i in _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym,
-                                   t0 + 0.5 * time_limit):
-                key = (S, i)
+        if m >= 3:      # (the cluster-pair cuts dominate the cluster-union ones; both are cheap)
+            ys = np.asarray(sol.col_value)[ne:]
+            for S, ka, kb in _pair_cuts(xs, ys, iu, ju, node_cl, problem.clusters, m, n, sym,
+                                        t0 + LP_SHARE * time_limit):
+                key = (S, ka, kb)
                 if key in added:
                     continue
                 added.add(key)
-                W = np.zeros(n, dtype=bool)
-                W[list(S)] = True
-                crossing = (np.flatnonzero(W[iu] != W[ju]) if sym
-                            else np.flatnonzero(W[iu] & ~W[ju]))
-                idx = np.concatenate([crossing, [ne + i]]).astype(np.int32)
-                val = np.concatenate([np.ones(len(crossing)), [-2.0 if sym else -1.0]])
-                h.addRow(0.0, inf, len(idx), idx, val)
+                cut_keys.append((key, _add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n, ne,
+                                                    inf)))
                 cuts += 1
                 new += 1
+        buf.flush(h)
         if new == 0:
             break
+    if lp_only:
+        stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
+                 "seconds": time.perf_counter() - t0}
+        return None, None, bound, False, stats
+    if len(cut_keys) > 0 and h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
+        rv = np.asarray(h.getSolution().row_value)[nbase:]
+        ru = np.array([up for _, up in cut_keys])
+        slack = np.flatnonzero(ru - rv > 1e-3)
+        if len(slack) > 0:
+            h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kInteger))
+    if hint_tour is not None and len(hint_tour) == m:
+        # the heuristic tour as the MILP incumbent (prunes the branch and bound)
+        pos = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iu, ju))}
+        x0 = np.zeros(nv)
+        t = [int(v) for v in hint_tour]
+        ok = True
+        for u, v in zip(t, t[1:] + t[:1]):
+            k = pos.get((min(u, v), max(u, v)) if sym else (u, v))
+            if k is None:
+                ok = False
+                break
+            x0[k] += 1.0
+        x0[ne + np.array(t)] = 1.0
+        if ok and x0[:ne].max() <= 1.0:
+            hs = highspy.HighsSolution()
+            hs.col_value = x0.tolist()
+            hs.value_valid = True
+            h.setSolution(hs)
+    h.setOptionValue("mip_rel_gap", 0.0)      # default 1e-4 would stop short of a proof
+    h.setOptionValue("mip_abs_gap", 1e-9)
     while True:
         left = time_limit - (time.perf_counter() - t0)
         if left <= 0.05:
@@ -216,8 +275,14 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if len(comps) == 1 and st == highspy.HighsModelStatus.kOptimal:
             tour = _walk(comps[0], adj, succ, sym)
             best_tour, best_obj = tour, problem.tour_cost(tour)
-            bound = best_obj
-            proven = True
+            # "optimal" for HiGHS is up to its gap tolerances: proven only if the (rounded) dual
+            # bound reaches the tour's cost
+            rb = _rounded_bound(problem, bound) if bound is not None else -np.inf
+            if rb >= best_obj - 1e-6 * max(1.0, abs(best_obj)):
+                bound = best_obj
+                proven = True
+            else:
+                bound = rb
             break
         if len(comps) == 1:        # time limit inside the MILP with a single-cycle incumbent
             tour = _walk(comps[0], adj, succ, sym)
@@ -241,57 +306,203 @@ def _rounded_bound(problem, bound):
     return bound
 
 
+class _RowBuffer:
+    """Collects rows and adds them in one addRows call (HiGHS addRow one by one is slow)."""
+
+    def __init__(self):
+        self.lo, self.up, self.starts, self.idx, self.val = [], [], [], [], []
+        self.nnz = 0
+
+    def addRow(self, lo, up, nnz, idx, val):
+        self.lo.append(lo)
+        self.up.append(up)
+        self.starts.append(self.nnz)
+        self.idx.append(np.asarray(idx, dtype=np.int32))
+        self.val.append(np.asarray(val, dtype=float))
+        self.nnz += int(nnz)
+
+    def flush(self, h):
+        if self.lo:
+            h.addRows(len(self.lo), np.array(self.lo, dtype=float), np.array(self.up, dtype=float),
+                      self.nnz, np.array(self.starts, dtype=np.int32),
+                      np.concatenate(self.idx).astype(np.int32), np.concatenate(self.val))
+        self.__init__()
+
+
 def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
-    """x(delta(W)) >= 2 (symmetric) or x(out(W)) >= 1 for W = union of the clusters ks."""
+    """Cluster-union subtour cut for W = union of the clusters ks: x(delta(W)) >= 2 (symmetric) or
+    x(out(W)) >= 1, added in the sparse equivalent form x(E(T)) <= |clusters in T| - 1 with T the
+    smaller of W and its complement (equal by the degree equations and one node per cluster)."""
+    m = problem.num_clusters
+    ks = set(int(k) for k in ks)
+    sizes = sum(len(problem.clusters[k]) for k in ks)
+    if sizes > n - sizes:
+        ks = set(range(m)) - ks
     W = np.zeros(n, dtype=bool)
     for k in ks:
         W[problem.clusters[k]] = True
-    if sym:
-        crossing = np.flatnonzero(W[iu] != W[ju])
-        rhs = 2.0
-    else:
-        crossing = np.flatnonzero(W[iu] & ~W[ju])
-        rhs = 1.0
-    h.addRow(rhs, inf, len(crossing), crossing.astype(np.int32), np.ones(len(crossing)))
+    inside = np.flatnonzero(W[iu] & W[ju])
+    h.addRow(-inf, float(len(ks) - 1), len(inside), inside.astype(np.int32),
+             np.ones(len(inside)))
+    return float(len(ks) - 1)
 
 
-def _node_cuts(xs, ys, iu, ju, node_cl, m, n, sym, deadline, scale=1_000_000):
-    """Violated node GSECs x(delta(S)) >= 2 y_i (sym) / x(out(S)) >= y_i (asym), i in S, S
-    disjoint from a whole cluster K: exact separation by max-flow from i to the contracted K."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import breadth_first_order, maximum_flow
+def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, ne, inf):
+    """x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (sym; x(out(S)) >= y(S & K_a) + y(K_b - S)
+    - 1 asym), in the sparse equivalent form (degree equations) for T = the smaller of S and its
+    complement:  x(E(T)) - y(T) + y(S & K_a) + y(K_b - S) <= 1."""
+    inS = np.zeros(n, dtype=bool)
+    inS[list(S)] = True
+    T = inS if inS.sum() <= n // 2 else ~inS
+    inside = np.flatnonzero(T[iu] & T[ju])
+    coef = {}
+    for v in np.flatnonzero(T):
+        coef[int(v)] = -1.0
+    for v in problem.clusters[ka]:
+        if inS[v]:
+            coef[v] = coef.get(v, 0.0) + 1.0
+    for v in problem.clusters[kb]:
+        if not inS[v]:
+            coef[v] = coef.get(v, 0.0) + 1.0
+    yv = [v for v, c in coef.items() if c != 0.0]
+    idx = np.concatenate([inside, ne + np.array(yv, dtype=np.int64)]).astype(np.int32)
+    val = np.concatenate([np.ones(len(inside)), np.array([coef[v] for v in yv], dtype=float)])
+    h.addRow(-inf, 1.0, len(idx), idx, val)
+    return 1.0
 
-    sup = xs > 1e-7
-    a, b, w = iu[sup], ju[sup], np.rint(xs[sup] * scale).astype(np.int64)
+
+def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline):
+    """Violated generalized subtour cuts for a pair of clusters (K_a, K_b), S a node set:
+
+        x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1)     (symmetric; x(out(S)) >= ... asym)
+
+    valid because a tour visiting a node of K_a inside S and a node of K_b outside S crosses
+    delta(S) twice (leaves S once). With y(K_a) = 1 the right side is 2 (1 - y(K_a - S) +
+    y(K_b - S) - 1), so the cut is violated iff the min s-t cut of the support graph with arcs
+    s -> v (v in K_a, capacity 2 y_v) and v -> t (v in K_b, capacity 2 y_v) is below 2: exact
+    separation by one max-flow per (ordered, asym; unordered, sym) pair (compiled Edmonds-Karp,
+    stopped as soon as the flow reaches 2). Dominates the node GSEC x(delta(S)) >= 2 y_i (S
+    disjoint from a cluster) and, for S a union of clusters, the cluster-union cut."""
+    sup = xs > 1e-9
+    a, b, w = iu[sup], ju[sup], xs[sup]
     if sym:
         a, b, w = np.concatenate([a, b]), np.concatenate([b, a]), np.concatenate([w, w])
-    found = []
-    factor = 2.0 if sym else 1.0
-    cand = np.flatnonzero(ys > 1e-4)
-    for K in range(m):
+    f = 2.0 if sym else 1.0
+    yw = f * np.maximum(ys, 0.0)
+    cptr = np.zeros(m + 1, dtype=np.int64)
+    cptr[1:] = np.cumsum([len(c) for c in clusters])
+    cnodes = np.concatenate([np.asarray(c, dtype=np.int64) for c in clusters])
+    pairs = [(ka, kb) for ka in range(m) for kb in range(ka + 1 if sym else 0, m) if ka != kb]
+    found, seen = [], set()
+    chunk = max(1, len(pairs) // 8)
+    for c0 in range(0, len(pairs), chunk):
         if time.perf_counter() > deadline:
             break
-        inK = node_cl == K
-        aa = np.where(inK[a], n, a)
-        bb = np.where(inK[b], n, b)
-        keep = aa != bb
-        G = csr_matrix((w[keep], (aa[keep], bb[keep])), shape=(n + 1, n + 1), dtype=np.int64)
-        G.sum_duplicates()
-        G = G.astype(np.int32)
-        for i in cand:
-            if inK[i]:
+        pa = np.array([p[0] for p in pairs[c0:c0 + chunk]], dtype=np.int64)
+        pb = np.array([p[1] for p in pairs[c0:c0 + chunk]], dtype=np.int64)
+        flows, masks = _sep_pairs(n, a.astype(np.int64), b.astype(np.int64), w.astype(float),
+                                  cptr, cnodes, yw, pa, pb, f * (1.0 - 1e-6))
+        for i in np.flatnonzero(flows < f * (1.0 - 1e-6)):
+            S = frozenset(np.flatnonzero(masks[i]).tolist())
+            key = (S, int(pa[i]), int(pb[i]))
+            if not S or key in seen:
                 continue
-            need = factor * ys[i] * scale
-            res = maximum_flow(G, int(i), n)
-            if res.flow_value >= need - 1e-6 * scale:
-                continue
-            R = (G - res.flow).tocsr()
-            R.data[R.data <= 0] = 0
-            R.eliminate_zeros()
-            S = breadth_first_order(R, int(i), directed=True, return_predecessors=False)
-            S = frozenset(int(v) for v in S if v < n)
-            found.append((S, int(i)))
+            seen.add(key)
+            found.append(key)
     return found
+
+
+@njit(cache=True)
+def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh):
+    """Max-flow (Edmonds-Karp, float capacities) from a source joined to the nodes of cluster
+    pa[p] (capacity yw) to a sink joined from the nodes of pb[p], for every pair p; stops once the
+    flow reaches ``thresh``. Returns the flows and, where below thresh, the source side (min cut)."""
+    npairs = pa.shape[0]
+    src, snk, N = n, n + 1, n + 2
+    maxc = 0
+    for c in range(cptr.shape[0] - 1):
+        maxc = max(maxc, cptr[c + 1] - cptr[c])
+    M = ea.shape[0] + 2 * maxc
+    flows = np.zeros(npairs)
+    masks = np.zeros((npairs, n), dtype=np.bool_)
+    tail = np.empty(2 * M, dtype=np.int64)
+    head = np.empty(2 * M, dtype=np.int64)
+    res = np.empty(2 * M)
+    ptr = np.empty(N + 1, dtype=np.int64)
+    adj = np.empty(2 * M, dtype=np.int64)
+    fill = np.empty(N, dtype=np.int64)
+    par = np.empty(N, dtype=np.int64)
+    queue = np.empty(N, dtype=np.int64)
+    vis = np.zeros(N, dtype=np.bool_)
+    for p in range(npairs):
+        k = 0
+        for e in range(ea.shape[0]):
+            tail[2 * k], head[2 * k], res[2 * k] = ea[e], eb[e], ew[e]
+            tail[2 * k + 1], head[2 * k + 1], res[2 * k + 1] = eb[e], ea[e], 0.0
+            k += 1
+        ka, kb = pa[p], pb[p]
+        for j in range(cptr[ka], cptr[ka + 1]):
+            v = cnodes[j]
+            if yw[v] > 1e-12:
+                tail[2 * k], head[2 * k], res[2 * k] = src, v, yw[v]
+                tail[2 * k + 1], head[2 * k + 1], res[2 * k + 1] = v, src, 0.0
+                k += 1
+        for j in range(cptr[kb], cptr[kb + 1]):
+            v = cnodes[j]
+            if yw[v] > 1e-12:
+                tail[2 * k], head[2 * k], res[2 * k] = v, snk, yw[v]
+                tail[2 * k + 1], head[2 * k + 1], res[2 * k + 1] = snk, v, 0.0
+                k += 1
+        na = 2 * k
+        ptr[:] = 0
+        for i in range(na):
+            ptr[tail[i] + 1] += 1
+        for u in range(N):
+            ptr[u + 1] += ptr[u]
+        for u in range(N):
+            fill[u] = ptr[u]
+        for i in range(na):
+            adj[fill[tail[i]]] = i
+            fill[tail[i]] += 1
+        total = 0.0
+        while True:
+            vis[:] = False
+            vis[src] = True
+            qh, qt = 0, 1
+            queue[0] = src
+            while qh < qt and not vis[snk]:
+                u = queue[qh]
+                qh += 1
+                for q in range(ptr[u], ptr[u + 1]):
+                    arc = adj[q]
+                    v = head[arc]
+                    if not vis[v] and res[arc] > 1e-9:
+                        vis[v] = True
+                        par[v] = arc
+                        queue[qt] = v
+                        qt += 1
+            if not vis[snk]:
+                break
+            bott = np.inf
+            v = snk
+            while v != src:
+                arc = par[v]
+                bott = min(bott, res[arc])
+                v = tail[arc]
+            v = snk
+            while v != src:
+                arc = par[v]
+                res[arc] -= bott
+                res[arc ^ 1] += bott
+                v = tail[arc]
+            total += bott
+            if total >= thresh:
+                break
+        flows[p] = total
+        if total < thresh:
+            for v in range(n):
+                masks[p, v] = vis[v]
+    return flows, masks
 
 
 def _phase_cuts(W):

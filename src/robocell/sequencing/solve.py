@@ -4,7 +4,8 @@ Methods (``METHODS``):
   auto       Held-Karp when the DP is small (about < 0.5 s), otherwise lns
   held_karp  exact dynamic programming (numba); refuses instances with > 2^25 DP states
   cpsat      exact CP-SAT circuit model (hinted by a short lns run); optimal when proven in time
-  milp       exact HiGHS MILP with lazy cluster subtour cuts (closed tours without precedences;
+  milp       exact HiGHS MILP, root LP with cluster-union and cluster-pair subtour cuts, lns
+             incumbent, lazy cluster subtour cuts (closed tours without precedences;
              others go to cpsat); the strongest exact method for GTSP-LIB instances
   lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
 
@@ -82,7 +83,7 @@ def _m_milp(problem, kind, time_limit, seed, t0):
     hint, hobj, _ = lns(problem, time_limit=min(2.0, 0.1 * time_limit), seed=seed)
     rest = max(0.1, time_limit - (time.perf_counter() - t0))
     tour, obj, bound, proven, stats = solve_milp(problem, time_limit=rest, seed=seed,
-                                                    hint_objective=hobj)
+                                                    hint_objective=hobj, hint_tour=hint)
     if proven:
         return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "milp", stats=stats)
     if bound is not None and hobj - bound <= 1e-6 * max(1.0, abs(hobj)):
