@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from robocell.errors import StationError
+from robocell.files import read_input
 from robocell.result import SolveResult, Status, resolve_method
 
 Option = tuple[int, int, int]  # (task, robot, alternative)
@@ -129,11 +130,7 @@ class RcmaxProblem:
 def read_fanjul_ruiz(path: str | Path) -> RcmaxProblem:
     """Read a Fanjul-Peyro & Ruiz instance: ``n m 1`` / ``m`` / per job pairs ``machine p``."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise StationError(f"cannot read file: {exc.strerror}", file=str(path),
-                           fix="check the path") from None
+    text = read_input(path)
     lines = [ln.split() for ln in text.splitlines() if ln.strip()]
     try:
         n, m = int(lines[0][0]), int(lines[0][1])
@@ -172,9 +169,7 @@ def read_rcmax(path: str | Path) -> RcmaxProblem:
         return read_fanjul_ruiz(path)
     import json
     try:
-        data = json.loads(path.read_text())
-    except OSError as exc:
-        raise StationError(f"cannot read file: {exc.strerror}", file=str(path), fix="check the path") from None
+        data = json.loads(read_input(path))
     except json.JSONDecodeError as exc:
         raise StationError(f"invalid JSON at line {exc.lineno}", file=str(path), fix=exc.msg) from None
     if not isinstance(data, dict) or "times" not in data:
@@ -301,8 +296,6 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
             drop |= forbidden[problem.opt_task, problem.opt_robot]
         if upper_bound is not None:
             drop |= problem.opt_time > upper_bound + 1e-9
-        drop_set = {(int(problem.opt_task[o]), int(problem.opt_robot[o]), int(problem.opt_alt[o]))
-                    for o in np.nonzero(drop)[0]}
         if not np.all(np.bincount(problem.opt_task[~drop], minlength=n) > 0):
             return SolveResult("rcmax", Status.INFEASIBLE, None, None, time.perf_counter() - t0, {},
                                "milp", None, {"below": upper_bound})

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from robocell.errors import StationError
+from robocell.files import read_input
 from robocell.result import SolveResult, Status, resolve_method
 
 
@@ -140,9 +141,7 @@ def read_routing(path: str | Path) -> RoutingProblem:
     """
     path = Path(path)
     try:
-        data = json.loads(path.read_text())
-    except OSError as exc:
-        raise StationError(f"cannot read file ({exc.strerror})", file=str(path), fix="check the path") from None
+        data = json.loads(read_input(path))
     except json.JSONDecodeError as exc:
         raise StationError(f"invalid JSON at line {exc.lineno}", file=str(path), fix=exc.msg) from None
     try:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Iterable, Mapping, Sequence
 
 from robocell.errors import StationError
+from robocell.files import read_input
 
 TOL = 1e-6  # s, tolerance of the schedule checker
 
@@ -201,11 +202,7 @@ def problem_from_json(data: Mapping, source: str | None = None) -> CoordinationP
 def read_problem(path: str | Path) -> CoordinationProblem:
     """Read a coordination problem file (JSON). Bad input raises StationError naming file and key."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise StationError(f"cannot read file: {exc.strerror}", file=str(path),
-                           fix="check the path") from None
+    text = read_input(path)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from robocell.errors import StationError
+from robocell.files import read_input
 from robocell.sequencing.problem import GTSPProblem
 
 MAX_NODES = 6000   # dense float64 matrix of 288 MB; larger files are refused with a clear error
@@ -77,7 +78,6 @@ def _nint(x):
 
 
 def _coord_matrix(path, etype, xy):
-    n = len(xy)
     x, y = xy[:, 0], xy[:, 1]
     dx = x[:, None] - x[None, :]
     dy = y[:, None] - y[None, :]
@@ -160,10 +160,7 @@ def _explicit_matrix(path, fmt, n, w, line):
 def read_problem(path, kind: str | None = None) -> ProblemFile:
     """Read a TSPLIB / GTSP-LIB / SOP file. ``kind`` (tsp/atsp/gtsp/sop) overrides the TYPE."""
     path = Path(path)
-    try:
-        text = path.read_text(errors="replace")
-    except OSError as exc:
-        raise _err(path, f"cannot read file ({exc.strerror})", fix="check the path") from None
+    text = read_input(path, errors="replace")
     lines = text.splitlines()
     header: dict[str, str] = {}
     data: dict[str, tuple] = {}

@@ -1,9 +1,12 @@
+"""Fixtures shared by the report and viewer tests (an example plan without the optimizer, and
+the screenshot folder). Test modules that define their own `station` or `plan` fixture override
+these."""
 import os
 from pathlib import Path
 
 import pytest
 
-ARTIFACTS = Path(os.environ.get("ROBOCELL_ARTIFACTS", Path(__file__).resolve().parents[1] / "artifacts"))
+ARTIFACTS = Path(os.environ.get("ROBOCELL_ARTIFACTS", Path(__file__).resolve().parent / "artifacts"))
 
 
 @pytest.fixture(scope="session")
