@@ -140,3 +140,24 @@ def test_check_motion_pair():
     qa_w = qa[ia] + sa * (qa[ia + 1] - qa[ia])
     qb_w = near[ib] + sb * (near[ib + 1] - near[ib])
     assert w.pair_distance("A", qa_w, "B", qb_w) < 0.02 + 1e-3
+
+
+def test_plan_around_robot_standing_still():
+    """avoid=[(robot, q)]: another robot standing still is an obstacle; the straight motion that
+    comes too close to it is replaced by a planned one, re-checked here by certified pair checks
+    of every piece and by dense sampling."""
+    from robocell.geometry.testing import ToyArm as Arm
+    A, B = Arm("A"), Arm("B", _T(1.6, 0, 0))
+    w = CollisionWorld(None, {"A": A, "B": B}, environment=[])
+    qb = np.array([np.pi, 0.7, 0.2, 0, 0, 0.0])
+    assert not w.check_segment_pair("A", Q0, Q1, "B", qb, qb, 0.02).free
+    assert plan_motion(w, "A", Q0, Q1, clearance=C).method == "straight"   # B ignored
+    m = plan_motion(w, "A", Q0, Q1, clearance=C, avoid=[("B", qb)], robot_clearance=0.02, seed=1)
+    W = m.waypoints
+    assert m.method == "rrtconnect" and len(W) > 2
+    assert all(w.check_segment_pair("A", W[k], W[k + 1], "B", qb, qb, 0.02).free
+               for k in range(len(W) - 1))
+    t = np.linspace(0, m.duration, 400)
+    assert min(w.pair_distance("A", q, "B", qb) for q in m.q_at_many(t)) >= 0.02
+    with pytest.raises(NoPathError, match="standing still"):
+        plan_motion(w, "A", Q0, Q1, clearance=C, avoid=[("B", qb)], robot_clearance=0.2)

@@ -32,25 +32,38 @@ def _fmt(q) -> str:
 class _Checker:
     """Counts queries; certified segment and state checks of one robot."""
 
-    def __init__(self, world, robot, clearance, self_clearance, tol, data):
+    def __init__(self, world, robot, clearance, self_clearance, tol, data, avoid=(),
+                 robot_clearance=None):
         self.world, self.robot = world, robot
         self.c = world.clearance_env if clearance is None else float(clearance)
         self.sc = float(self_clearance)
         self.tol = tol
         self.data = world.create_data() if data is None else data
         self.num_queries = 0
+        # other robots standing still, as obstacles: [(robot name, configuration)]
+        self.avoid = [(name, np.asarray(q, float)) for name, q in avoid]
+        self.rc = world.clearance_robot if robot_clearance is None else float(robot_clearance)
 
     def state_ok(self, q) -> bool:
-        self.num_queries += 1
+        self.num_queries += 1 + len(self.avoid)
         w, d = self.world, self.data
         return bool(w.self_distance(self.robot, q, d) >= self.sc
-                    and w.env_distance(self.robot, q, d, upto=self.c + self.tol) >= self.c + self.tol)
+                    and w.env_distance(self.robot, q, d, upto=self.c + self.tol) >= self.c + self.tol
+                    and all(w.pair_distance(self.robot, q, o, qo, d) >= self.rc + self.tol
+                            for o, qo in self.avoid))
 
     def segment_ok(self, qa, qb, extra=0.0) -> bool:
         r = self.world.check_segment_env(self.robot, qa, qb, self.c + extra, self.data, tol=self.tol,
                                          self_clearance=self.sc + 2 * extra)
         self.num_queries += r.num_queries
-        return bool(r.free)
+        if not r.free:
+            return False
+        for o, qo in self.avoid:
+            p = self.world.check_segment_pair(self.robot, qa, qb, o, qo, qo, self.rc + extra, self.data)
+            self.num_queries += p.num_queries
+            if not p.free:
+                return False
+        return True
 
 
 def _ompl_plan(chk: _Checker, model, q0, q1, planner: str, time_limit: float, seed: int,
@@ -155,7 +168,8 @@ def _spline_certified(chk: _Checker, model, path, knots, target: float = 0.002):
 def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
                 self_clearance: float = 0.0, timing: str = "ptp", planner: str = "rrtconnect",
                 time_limit: float = 5.0, seed: int = 0, tol: float = DEFAULT_TOL, jerk=None,
-                max_range: float = 0.5, data=None) -> Motion:
+                max_range: float = 0.5, data=None, avoid=(), robot_clearance: float | None = None
+                ) -> Motion:
     """Collision-free, certified motion of `robot` from q0 to q1 (rad); see the module docstring.
 
     clearance: to the environment (m, default the station's); self_clearance between its links;
@@ -163,7 +177,9 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     is exactly the certified polyline) or "toppra"/"auto" (TOPP-RA on the spline through the
     waypoints when that spline is certified, else PTP; see Motion.segments/chord_margin for
     checks of the executed path against other robots); planner: "rrtconnect" or "prm"; time_limit: OMPL planning time (s); seed: OMPL and
-    shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3).
+    shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3);
+    avoid: other robots standing still during the motion, [(robot name, configuration)], kept at
+    `robot_clearance` (default the station's robot-robot clearance) like obstacles.
     """
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
@@ -172,7 +188,7 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     model = world.models[robot]
     q0 = np.asarray(q0, float)
     q1 = np.asarray(q1, float)
-    chk = _Checker(world, robot, clearance, self_clearance, tol, data)
+    chk = _Checker(world, robot, clearance, self_clearance, tol, data, avoid, robot_clearance)
     where = f"robot {robot} from q0={_fmt(q0)} to q1={_fmt(q1)} rad"
     for name, q in (("q0", q0), ("q1", q1)):
         if (q < model.q_min - 1e-9).any() or (q > model.q_max + 1e-9).any():
@@ -182,6 +198,11 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
         if d_env < chk.c or d_self < chk.sc:
             raise NoPathError(f"no motion for {where}: {name} violates the clearance (environment "
                               f"{d_env:.4f} m < {chk.c} m or self {d_self:.4f} m < {chk.sc} m)")
+        for o, qo in chk.avoid:
+            d = world.pair_distance(robot, q, o, qo, chk.data)
+            if d < chk.rc:
+                raise NoPathError(f"no motion for {where}: {name} is {d:.4f} m from robot {o} "
+                                  f"standing still (required {chk.rc} m)")
     if np.array_equal(q0, q1):
         return static_motion(robot, q0)
     if chk.segment_ok(q0, q1):
