@@ -191,3 +191,16 @@ def test_mtsp_bound_valid_without_triangle_inequality():
     assert mtsp_lower_bound(c, 1) <= best + 1e-9
     r = solve_mtsp(c, 2, time_limit=0.3)
     assert r.bound <= r.objective
+
+
+def test_heuristic_on_a_work_budget_is_deterministic():
+    """max_rounds + a deterministic GTSP method: the same seed gives the same routes, and the
+    result says the work budget (not the clock) stopped it."""
+    from robocell.balancing.routing import solve_heuristic
+    from robocell.pipeline.budget import Budget
+    p = random_station_routing(3, 14, seed=4)
+    runs = [solve_heuristic(p, time_limit=60, seed=2, max_rounds=5, gtsp_method=Budget().gtsp)
+            for _ in range(2)]
+    assert runs[0].solution == runs[1].solution
+    assert runs[0].limit == "iterations" and runs[0].stats["iterations"] == 5
+    assert check_routing(p, runs[0].solution) == []

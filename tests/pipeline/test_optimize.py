@@ -123,3 +123,19 @@ def test_example_station_with_same_robot_precedence_verifies():
             assert _never(F, names, ra, i, rb, j), (ra, i, rb, j)
             kept_apart += 1
     assert kept_apart > 0   # the example station has robots that must be kept apart
+
+
+def test_same_seed_same_plan(station, optimized):
+    """The pipeline's searches stop on work budgets, not on the clock: a second run with the same
+    seed gives the same plan (unless a time cap cut a search, which plan.json then lists)."""
+    again = optimize(station, time_limit=20, seed=0, runs=200).plan
+    first = optimized.plan
+    assert isinstance(first["limits_hit"], list)
+    if first["limits_hit"] or again["limits_hit"]:
+        pytest.skip(f"time caps cut a search on this machine: {first['limits_hit']} / "
+                    f"{again['limits_hit']}")
+    assert again["cycle_time"] == first["cycle_time"]
+    assert again["lower_bound"] == first["lower_bound"]
+    for a, b in zip(first["robots"], again["robots"]):
+        assert [t["name"] for t in a["tasks"]] == [t["name"] for t in b["tasks"]]
+        np.testing.assert_array_equal(a["trajectory"], b["trajectory"])

@@ -278,13 +278,14 @@ def _quiet_highs(highspy):
 
 def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
                upper_bound: float | None = None, hint=None, forbidden=None,
-               max_solutions: int | None = None) -> SolveResult:
+               max_solutions: int | None = None, max_nodes: int | None = None) -> SolveResult:
     """MILP 3.3 on HiGHS (one thread). Bound = HiGHS' dual bound.
 
     upper_bound: only schedules with makespan <= upper_bound are searched (status INFEASIBLE with
     stats {"below": upper_bound} when there is none); forbidden: (tasks, robots) bool mask of pairs
     left out (reduced-cost fixing of the dedicated method); max_solutions: stop after that many
-    improving solutions (status FEASIBLE unless HiGHS proved optimality)."""
+    improving solutions (status FEASIBLE unless HiGHS proved optimality); max_nodes: branch-and-bound
+    node limit, a work limit that keeps the result independent of the machine's speed."""
     import highspy
     t0 = time.perf_counter()
     n, m = problem.num_tasks, problem.num_robots
@@ -306,6 +307,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     h.setOptionValue("time_limit", float(max(time_limit, 0.01)))
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("mip_rel_gap", 0.0)
+    if max_nodes is not None:
+        h.setOptionValue("mip_max_nodes", int(max_nodes))
     if problem.is_integral:
         h.setOptionValue("mip_abs_gap", 0.999)
     if max_solutions is not None:
@@ -384,7 +387,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     for o in chosen:
         machines[problem.opt_task[o]] = int(problem.opt_robot[o]); alts[problem.opt_task[o]] = int(problem.opt_alt[o])
     proven = status == highspy.HighsModelStatus.kOptimal
-    return _result(problem, "milp", t0, machines, alts, bound, proven, "time",
+    limit = "time" if status == highspy.HighsModelStatus.kTimeLimit else "work"
+    return _result(problem, "milp", t0, machines, alts, bound, proven, limit,
                    {"nodes": int(info.mip_node_count)})
 
 

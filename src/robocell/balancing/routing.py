@@ -415,19 +415,25 @@ def _prec_set(p: RoutingProblem) -> frozenset:
     return s
 
 
-def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 0) -> SolveResult:
+def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 0,
+                    max_rounds: int | None = None, gtsp_method="auto") -> SolveResult:
     """Local search over assignments with solve_gtsp inside.
 
     Greedy insertion start; then relocate / swap tasks between the longest route and the others
     (cheapest-insertion evaluation), re-optimizing the changed routes with solve_gtsp; random
     relocations (iterated local search) when stuck. Bound = _simple_bound (R||Cmax bound on
-    process + cheapest entering arc), not proven optimal unless it meets the objective."""
+    process + cheapest entering arc), not proven optimal unless it meets the objective.
+
+    Stops at `time_limit` or after `max_rounds` local-search rounds. With max_rounds and a
+    deterministic `gtsp_method` (e.g. one with an iteration budget) the result depends only on the
+    seed as long as the time limit does not cut it first (then `limit` is "time")."""
     t0 = time.perf_counter()
     deadline = t0 + 0.95 * time_limit
     p = problem
     R, n = p.num_robots, p.num_tasks
     rng = np.random.default_rng(seed)
-    oracle = _RouteOracle(p, metric=False, method="auto", time_limit=0.2, seed=seed)
+    oracle = _RouteOracle(p, metric=False, method=gtsp_method,
+                          time_limit=0.2 if gtsp_method == "auto" else time_limit, seed=seed)
     proc = p.process_time
     # greedy insertion, largest minimal process time first
     order = sorted(range(n), key=lambda i: -min(proc[i, r] + 0 for r in range(R) if p.allowed(i, r)))
@@ -462,7 +468,7 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
     best_routes = [list(map(list, x)) for x in routes]
     best_val = max(loads)
     it = 0
-    while time.perf_counter() < deadline:
+    while time.perf_counter() < deadline and (max_rounds is None or it < max_rounds):
         it += 1
         improved = _improve(p, routes, loads, reopt, deadline)
         val = max(loads)
@@ -488,8 +494,9 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
             loads = [p.route_load(r, routes[r]) for r in range(R)]
         if n == 0:
             break
+    cut = time.perf_counter() >= deadline
     lb = _simple_bound(p, time_limit=min(1.0, 0.05 * time_limit))
-    return _result(p, "heuristic", t0, best_routes, lb, False, "time",
+    return _result(p, "heuristic", t0, best_routes, lb, False, "time" if cut else "iterations",
                    {"iterations": it, "gtsp_calls": oracle.calls})
 
 
@@ -794,18 +801,18 @@ METHODS = {"bnb": solve_bnb, "heuristic": solve_heuristic, "ortools": solve_orto
 
 
 def solve_routing(problem: RoutingProblem, *, method="auto", time_limit: float = 10.0,
-                  seed: int = 0) -> SolveResult:
+                  seed: int = 0, **options) -> SolveResult:
     """Solve the min-max heterogeneous GVRP.
 
     method: "auto" (bnb up to 4 robots x 12 tasks, else heuristic), "bnb" (Paper E branch and
     bound, exact when it finishes), "heuristic" (local search with solve_gtsp inside), "ortools"
     (OR-Tools routing reference), or a callable. Objective = makespan (s); bound = proven lower
-    bound (s) when there is one."""
+    bound (s) when there is one. `options` go to the method (e.g. max_rounds for heuristic)."""
     if method == "auto":
         small = problem.num_robots <= 4 and problem.num_tasks <= 12
         method = "bnb" if small else "heuristic"
     name, fn = resolve_method(method, METHODS, "routing")
-    res = fn(problem, time_limit=time_limit, seed=seed)
+    res = fn(problem, time_limit=time_limit, seed=seed, **options)
     return res
 
 

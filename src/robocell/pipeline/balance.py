@@ -42,14 +42,41 @@ def routing_problem(ctx: Context, graphs: dict[str, RobotGraph]):
 
 
 def routing_lower_bound(problem, *, time_limit: float = 10.0, seed: int = 0):
-    """A proven lower bound on the min-max routing makespan by R||Cmax with alternatives: every
-    task a robot does at node v is entered by exactly one arc, whose motion time is at least the
-    cheapest arc into v from a node of another task or home. Returns (bound, SolveResult)."""
+    """A proven lower bound on the min-max routing makespan by R||Cmax with alternatives.
+
+    Every task a robot does at node v is entered by exactly one arc, whose motion time is at least
+    the cheapest arc into v from a node of another task or home. A robot that does any task also
+    returns home, by an arc at least its cheapest arc into home: one extra job per robot, allowed
+    on that robot only, with that time (capped by the shortest possible non-empty route of any
+    robot, so that the bound stays valid when the optimum leaves a robot idle). Times are rounded
+    down to integer milliseconds: the bound stays valid, and the R||Cmax proof is exact and fast.
+    Returns (bound in s or None, SolveResult)."""
     from robocell.balancing import RcmaxProblem, solve_rcmax
+    from robocell.pipeline.budget import TIME_UNIT, to_units
+    R = len(problem.robots)
     alts = _min_in_times(problem)
-    times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
-    res = solve_rcmax(RcmaxProblem(times, alternatives=alts), time_limit=time_limit, seed=seed)
-    return res.bound, res
+    back, single = _return_times(problem)
+    ret = [min(b, single) for b in back]
+    alts = alts + [[[ret[r]] if r == k else [] for r in range(R)] for k in range(R)]
+    ualts = [[[float(v) for v in to_units(a, floor=True)] for a in row] for row in alts]
+    times = np.array([[min(a) if a else np.inf for a in row] for row in ualts])
+    res = solve_rcmax(RcmaxProblem(times, alternatives=ualts), time_limit=time_limit, seed=seed)
+    return (None if res.bound is None else float(res.bound) * TIME_UNIT), res
+
+
+def _return_times(problem):
+    """Per robot the cheapest arc from one of its task nodes into home, and over all robots the
+    shortest route home -> one task -> home (process included)."""
+    back, single = [], np.inf
+    for r in range(len(problem.robots)):
+        C = np.asarray(problem.cost[r])
+        h = problem.start_node[r]
+        nodes = sorted({v for row in problem.alternatives for v in row[r]})
+        back.append(float(C[nodes, h].min()) if nodes else 0.0)
+        for i, row in enumerate(problem.alternatives):
+            for v in row[r]:
+                single = min(single, C[h, v] + problem.process_time[i, r] + C[v, h])
+    return back, float(single)
 
 
 def _min_in_times(problem):
@@ -194,11 +221,14 @@ def same_robot_rules_hold(ctx: Context, routes: dict) -> bool:
 def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_limit: float):
     """Load balancing with partitioning conflicts (R||Cmax, thesis 2.2.1 + model 3.3) on motion-
     time lower bounds, then one GTSP per robot (home fixed, closed, precedences): a routing
-    solution in the layout of solve_routing."""
-    from robocell.balancing import RcmaxProblem, solve_rcmax
+    solution in the layout of solve_routing. The R||Cmax is solved by HiGHS on integer
+    milliseconds: exact, and deterministic when it finishes within `time_limit`."""
+    from robocell.balancing import RcmaxProblem
+    from robocell.balancing.rcmax import solve_milp
+    from robocell.pipeline.budget import BALANCING_NODES, to_units
     robots = list(problem.robots)
     alts = _min_in_times(problem)
-    times = np.array([[min(a) if a else np.inf for a in row] for row in alts])
+    times = to_units(np.array([[min(a) if a else np.inf for a in row] for row in alts]))
     ok = lambda i, r: bool(problem.alternatives[i][robots.index(r)])  # noqa: E731
     others = lambda i, r: any(ok(i, q) for q in robots if q != r)  # noqa: E731
     # a conflict must be avoidable: first keep those where either task has another robot, and if
@@ -208,8 +238,9 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
     hard = precedence_conflicts(ctx, problem)
     for chosen in (loose, strict):
         conf = [((i, robots.index(r), 0), (j, robots.index(s), 0)) for i, r, j, s in chosen + hard]
-        res = solve_rcmax(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=time_limit,
-                          seed=ctx.seed)
+        res = solve_milp(RcmaxProblem(times, conflicts=tuple(conf)), time_limit=max(time_limit, 30.0),
+                         seed=ctx.seed, max_nodes=BALANCING_NODES)
+        ctx.budget.note(res, "balancing with conflicts (HiGHS cut by the time limit)")
         if res.objective is not None:
             break
     if res.objective is None:
@@ -239,7 +270,8 @@ def sequence_assignment(ctx: Context, graphs, problem, machine, *, time_limit: f
         prec = [(tpos[a], tpos[b]) for a, b in problem.precedences if a in tpos and b in tpos]
         gres = solve_gtsp(GTSPProblem(C, [[pos[n] for n in c] for c in clusters], precedences=prec,
                                       start_cluster=0, closed=True),
-                          time_limit=max(0.5, time_limit / len(robots)), seed=ctx.seed)
+                          method=ctx.budget.gtsp, time_limit=max(0.5, time_limit / len(robots)),
+                          seed=ctx.seed)
         tour = [nodes[k] for k in gres.solution["tour"]]
         routes[r] = [[tasks.index(g.node_task[n]), n] for n in tour if n != 0]
     return {"routes": routes}

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from robocell.pipeline.budget import Budget
 from robocell.pipeline.segments import RobotProgram, Segment
 from robocell.station.model import Station
 
@@ -31,6 +32,7 @@ class Context:
     blocked: set = field(default_factory=set)   # (robot, q0, q1) motions blocked by a robot at home
     num_pair_checks: int = 0
     num_distance_queries: int = 0
+    budget: Budget = field(default_factory=Budget)   # work limits; which time caps cut a search
 
 # ----------------------------------------------------------------------------------------------
 # motion-time lower bounds (synchronized trapezoidal PTP) for the routing graph

@@ -221,6 +221,7 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
         if lazy_checked is None:
             lazy_checked = lazy.num_checked
         res = lazy.result
+        ctx.budget.note(res, "coordination (cut by the time limit)")
         if "starts" not in res.solution:
             raise CoordinationFailed(f"coordination found no schedule ({res.summary()}, "
                                 f"{len(lazy.zones)} zones, {lazy.iterations} iterations)")
@@ -281,14 +282,19 @@ def _route_variants(route: list) -> list:
 
 
 def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coordinated, *,
-                       deadline: float) -> tuple[dict, dict, Coordinated]:
+                       deadline: float, max_trials: int = 16) -> tuple[dict, dict, Coordinated]:
     """Coordination feedback into sequencing: each robot's closed route may run either way round
     and start at any of its tasks at almost the same motion time, but the waiting it causes
     differs. Try those variants one robot at a time (the robots that wait most first) and keep a
     variant while the coordinated makespan drops. Segment-pair checks are cached, so a variant
-    costs only the checks of its new motions."""
+    costs only the checks of its new motions. Stops after `max_trials` coordinated variants (the
+    work budget) or at `deadline` (a cap, recorded in ctx.budget)."""
     improved = True
-    while improved and time.perf_counter() < deadline:
+    trials = 0
+    while improved and trials < max_trials:
+        if time.perf_counter() > deadline:
+            ctx.budget.hit("route directions (cut by the time cap)")
+            break
         improved = False
         waits = {r: current.starts[r][-1] + programs[r].durations[-1] - sum(programs[r].durations)
                  for r in programs}
@@ -296,7 +302,7 @@ def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coor
             if len(routes[r]) < 2:
                 continue
             for variant in _route_variants(routes[r]):
-                if time.perf_counter() > deadline:
+                if time.perf_counter() > deadline or trials >= max_trials:
                     break
                 if not _precedences_hold(ctx, variant):
                     continue
@@ -306,6 +312,7 @@ def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coor
                 trial[r] = build_program(ctx, r, variant)
                 if blocked_motions(ctx, trial[r]):
                     continue
+                trials += 1
                 try:
                     co = coordinate_programs(ctx, trial, complete=False, exact_sync=False,
                                              time_limit=max(1.0, min(10.0, deadline - time.perf_counter())))

@@ -23,6 +23,7 @@ from robocell.pipeline.balance import (balance_with_conflicts, conflicts_from_wa
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflicts)
 from robocell.pipeline.baseline import run_baseline
+from robocell.pipeline.budget import ROUTING_ROUNDS
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -71,7 +72,13 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         problem = routing_problem(ctx, graphs)
         budget = max(2.0, 0.15 * time_limit)
         candidates = []
-        first = solve_routing(problem, method="auto", time_limit=budget, seed=seed)
+        small = problem.num_robots <= 4 and problem.num_tasks <= 12
+        if small:   # exact (Paper E branch and bound)
+            first = solve_routing(problem, method="bnb", time_limit=budget, seed=seed)
+        else:       # local search on a work budget
+            first = solve_routing(problem, method="heuristic", time_limit=max(budget, 60.0),
+                                  seed=seed, max_rounds=ROUTING_ROUNDS, gtsp_method=ctx.budget.gtsp)
+        ctx.budget.note(first, "routing (cut by its time cap)")
         if first.objective is None:
             raise RobocellError(f"routing found no solution: {first.summary()}")
         sol = first.solution
@@ -79,8 +86,10 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             sol = repair_same_robot(ctx, graphs, problem, sol, time_limit=max(1.0, budget / 4))
         if sol is not None:
             candidates.append(_Candidate("routing", sol))
-        rc_bound, _ = routing_lower_bound(problem, time_limit=max(1.0, budget / 2), seed=seed)
-        routing_bound = max(first.bound or 0.0, rc_bound or 0.0)
+        rc_bound, rc_res = routing_lower_bound(problem, time_limit=max(5.0, budget / 2), seed=seed)
+        # the R||Cmax bound (integer ms, proven fast) is the reported one: deterministic when
+        # proven; the routing method's own bound only stands in when there is none
+        routing_bound = rc_bound if rc_bound is not None else (first.bound or 0.0)
         # the feedback of coordination into balancing: a partitioned assignment (robots kept out
         # of each other's working areas) is coordinated too, and the better cycle time wins
         conflicts = task_conflicts(ctx, graphs)
@@ -89,7 +98,8 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         if part is not None:
             candidates.append(_Candidate("partitioned", part, tuple(conflicts)))
         log.add("routing", time.perf_counter() - t0, status=first.status.value,
-                objective=first.objective, bound=first.bound, method=first.method)
+                objective=first.objective, bound=routing_bound, method=first.method,
+                bound_status=rc_res.status.value)
 
     best = None
     t_mot = t_coord = 0.0
@@ -125,7 +135,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
                                          complete=False)
                 routes, programs, co = improve_directions(ctx, routes, programs, co,
-                                                          deadline=time.perf_counter() + per)
+                                                          deadline=time.perf_counter() + 4 * per)
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False)
             except CoordinationFailed as exc:
                 tried.append({"candidate": cand.name, "error": str(exc)})
@@ -140,13 +150,16 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                 best = co
             advance()
             if time.perf_counter() > deadline_all:
+                ctx.budget.hit("candidate loop (stopped by --time-limit)")
                 break
             # feedback: the waits of every schedule so far become balancing conflicts, added to
             # those of the best candidate, for a new candidate (thesis 2.5: what coordination
             # learned goes back into balancing)
             learned |= set(conflicts_from_waits(ctx, co))
             feedback = sum(1 for c in candidates if c.name.startswith("feedback"))
-            if feedback < max_feedback and time.perf_counter() < deadline_all - per:
+            if feedback < max_feedback and time.perf_counter() >= deadline_all - per:
+                ctx.budget.hit("candidate loop (stopped by --time-limit)")
+            elif feedback < max_feedback:
                 base = next(c for c in candidates if c.name == best.candidate)
                 extra = tuple(sorted(set(base.conflicts) | learned))
                 if extra not in tried_conflicts:

@@ -99,5 +99,7 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
                    "distance_queries": ctx.num_distance_queries},
         "seconds": _r(seconds, 3),
         "seed": ctx.seed,
+        # searches the clock cut (empty: the plan depends only on the station and the seed)
+        "limits_hit": list(ctx.budget.hits),
     }
     return plan

@@ -34,10 +34,17 @@ def summarize(plan: dict, out_dir: Path) -> str:
     c = plan["counts"]
     lines.append(f"  {c['tasks']} tasks, {c['zones']} zones, {c['sync_points']} synchronization points")
     rob = plan.get("robustness", {}).get("policies", {})
+    runs = plan.get("robustness", {}).get("runs")
     for name, r in rob.items():
-        lines.append(f"  {name}: mean cycle {r.get('stats', {}).get('mean', float('nan')):.2f} s over "
-                     f"{plan['robustness']['runs']} runs, collisions {r.get('collisions')}, "
-                     f"deadlocks {r.get('deadlocks')}")
+        mean = r.get("stats", {}).get("mean")
+        if mean is None or mean != mean:   # no run finished (all deadlocked)
+            lines.append(f"  {name}: deadlocked in {r.get('deadlocks')} of {runs} runs, "
+                         f"collisions {r.get('collisions')}")
+            continue
+        lines.append(f"  {name}: mean cycle {mean:.2f} s over {runs} runs, collisions "
+                     f"{r.get('collisions')}, deadlocks {r.get('deadlocks')}")
+    if plan.get("limits_hit"):
+        lines.append("  not reproducible: time caps cut " + "; ".join(plan["limits_hit"]))
     lines.append(f"  written to {out_dir}/ (plan.json, programs/, report.html) in {plan['seconds']:.1f} s")
     return "\n".join(lines)
 

@@ -34,7 +34,7 @@ def resequence(ctx: Context, graphs, robot: str, route, *, time_limit: float):
             if p.before in tindex and p.after in tindex]
     prob = GTSPProblem(C, [[pos[n] for n in c] for c in clusters], precedences=prec,
                        start_cluster=0, closed=True)
-    res = solve_gtsp(prob, time_limit=time_limit, seed=ctx.seed)
+    res = solve_gtsp(prob, method=ctx.budget.gtsp, time_limit=time_limit, seed=ctx.seed)
     tour = [nodes[k] for k in res.solution["tour"]]
     return [(g.node_task[n], g.configs[n]) for n in tour if n != 0], res
 

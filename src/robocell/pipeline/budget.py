@@ -1,0 +1,60 @@
+"""Work limits for the pipeline's solver calls, so that a seed gives the same plan on any machine.
+
+The heuristics inside `optimize` stop on counts (iterations, rounds, candidates), not on the
+clock; exact solvers are only used where they finish with a proof. The time limits stay as caps
+against runaway work: a cap that cuts a search makes the run depend on the machine's speed, so
+every cut is recorded (`Budget.hits`, plan.json `stages[*].limits_hit`) and the plan says so.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+# GTSP per robot (a few to a few dozen tasks): Held-Karp when the DP is small, otherwise the LNS
+# with an iteration budget; the seconds are only a cap
+GTSP_ITERATIONS_PER_CLUSTER = 400
+GTSP_MIN_ITERATIONS = 4000
+GTSP_CAP = 20.0
+ROUTING_ROUNDS = 40          # perturbation rounds of the routing local search
+BALANCING_NODES = 5000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
+TIME_UNIT = 1e-3             # s: R||Cmax data in integer milliseconds (exact and fast proofs)
+
+
+@dataclass
+class Budget:
+    hits: list[str] = field(default_factory=list)   # which capped searches the clock cut
+
+    def hit(self, what: str) -> None:
+        if what not in self.hits:
+            self.hits.append(what)
+
+    def gtsp(self, problem, time_limit=None, seed=0):
+        """A deterministic GTSP method for solve_gtsp(method=...): returns a tour."""
+        from robocell.sequencing.held_karp import held_karp, held_karp_size
+        from robocell.sequencing.lns import lns
+        from robocell.sequencing.solve import AUTO_MAX_STATES, AUTO_MAX_WORK
+        states, work = held_karp_size(problem)
+        if states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK:
+            tour, _ = held_karp(problem)
+            if tour is not None:
+                return tour
+        m = problem.num_clusters
+        iters = max(GTSP_MIN_ITERATIONS, GTSP_ITERATIONS_PER_CLUSTER * m)
+        tour, _, stats = lns(problem, time_limit=GTSP_CAP, seed=seed, max_iterations=iters,
+                             max_stall=iters // 4)
+        if stats.get("time_limit_hit"):
+            self.hit("sequencing (GTSP iterations cut by the time cap)")
+        return tour
+
+    def note(self, result, what: str) -> None:
+        """Record a SolveResult stopped by its time limit."""
+        if result is not None and getattr(result, "limit", None) == "time":
+            self.hit(what)
+
+
+def to_units(x, *, floor: bool = False):
+    """Seconds -> integer TIME_UNITs (floor for lower bounds, else rounded), as floats."""
+    a = np.asarray(x, dtype=float) / TIME_UNIT
+    out = np.floor(a + 1e-9) if floor else np.round(a)
+    return np.where(np.isfinite(a), out, np.inf)
