@@ -139,3 +139,24 @@ def test_same_seed_same_plan(station, optimized):
     for a, b in zip(first["robots"], again["robots"]):
         assert [t["name"] for t in a["tasks"]] == [t["name"] for t in b["tasks"]]
         np.testing.assert_array_equal(a["trajectory"], b["trajectory"])
+
+
+def test_planned_motion_is_one_segment_per_piece():
+    """A PTP motion through via-points becomes one coordination segment per piece (the robot
+    stops at each via-point anyway): same path, same total time, pieces chained end to end."""
+    from robocell.geometry.testing import ToyArm
+    from robocell.motion import ptp_motion
+    from robocell.pipeline.context import motion_segments
+    arm = ToyArm("A")
+    W = np.array([[0, 0.3, 0.2, 0, 0.3, 0], [0.4, 0.5, 0.2, 0, 0.3, 0], [0.8, 0.5, 0.0, 0, 0.3, 0.0]])
+    m = ptp_motion("A", arm, W, method="rrtconnect")
+    segs = motion_segments(m)
+    assert len(segs) == 2 and len(motion_segments(m, split=False)) == 1
+    assert sum(s.duration for s in segs) == pytest.approx(m.duration)
+    t0 = 0.0
+    for k, s in enumerate(segs):
+        np.testing.assert_allclose(s.q_start, W[k])
+        np.testing.assert_allclose(s.q_end, W[k + 1])
+        for u in np.linspace(0, s.duration, 7):   # the piece follows the whole motion in time
+            np.testing.assert_allclose(s.q_at(u), m.q_at(t0 + u), atol=1e-9)
+        t0 += s.duration

@@ -106,10 +106,16 @@ def _interlock_zones(cells: dict, *, per_pair: bool):
 
 
 def run_baseline(ctx: Context, graphs) -> dict:
+    """The baseline's cycle time. It plans its own motions and checks (fresh caches), so that its
+    figure does not depend on which motions the optimizer happened to plan first."""
+    import dataclasses
+    from robocell.pipeline.budget import Budget
     from robocell.sync import simulate
+    ctx = dataclasses.replace(ctx, motion_cache={}, pair_cache={}, blocked=set(), budget=Budget())
     req = ctx.station.requirements
     routes = baseline_routes(ctx, graphs)
-    programs = {r: build_program(ctx, r, routes[r]) for r in ctx.station.robot_names}
+    # a cell programmer interlocks whole motions (no waiting at the via-points of a motion)
+    programs = {r: build_program(ctx, r, routes[r], split=False) for r in ctx.station.robot_names}
     cands = candidate_pairs(ctx, programs)
     oracle = make_oracle(ctx, programs)
     cells: dict = {}

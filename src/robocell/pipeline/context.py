@@ -142,9 +142,29 @@ HOLD_TIME = 1e-3   # s: the settle time of the holds at home, and the shortest s
                    # between equal configurations); coordination segments must have positive length
 
 
-def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]]) -> RobotProgram:
+def motion_segments(m, split: bool = True) -> list[Segment]:
+    """A motion as coordination segments: one per piece between via-points when it is timed as
+    PTP pieces (the robot stops at every via-point anyway, so waiting there costs nothing and the
+    coordination diagram gets finer cells), else one segment."""
+    from robocell.motion.motion import Motion
+    W = np.asarray(m.waypoints)
+    if not split or m.timing != "ptp" or len(W) <= 2:
+        return [Segment("motion", max(float(m.duration), HOLD_TIME), W[0], W[-1], motion=m)]
+    out = []
+    for k, prof in enumerate(m.profiles):
+        d = float(m.times[k + 1] - m.times[k])
+        piece = Motion(m.robot, W[k:k + 2].copy(), np.array([0.0, d]), d, "ptp", m.method,
+                       m.certified, 0, (prof,))
+        out.append(Segment("motion", max(d, HOLD_TIME), W[k], W[k + 1], motion=piece))
+    return out
+
+
+def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]], *,
+                  split: bool = True) -> RobotProgram:
     """The robot's program as segments: a short hold at home (HOLD_TIME), then motion / process pairs
-    for the route, the motion back home and a hold at home again.
+    for the route (a planned motion is one segment per piece between its via-points, see
+    motion_segments; split=False keeps a motion one segment), the motion back home and a hold at
+    home again.
 
     The holds make the robot standing at home (before it starts, after it is done) a segment of
     its own, so that the coordination checks "standing at home while the other robot moves"
@@ -156,12 +176,10 @@ def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]])
     segs = [Segment("motion", HOLD_TIME, home, home, motion=hold)]
     q = home
     for task_name, qt in route:
-        m = get_motion(ctx, robot, q, qt)
-        segs.append(Segment("motion", max(float(m.duration), HOLD_TIME), q, qt, motion=m))
+        segs += motion_segments(get_motion(ctx, robot, q, qt), split)
         p = ctx.station.task(task_name).time_for(robot)
         segs.append(Segment("process", max(float(p), HOLD_TIME), qt, qt, task=task_name))
         q = qt
-    m = get_motion(ctx, robot, q, home)
-    segs.append(Segment("motion", max(float(m.duration), HOLD_TIME), q, home, motion=m))
+    segs += motion_segments(get_motion(ctx, robot, q, home), split)
     segs.append(Segment("motion", HOLD_TIME, home, home, motion=hold))
     return RobotProgram(robot, home, tuple((t, np.asarray(c)) for t, c in route), tuple(segs))

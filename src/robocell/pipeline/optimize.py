@@ -23,7 +23,7 @@ from robocell.pipeline.balance import (balance_with_conflicts, conflicts_from_wa
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflicts)
 from robocell.pipeline.baseline import run_baseline
-from robocell.pipeline.budget import ROUTING_ROUNDS
+from robocell.pipeline.budget import DIRECTIONS_WITHIN, ROUTING_ROUNDS
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -134,8 +134,11 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             try:
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
                                          complete=False)
-                routes, programs, co = improve_directions(ctx, routes, programs, co,
-                                                          deadline=time.perf_counter() + 4 * per)
+                # route directions only for candidates near the best so far (work saved where
+                # they could not win)
+                if best is None or co.makespan < DIRECTIONS_WITHIN * best.cycle_time:
+                    routes, programs, co = improve_directions(
+                        ctx, routes, programs, co, deadline=time.perf_counter() + 4 * per)
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False)
             except CoordinationFailed as exc:
                 tried.append({"candidate": cand.name, "error": str(exc)})

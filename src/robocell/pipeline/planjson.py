@@ -22,7 +22,9 @@ def _program_json(ctx, prog: RobotProgram, starts, sync_entries, dt):
         segs.append({"index": k, "kind": seg.kind, "task": seg.task, "start": _r(t0),
                      "duration": _r(seg.duration), "q_start": [_r(v, 9) for v in seg.q_start],
                      "q_end": [_r(v, 9) for v in seg.q_end],
-                     "planned": bool(seg.motion is not None and len(seg.motion.waypoints) > 2)})
+                     # planned around an obstacle (one piece of it, or all its via-points)
+                     "planned": bool(seg.motion is not None and (len(seg.motion.waypoints) > 2
+                                                                 or seg.motion.method != "straight"))})
         if seg.motion is not None and len(seg.motion.waypoints) > 2:
             segs[-1]["waypoints"] = [[_r(v, 9) for v in w] for w in seg.motion.waypoints[1:-1]]
         if seg.kind == "process":
