@@ -164,3 +164,12 @@ def test_lazy_known_answers_are_not_asked_again(line_world):
     again = coordinate_lazy(w.D, lambda *k: asked.append(k) or w.oracle(*k), known=known)
     assert asked == [] and again.iterations == 1 and again.certified
     assert again.result.objective == pytest.approx(first.result.objective)
+
+
+def test_compiled_maximal_rectangles_match_reference():
+    from robocell.coordination.cells import maximal_rectangles, maximal_rectangles_reference
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n, m = (int(x) for x in rng.integers(1, 12, 2))
+        mask = rng.random((n, m)) < rng.uniform(0.1, 0.9)
+        assert sorted(maximal_rectangles(mask)) == sorted(maximal_rectangles_reference(mask))

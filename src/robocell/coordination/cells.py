@@ -25,10 +25,67 @@ from __future__ import annotations
 from typing import Iterable
 
 import numpy as np
+from numba import njit
 
 
 def maximal_rectangles(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
-    """All maximal all-True axis-aligned rectangles of a boolean matrix, as (i0, i1, j0, j1) inclusive."""
+    """All maximal all-True axis-aligned rectangles of a boolean matrix, as (i0, i1, j0, j1)
+    inclusive (compiled; `maximal_rectangles_reference` is the plain version it is tested on)."""
+    mask = np.ascontiguousarray(mask, dtype=np.bool_)
+    if mask.size == 0 or not mask.any():
+        return []
+    return [tuple(int(v) for v in row) for row in _maximal_rectangles(mask)]
+
+
+@njit(cache=True)
+def _all_true(mask, i0, i1, j):
+    for r in range(i0, i1 + 1):
+        if not mask[r, j]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _maximal_rectangles(mask):
+    n, m = mask.shape
+    out = np.empty((16, 4), np.int64)
+    k = 0
+    col_and = np.empty(n, np.bool_)
+    for j0 in range(m):
+        col_and[:] = True
+        for j1 in range(j0, m):
+            any_row = False
+            for i in range(n):
+                col_and[i] = col_and[i] and mask[i, j1]
+                any_row = any_row or col_and[i]
+            if not any_row:
+                break
+            i = 0
+            while i < n:       # maximal runs of rows where columns j0..j1 all collide
+                if not col_and[i]:
+                    i += 1
+                    continue
+                i0 = i
+                while i < n and col_and[i]:
+                    i += 1
+                i1 = i - 1
+                left = j0 > 0 and _all_true(mask, i0, i1, j0 - 1)
+                right = j1 + 1 < m and _all_true(mask, i0, i1, j1 + 1)
+                if not left and not right:
+                    if k == out.shape[0]:
+                        grown = np.empty((2 * k, 4), np.int64)
+                        grown[:k] = out
+                        out = grown
+                    out[k, 0] = i0
+                    out[k, 1] = i1
+                    out[k, 2] = j0
+                    out[k, 3] = j1
+                    k += 1
+    return out[:k]
+
+
+def maximal_rectangles_reference(mask: np.ndarray) -> list[tuple[int, int, int, int]]:
+    """maximal_rectangles in plain numpy (the reference of the compiled version)."""
     mask = np.asarray(mask, dtype=bool)
     n, m = mask.shape
     out = []

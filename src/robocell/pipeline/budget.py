@@ -18,7 +18,7 @@ GTSP_MIN_ITERATIONS = 4000
 GTSP_CAP = 20.0
 ROUTING_ROUNDS = 40          # perturbation rounds of the routing local search
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
-BALANCING_NODES = 5000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
+BALANCING_NODES = 2000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
 TIME_UNIT = 1e-3             # s: R||Cmax data in integer milliseconds (exact and fast proofs)
 
 

@@ -162,24 +162,33 @@ def enforced(R, prec: Precedence) -> bool:
     return bool(R[prec.p][prec.p_last, prec.q] <= prec.q_first)
 
 
-def _gains(R, precs, cands_arr, uncovered):
+def _gains(R, P, cands_arr, uncovered):
     """Boolean matrix (uncovered zones x candidates): adding the candidate enforces the zone."""
     a, i, b, j = cands_arr
     # from start(b, j) (through end(b, j)): first reachable segment of every robot
     Rs = R.flat[R.offsets[b] + j]
     Rs[np.arange(len(b)), b] = j
-    p = np.array([precs[z].p for z in uncovered], dtype=np.int64)
-    pl = np.array([precs[z].p_last for z in uncovered], dtype=np.int64)
-    q = np.array([precs[z].q for z in uncovered], dtype=np.int64)
-    qf = np.array([precs[z].q_first for z in uncovered], dtype=np.int64)
+    u = np.asarray(uncovered, dtype=np.int64)
+    p, pl, q, qf = (x[u] for x in P)
     src = R.flat[R.offsets[p] + pl]                 # (Z, robots)
     src[np.arange(len(p)), p] = pl                  # end(p, p_last) reaches end(p, i), i >= p_last
     return (src[:, a] <= i[None, :]) & (Rs[:, q].T <= qf[:, None])
 
 
-def _uncovered(inp, precs, arcs):
+def _prec_arrays(precs):
+    """The precedences as arrays (p, p_last, q, q_first), for _uncovered."""
+    return tuple(np.array([getattr(pr, f) for pr in precs], dtype=np.int64)
+                 for f in ("p", "p_last", "q", "q_first"))
+
+
+def _uncovered(inp, P, arcs):
+    """(reach table, indices of the precedences (arrays P) the arcs do not enforce yet)."""
     R = reach_table(inp, arcs)
-    return R, [z for z, pr in enumerate(precs) if not enforced(R, pr)]
+    p, pl, q, qf = P
+    if not len(p):
+        return R, []
+    ok = R.flat[R.offsets[p] + pl, q] <= qf
+    return R, [int(z) for z in np.flatnonzero(~ok)]
 
 
 def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 10.0,
@@ -191,15 +200,16 @@ def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 
     t_end = t0 + time_limit
     t_restarts = t0 + time_limit / 2
     precs = inp.precedences()
+    P = _prec_arrays(precs)
     arr = tuple(np.array([getattr(c, f) for c in cands], dtype=np.int64) for f in "aibj")
     slack = np.array([c.slack for c in cands])
     rng = np.random.default_rng(seed)
 
     def construct(noise):
         chosen: list[int] = []
-        R, unc = _uncovered(inp, precs, [])
+        R, unc = _uncovered(inp, P, [])
         while unc:
-            gain = _gains(R, precs, arr, unc).sum(axis=0)
+            gain = _gains(R, P, arr, unc).sum(axis=0)
             best = int(gain.max()) if gain.size else 0
             if best == 0:
                 raise RuntimeError("a zone cannot be enforced by admissible synchronization points")
@@ -211,13 +221,13 @@ def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 
                 ties = np.flatnonzero(gain == best)
                 c = int(ties[np.argmax(slack[ties])])   # most slack: least sensitive to timing
             chosen.append(c)
-            R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in chosen])
+            R, unc = _uncovered(inp, P, [_arc(cands[k]) for k in chosen])
         return prune(chosen)
 
     def prune(ch):
         for c in sorted(ch, key=lambda k: slack[k]):          # drop tight points first
             rest = [k for k in ch if k != c]
-            if not _uncovered(inp, precs, [_arc(cands[k]) for k in rest])[1]:
+            if not _uncovered(inp, P, [_arc(cands[k]) for k in rest])[1]:
                 ch = rest
         return ch
 
@@ -236,8 +246,8 @@ def cover_greedy(inp: SyncInput, cands: list[Candidate], *, time_limit: float = 
                 break
             for y in range(x + 1, len(chosen)):
                 rest = [k for t, k in enumerate(chosen) if t not in (x, y)]
-                R, unc = _uncovered(inp, precs, [_arc(cands[k]) for k in rest])
-                full = np.flatnonzero(_gains(R, precs, arr, unc).all(axis=0))
+                R, unc = _uncovered(inp, P, [_arc(cands[k]) for k in rest])
+                full = np.flatnonzero(_gains(R, P, arr, unc).all(axis=0))
                 if full.size:
                     chosen = prune(rest + [int(full[np.argmax(slack[full])])])
                     improved = True
