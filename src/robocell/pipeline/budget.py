@@ -16,7 +16,17 @@ import numpy as np
 GTSP_ITERATIONS_PER_CLUSTER = 400
 GTSP_MIN_ITERATIONS = 4000
 GTSP_CAP = 20.0
-ROUTING_ROUNDS = 40          # perturbation rounds of the routing local search
+def routing_rounds(num_tasks: int, num_robots: int) -> int:
+    """Perturbation rounds of the routing local search: many on small stations (rounds are
+    cheap there: milliseconds on 16 tasks x 3 robots), fewer on large ones (a round re-sequences
+    long routes: about 0.4 s on 57 x 4); about inverse to the square of the size."""
+    return int(min(4000, max(40, 2_000_000 // max(1, num_tasks * num_robots) ** 2)))
+def direction_trials(num_segments: int) -> int:
+    """Coordinated route variants tried by the route-direction feedback per candidate: a trial
+    costs about one lazy coordination, whose work grows with the number of segments."""
+    return int(min(64, max(16, 3000 // max(1, num_segments))))
+
+
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
 BALANCING_NODES = 2000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
 TIME_UNIT = 1e-3             # s: R||Cmax data in integer milliseconds (exact and fast proofs)

@@ -23,7 +23,7 @@ from robocell.pipeline.balance import (balance_with_conflicts, conflicts_from_wa
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflicts)
 from robocell.pipeline.baseline import run_baseline
-from robocell.pipeline.budget import DIRECTIONS_WITHIN, ROUTING_ROUNDS
+from robocell.pipeline.budget import DIRECTIONS_WITHIN, direction_trials, routing_rounds
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -77,7 +77,8 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             first = solve_routing(problem, method="bnb", time_limit=budget, seed=seed)
         else:       # local search on a work budget
             first = solve_routing(problem, method="heuristic", time_limit=max(budget, 60.0),
-                                  seed=seed, max_rounds=ROUTING_ROUNDS, gtsp_method=ctx.budget.gtsp)
+                                  seed=seed, gtsp_method=ctx.budget.gtsp,
+                                  max_rounds=routing_rounds(problem.num_tasks, problem.num_robots))
         ctx.budget.note(first, "routing (cut by its time cap)")
         if first.objective is None:
             raise RobocellError(f"routing found no solution: {first.summary()}")
@@ -87,9 +88,12 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         if sol is not None:
             candidates.append(_Candidate("routing", sol))
         rc_bound, rc_res = routing_lower_bound(problem, time_limit=max(5.0, budget / 2), seed=seed)
-        # the R||Cmax bound (integer ms, proven fast) is the reported one: deterministic when
-        # proven; the routing method's own bound only stands in when there is none
-        routing_bound = rc_bound if rc_bound is not None else (first.bound or 0.0)
+        # the R||Cmax bound (integer ms, proven fast: deterministic), and the exact routing
+        # optimum's when the branch and bound finished (the heuristic's own bound is weaker and
+        # depends on a time-limited HiGHS call)
+        bounds = [b for b in (rc_bound, first.bound if small and first.limit is None else None)
+                  if b is not None]
+        routing_bound = max(bounds) if bounds else 0.0
         # the feedback of coordination into balancing: a partitioned assignment (robots kept out
         # of each other's working areas) is coordinated too, and the better cycle time wins
         conflicts = task_conflicts(ctx, graphs)
@@ -138,7 +142,8 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                 # they could not win)
                 if best is None or co.makespan < DIRECTIONS_WITHIN * best.cycle_time:
                     routes, programs, co = improve_directions(
-                        ctx, routes, programs, co, deadline=time.perf_counter() + 4 * per)
+                        ctx, routes, programs, co, deadline=time.perf_counter() + 4 * per,
+                        max_trials=direction_trials(sum(len(p.segments) for p in programs.values())))
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False)
             except CoordinationFailed as exc:
                 tried.append({"candidate": cand.name, "error": str(exc)})
