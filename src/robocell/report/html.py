@@ -93,6 +93,11 @@ def summary_rows(plan: dict) -> list[tuple[str, str]]:
                  f"{counts.get('sync_points', len(plan.get('sync_points', [])))}"))
     rows.append(("Robots", html.escape(", ".join(f"{r['name']} ({r.get('model', '?')})" for r in plan["robots"]))))
     rows.append(("Status of the coordination model", html.escape(str(plan.get("status", "–")))))
+    if "limits_hit" in plan:
+        hits = plan["limits_hit"]
+        rows.append((f"Reproducible with seed {plan.get('seed', '?')}",
+                     "yes (every search stopped on its work budget)" if not hits else
+                     html.escape("no: time caps cut " + "; ".join(hits))))
     return rows
 
 
