@@ -59,6 +59,10 @@ def main(argv=None) -> int:
             "fixed_coll": pol["fixed_order"]["collisions"],
             "fifo_mean": pol["fifo"]["stats"].get("mean"), "fifo_p95": pol["fifo"]["stats"].get("p95"),
             "fifo_dead": pol["fifo"]["deadlocks"], "fifo_coll": pol["fifo"]["collisions"],
+            "fb_mean": pol.get("fifo_blocks", {}).get("stats", {}).get("mean"),
+            "fb_p95": pol.get("fifo_blocks", {}).get("stats", {}).get("p95"),
+            "fb_dead": pol.get("fifo_blocks", {}).get("deadlocks"),
+            "limits": plan.get("limits_hit", []),
             "pairs": co["num_segment_pairs"], "lazy": co["num_checked_lazy"], "checked": co["num_checked"],
             "wall": wall, "verified": rep.ok, "violations": len(rep.violations),
         })
@@ -73,22 +77,28 @@ def main(argv=None) -> int:
         f"{args.seed}, `--time-limit {args.time_limit:g}`, robustness {args.runs} runs at ±10 % "
         "motion time. Produced by `benchmarks/pipeline/run_stations.py`.",
         "",
-        "| station | robots × tasks | cycle (s) | lower bound (s) | gap | coordination optimum of the chosen programs (s) | baseline (s) | improvement | zones | sync points (greedy / MILP) | fixed order mean / p95 (s), collisions | FIFO mean / p95 (s), deadlocks | segment pairs: lazy / with completion / all | wall (s) | verify |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| station | robots × tasks | cycle (s) | lower bound (s) | gap | coordination optimum of the chosen programs (s) | baseline (s) | improvement | zones | sync points (greedy / MILP) | fixed order mean / p95 (s), collisions | FIFO mean / p95 (s), deadlocks | FIFO on block zones mean / p95 (s), deadlocks | segment pairs: lazy / with completion / all | wall (s) | verify |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['station']} | {r['robots']} × {r['tasks']} | {f(r['cycle'])} | {f(r['lb'])} | {f(r['gap'], 1)} % | "
             f"{f(r['coord_bound'])} | {f(r['base'])} | {f(r['impr'], 1)} % | {r['zones']} | {r['sync']} / {f(r['sync_exact'])} | "
             f"{f(r['fixed_mean'])} / {f(r['fixed_p95'])}, {r['fixed_coll']} | {f(r['fifo_mean'])} / {f(r['fifo_p95'])}, {r['fifo_dead']} | "
+            f"{f(r['fb_mean'])} / {f(r['fb_p95'])}, {r['fb_dead']} | "
             f"{r['lazy']} ({100 * r['lazy'] / r['pairs']:.0f} %) / {r['checked']} ({100 * r['checked'] / r['pairs']:.0f} %) / {r['pairs']} | "
             f"{r['wall']:.0f} | {'pass' if r['verified'] else 'FAIL (' + str(r['violations']) + ')'} |")
     lines += ["", "## Runtime per stage (s)", ""]
     for name, stages in stage_rows:
         lines.append(f"- {name}: " + ", ".join(f"{s['name']} {s['seconds']:.1f}" for s in stages))
+    lines += ["", "Searches cut by a time cap (empty = the run is reproducible with its seed): " + "; ".join(
+        f"{r['station']}: {', '.join(r['limits']) or 'none'}" for r in rows)]
     lines += ["", "The lower bound is the routing bound (R‖Cmax on process time plus the cheapest arc into "
-              "each configuration); it ignores waiting, so the gap measures mostly the coordination "
-              "waits. The coordination of the chosen programs is solved to proven optimality.", ""]
+              "each configuration plus one return arc per robot, in integer ms); it ignores waiting, so "
+              "the gap measures mostly the coordination waits. The coordination of the chosen programs "
+              "is solved to proven optimality. FIFO runs on the optimizer's zones (maximal rectangles, "
+              "which overlap) and on one zone per block of colliding cells, as a cell programmer would "
+              "set interlocks.", ""]
     Path(args.out).write_text("\n".join(lines))
     print(f"wrote {args.out}")
     return 0

@@ -76,7 +76,10 @@ def _repair_precedences(st, seq):
     return seq
 
 
-def _interlock_zones(cells: dict, *, per_pair: bool):
+def interlock_zones(cells: dict, *, per_pair: bool):
+    """Interlock zones as a cell programmer sets them up from the colliding cells
+    {(ra, rb): [(i, j), ...]}: one per connected block of cells (its bounding rectangle: the robot
+    holds the shared area from entering to leaving it), or one per robot pair (per_pair)."""
     from robocell.coordination import Zone
     zones = []
     for (ra, rb), c in cells.items():
@@ -128,7 +131,7 @@ def run_baseline(ctx: Context, graphs) -> dict:
     durations = {r: p.durations for r, p in programs.items()}
     sim = None
     for coarse in (False, True):
-        zones = _interlock_zones(cells, per_pair=coarse)
+        zones = interlock_zones(cells, per_pair=coarse)
         sim = simulate(durations, zones, "fifo", perturbation=0.0, runs=1, seed=ctx.seed,
                        stop_time=req.sync_stop_time, comm_time=req.sync_comm_time)
         if sim.num_deadlocks == 0:

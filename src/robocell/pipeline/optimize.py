@@ -203,6 +203,15 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         rob = robustness(durations, best.zones, orders=best.orders, sync=sync, starts=best.starts,
                          perturbation=perturbation, runs=runs, seed=seed,
                          stop_time=req.sync_stop_time, comm_time=req.sync_comm_time, kinds=kinds)
+        # FIFO on the zones a cell programmer would set (one per block of colliding cells, a
+        # superset of the exact zones): FIFO on the exact, overlapping zones often deadlocks
+        from robocell.pipeline.baseline import interlock_zones
+        from robocell.sync import simulate
+        cells = {pair: [c for c, v in cs.items() if v] for pair, cs in best.lazy.checked.items()}
+        blocks = interlock_zones({p: c for p, c in cells.items() if c}, per_pair=False)
+        rob["policies"]["fifo_blocks"] = simulate(
+            durations, blocks, "fifo", perturbation=perturbation, runs=runs, seed=seed,
+            stop_time=req.sync_stop_time, comm_time=req.sync_comm_time, kinds=kinds).to_json()
         log.add("robustness", time.perf_counter() - t0)
 
     baseline = None

@@ -328,10 +328,11 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
         rob = plan["robustness"]
         section("robustness", "Robustness",
                 '<p class="help">Real motion times vary. Each run varies every motion time at random by up '
-                f"to ±{100 * rob.get('perturbation', 0):.0f} % and executes the programs with two interlocking "
+                f"to ±{100 * rob.get('perturbation', 0):.0f} % and executes the programs with the interlocking "
                 "policies: <b>fixed order</b> keeps the optimized order of the zones, <b>FIFO</b> gives a zone "
-                "to whichever robot asks first (common industrial practice). The histograms show the "
-                "resulting cycle times.</p>"
+                "to whichever robot asks first (common industrial practice), on the optimizer's zones and, "
+                "as a cell programmer would set them up, on one interlock zone per block of colliding "
+                "cells. The histograms show the resulting cycle times; a run that deadlocks has none.</p>"
                 f'<div class="figure" id="fig-robustness">{_svg(plots.plot_robustness(plan))}</div>')
     else:
         section("robustness", "Robustness", "<p>No robustness study in this plan.</p>")

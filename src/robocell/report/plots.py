@@ -435,7 +435,8 @@ def plot_station(plan: dict, station, *, views: tuple[str, ...] = ("top", "side"
 # ---------------------------------------------------------------------------------- robustness
 
 POLICY_LABELS = {"fixed_order": "fixed order (the optimized order, kept)",
-                 "fifo": "FIFO (first come, first served)"}
+                 "fifo": "FIFO (first come, first served)",
+                 "fifo_blocks": "FIFO, one interlock zone per block of colliding cells"}
 
 
 def _finite(values) -> np.ndarray:
