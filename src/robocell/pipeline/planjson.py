@@ -77,7 +77,7 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
         "cycle_time": _r(co.cycle_time),
         "schedule_makespan": _r(co.makespan),
         "lower_bound": _r(lower_bound),
-        "bounds": {"routing": _r(routing.bound), "routing_objective": _r(routing.objective),
+        "bounds": {"routing": _r(lower_bound), "routing_objective": _r(routing.objective),
                    "routing_status": routing.status.value, "coordination": _r(co.bound),
                    "coordination_status": co.status},
         "baseline": None if baseline is None else {
