@@ -26,6 +26,9 @@ from robocell.sequencing.problem import GTSPProblem
 
 EPS = 1e-9
 TEMP0 = 0.0002  # initial annealing temperature, relative to the best objective
+KMAX = 60       # most clusters removed in one iteration
+RESET = 5       # back to the best tour after RESET * m iterations without improvement
+TRIAL = 20      # a trial ends (cold restart) after TRIAL * m iterations without improvement
 
 
 @njit(cache=True)
@@ -365,14 +368,261 @@ def _cluster_opt(seq_c, seq_v, L, cost, cptr, cnodes, closed, dist, par, newv):
     return False
 
 
+# ---- neighbour-list local search (instances without precedences) --------------------------------
+# Each cluster keeps its K nearest clusters (by the cheapest arc between them, either direction);
+# the moves below only try places next to a neighbour, so a pass costs O(m K) instead of O(m^2).
+# pos[c] = index of cluster c in the sequence, kept up to date by every move.
+
+NB_K = 10
+
+
+@njit(cache=True)
+def _cluster_neighbours(cost, cptr, cnodes, K):
+    """(nbr, nbd): the K nearest clusters of each cluster, sorted, and their distances."""
+    m = cptr.shape[0] - 1
+    D = np.full((m, m), np.inf)
+    for a in range(m):
+        for k in range(cptr[a], cptr[a + 1]):
+            u = cnodes[k]
+            for b in range(m):
+                if b == a:
+                    continue
+                best = D[a, b]
+                for kk in range(cptr[b], cptr[b + 1]):
+                    w = cnodes[kk]
+                    x = min(cost[u, w], cost[w, u])
+                    if x < best:
+                        best = x
+                D[a, b] = best
+    K = min(K, m - 1)
+    nbr = np.empty((m, K), dtype=np.int64)
+    nbd = np.empty((m, K))
+    for a in range(m):
+        o = np.argsort(D[a])[:K]
+        for t in range(K):
+            nbr[a, t] = o[t]
+            nbd[a, t] = D[a, o[t]]
+    return nbr, nbd
+
+
+@njit(cache=True)
+def _set_pos(seq_c, pos, lo, hi):
+    for i in range(max(0, lo), hi):
+        pos[seq_c[i]] = i
+
+
+@njit(cache=True)
+def _reduced(seq_v, i, k):
+    """Element k of the sequence with index i left out."""
+    return seq_v[k + 1] if k >= i else seq_v[k]
+
+
+@njit(cache=True)
+def _reopt_nb(seq_c, seq_v, pos, L, cost, cptr, cnodes, nbr, start, closed, max_passes):
+    """Re-opt with neighbour lists: move one cluster, with its best node, next to a neighbour
+    cluster (or keep its place with a better node) when that is cheaper."""
+    any_imp = False
+    Lr = L - 1
+    lo = 1 if (closed and start < 0) or start >= 0 else 0
+    for _ in range(max_passes):
+        improved = False
+        for i in range(L):
+            c = seq_c[i]
+            if c == start:
+                continue
+            sav = _removal_saving(seq_v, L, i, cost, closed)
+            best = sav - 1e-7 * (1.0 + abs(sav))
+            bg = -1
+            bv = -1
+            K = nbr.shape[1]
+            for t in range(-1, 2 * K):
+                if t < 0:
+                    g = i                     # same place, other node
+                else:
+                    j = pos[nbr[c, t // 2]]
+                    r = j - 1 if j > i else j   # index in the reduced sequence
+                    g = r + (t % 2)
+                if closed and g == 0:
+                    g = Lr
+                if g < lo or g > Lr:
+                    continue
+                a = -1
+                b = -1
+                if g > 0:
+                    a = _reduced(seq_v, i, g - 1)
+                elif closed:
+                    a = _reduced(seq_v, i, Lr - 1)
+                if g < Lr:
+                    b = _reduced(seq_v, i, g)
+                elif closed:
+                    b = _reduced(seq_v, i, 0)
+                base = cost[a, b] if a >= 0 and b >= 0 else 0.0
+                for k in range(cptr[c], cptr[c + 1]):
+                    v = cnodes[k]
+                    d = -base
+                    if a >= 0:
+                        d += cost[a, v]
+                    if b >= 0:
+                        d += cost[v, b]
+                    if d < best:
+                        best = d
+                        bg = g
+                        bv = v
+            if bg >= 0:
+                L = _remove(seq_c, seq_v, L, i)
+                L = _insert(seq_c, seq_v, L, bg, c, bv)
+                _set_pos(seq_c, pos, min(i, bg), max(i, bg) + 1)
+                improved = True
+        if not improved:
+            break
+        any_imp = True
+    return any_imp
+
+
+@njit(cache=True)
+def _or_opt_nb(seq_c, seq_v, pos, L, cost, nbr, closed, max_len, max_passes):
+    """Or-opt with neighbour lists: move a segment of 2..max_len clusters (same direction, same
+    nodes) so that its first node follows, or its last node precedes, a neighbour cluster. Index 0
+    stays in place."""
+    any_imp = False
+    K = nbr.shape[1]
+    for _ in range(max_passes):
+        improved = False
+        for l in range(2, max_len + 1):
+            i = 1
+            while i + l <= L:
+                s1 = seq_v[i]
+                sl = seq_v[i + l - 1]
+                a = seq_v[i - 1]
+                b = -1
+                if i + l < L:
+                    b = seq_v[i + l]
+                elif closed:
+                    b = seq_v[0]
+                g = cost[a, s1]
+                if b >= 0:
+                    g += cost[sl, b] - cost[a, b]
+                best = -1e-7 * (1.0 + abs(g))
+                bj = -1
+                for t in range(2 * K):
+                    if t < K:                       # after neighbour x of the first cluster
+                        j = pos[nbr[seq_c[i], t]]
+                    else:                           # before neighbour x of the last cluster
+                        j = pos[nbr[seq_c[i + l - 1], t - K]] - 1
+                        if j < 0:
+                            if not closed:
+                                continue
+                            j = L - 1
+                    if (j >= i - 1 and j < i + l) or j < 0:
+                        continue                    # inside the segment or its current place
+                    u = seq_v[j]
+                    w = -1
+                    if j + 1 < L:
+                        w = seq_v[j + 1]
+                    elif closed:
+                        w = seq_v[0]
+                    d = cost[u, s1] - g
+                    if w >= 0:
+                        d += cost[sl, w] - cost[u, w]
+                    if d < best:
+                        best = d
+                        bj = j
+                if bj >= 0:
+                    dest = bj - l + 1 if bj > i else bj + 1
+                    _move_segment(seq_c, seq_v, i, l, dest)
+                    _set_pos(seq_c, pos, min(i, dest), max(i, dest) + l)
+                    improved = True
+                i += 1
+        if not improved:
+            break
+        any_imp = True
+    return any_imp
+
+
+@njit(cache=True)
+def _two_opt_nb(seq_c, seq_v, pos, L, cost, nbr, nbd, closed, max_passes):
+    """2-opt with neighbour lists (symmetric costs, fixed nodes): for each tour edge (a, b) and
+    neighbour cluster c of a closer to a than b is, try the exchange giving the edge (a, c), with
+    both the successor and the predecessor edge. Index 0 never moves."""
+    any_imp = False
+    K = nbr.shape[1]
+    last = L if closed else L - 1          # edges (p, p+1) for p < last (p = L-1: back to 0)
+    for _ in range(max_passes):
+        improved = False
+        for i in range(L):
+            for side in range(2):
+                # the tour edge at a: (i, i+1) when side 0, (i-1, i) when side 1; e = its start
+                e = i if side == 0 else i - 1
+                if e < 0:
+                    if not closed:
+                        continue
+                    e = L - 1
+                if e >= last:
+                    continue
+                a = seq_v[i]
+                b = seq_v[(i + 1) % L] if side == 0 else seq_v[e]
+                ab = cost[a, b]
+                for t in range(K):
+                    if nbd[seq_c[i], t] >= ab:
+                        break
+                    j = pos[nbr[seq_c[i], t]]
+                    f = j if side == 0 else j - 1
+                    if f < 0:
+                        if not closed:
+                            continue
+                        f = L - 1
+                    if f >= last and not (not closed and side == 0 and f == L - 1):
+                        continue
+                    p = min(e, f)
+                    q = max(e, f)
+                    if q - p < 2 or (closed and p == 0 and q == L - 1):
+                        continue
+                    x1 = seq_v[p]
+                    x2 = seq_v[p + 1]
+                    y1 = seq_v[q]
+                    delta = cost[x1, y1] - cost[x1, x2]
+                    if q + 1 < L or closed:
+                        y2 = seq_v[(q + 1) % L]
+                        delta += cost[x2, y2] - cost[y1, y2]
+                    if delta < -1e-7 * (1.0 + ab):
+                        lo = p + 1
+                        hi = q
+                        while lo < hi:
+                            tc = seq_c[lo]
+                            seq_c[lo] = seq_c[hi]
+                            seq_c[hi] = tc
+                            tv = seq_v[lo]
+                            seq_v[lo] = seq_v[hi]
+                            seq_v[hi] = tv
+                            lo += 1
+                            hi -= 1
+                        _set_pos(seq_c, pos, p + 1, q + 1)
+                        improved = True
+                        break
+        if not improved:
+            break
+        any_imp = True
+    return any_imp
+
+
 @njit(cache=True)
 def _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, sym,
-                  dist, par, newv):
+                  dist, par, newv, nbr, nbd):
+    """Re-opt, or-opt, 2-opt (symmetric) and cluster optimization until none improves.
+
+    With precedences the moves scan every place (checking feasibility along the scan); without,
+    they only try places next to the neighbour clusters ``nbr``."""
+    pos = np.empty(cptr.shape[0] - 1, dtype=np.int64)
     for _ in range(20):
-        ch = _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, 10)
-        ch = _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, 3, 10) or ch
-        if sym and not has_prec:
-            ch = _two_opt(seq_c, seq_v, L, cost, closed, 10) or ch
+        if has_prec:
+            ch = _reopt(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, 10)
+            ch = _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, 3, 10) or ch
+        else:
+            _set_pos(seq_c, pos, 0, L)
+            ch = _reopt_nb(seq_c, seq_v, pos, L, cost, cptr, cnodes, nbr, start, closed, 10)
+            ch = _or_opt_nb(seq_c, seq_v, pos, L, cost, nbr, closed, 3, 10) or ch
+            if sym:
+                ch = _two_opt_nb(seq_c, seq_v, pos, L, cost, nbr, nbd, closed, 10) or ch
         ch = _cluster_opt(seq_c, seq_v, L, cost, cptr, cnodes, closed, dist, par, newv) or ch
         if not ch:
             break
@@ -380,7 +630,7 @@ def _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, cl
 
 @njit(cache=True)
 def _construct(seq_c, seq_v, m, start, cost, cptr, cnodes, prec, has_prec, npred, closed, sym,
-               seed, dist, par, newv):
+               seed, dist, par, newv, nbr, nbd):
     """Random-order cheapest insertion (topological when precedences), then local search."""
     np.random.seed(seed)
     L = 0
@@ -399,14 +649,14 @@ def _construct(seq_c, seq_v, m, start, cost, cptr, cnodes, prec, has_prec, npred
                                   start, closed, 0.0)
         L = _insert(seq_c, seq_v, L, p, c, u)
     _local_search(seq_c, seq_v, L, cost, cptr, cnodes, prec, has_prec, start, closed, sym,
-                  dist, par, newv)
+                  dist, par, newv, nbr, nbd)
     return _tour_cost(seq_v, L, cost, closed)
 
 
 @njit(cache=True)
-def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
+def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, nbr, nbd, start, closed, sym,
                cur_c, cur_v, best_c, best_v, state, n_iter, frac_time, seed, kmax, reset_after,
-               trial_stall, g_best, g_stall, max_stall, target, max_it):
+               trial_stall, g_best, g_stall, max_stall, target, max_it, temp0):
     """Run up to n_iter LNS iterations. state = [cur_cost, best_cost, stall, iterations].
 
     Every iteration reseeds the generator with seed + iteration number, and the batch stops at the
@@ -432,7 +682,7 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
         # annealing temperature: by iteration count when an iteration budget is given (so the
         # run is reproducible), else by elapsed time
         frac = state[3] / max_it if max_it > 0 else frac_time
-        temp = TEMP0 * abs(state[1]) * max(0.0, 1.0 - frac) ** 2
+        temp = temp0 * abs(state[1]) * max(0.0, 1.0 - frac) ** 2
         tmp_c[:] = cur_c
         tmp_v[:] = cur_v
         L = m
@@ -475,7 +725,7 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, start, closed, sym,
                                       start, closed, noise)
             L = _insert(tmp_c, tmp_v, L, p, c, u)
         _local_search(tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec, start, closed,
-                      sym, dist, par, newv)
+                      sym, dist, par, newv, nbr, nbd)
         new = _tour_cost(tmp_v, L, cost, closed)
         cur = state[0]
         accept = new < cur - EPS
@@ -539,6 +789,10 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     start = -1 if problem.start_cluster is None else problem.start_cluster
     sym = problem.is_symmetric()
     closed = problem.closed
+    if has_prec:
+        nbr, nbd = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1))
+    else:
+        nbr, nbd = _cluster_neighbours(cost, cptr, cnodes, NB_K)
     dist = np.empty(n)
     par = np.empty(n, dtype=np.int64)
     newv = np.empty(m, dtype=np.int64)
@@ -551,15 +805,15 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         cur = _tour_cost(cur_v, m, cost, closed)
     else:
         cur = _construct(cur_c, cur_v, m, start, cost, cptr, cnodes, P, has_prec, npred, closed,
-                         sym, seed, dist, par, newv)
+                         sym, seed, dist, par, newv, nbr, nbd)
     best_c, best_v = cur_c.copy(), cur_v.copy()
     state = np.array([cur, cur, 0.0, 0.0])
     g_best, g_best_v, g_stall_base = cur, best_v.copy(), 0.0
     if max_stall is None:
         max_stall = max(2000, 50 * m)
-    kmax = max(2, min(m, max(4, m // 4), 60))
-    reset_after = max(200, 5 * m)
-    trial_stall = max(1000, 20 * m)      # a trial without improvement ends: cold restart
+    kmax = max(2, min(m, max(4, m // 4), KMAX))
+    reset_after = max(200, RESET * m)
+    trial_stall = max(1000, TRIAL * m)      # a trial without improvement ends: cold restart
     trials = 1
     batch = 10
     b = 0
@@ -579,7 +833,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             break
         if state[2] >= trial_stall:
             cur = _construct(cur_c, cur_v, m, start, cost, cptr, cnodes, P, has_prec, npred,
-                             closed, sym, seed * 7919 + trials, dist, par, newv)
+                             closed, sym, seed * 7919 + trials, dist, par, newv, nbr, nbd)
             best_c[:], best_v[:] = cur_c, cur_v
             state[0], state[1], state[2] = cur, cur, 0.0
             trials += 1
@@ -587,10 +841,11 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         frac = el / time_limit if time_limit > 0 else 1.0
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[3]))
         tb = time.perf_counter()
-        _lns_batch(cost, cptr, cnodes, P, has_prec, npred, start, closed, sym, cur_c, cur_v,
+        _lns_batch(cost, cptr, cnodes, P, has_prec, npred, nbr, nbd, start, closed, sym, cur_c, cur_v,
                    best_c, best_v, state, nb, frac, seed * 1_000_003, kmax, reset_after,
                    trial_stall, g_best, int(state[3] - g_stall_base), int(max_stall or 0),
-                   -np.inf if target is None else target + 1e-9, int(max_iterations or 0))
+                   -np.inf if target is None else target + 1e-9, int(max_iterations or 0),
+                   TEMP0)
         dt = time.perf_counter() - tb
         b += 1
         # aim at batches of ~20 ms so the time limit is kept and Python overhead stays small
