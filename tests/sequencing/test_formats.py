@@ -94,3 +94,20 @@ def test_cli_bad_file_exit_2(tmp_path):
     out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "tsp", str(f)],
                          capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr and "line 6" in out.stderr
+
+
+@needs_data
+def test_cli_iterations_is_reproducible():
+    f = DATA / "gtsplib/20kroA100.gtsp"
+    outs = []
+    for tl in ("20", "40"):
+        out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "gtsp", str(f),
+                              "--method", "lns", "--iterations", "300", "--time-limit", tl,
+                              "--seed", "2", "--json"], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        import json
+        outs.append(json.loads(out.stdout))
+    assert outs[0]["solution"]["tour"] == outs[1]["solution"]["tour"]
+    out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "gtsp", str(f),
+                          "--iterations", "0"], capture_output=True, text=True)
+    assert out.returncode == 2

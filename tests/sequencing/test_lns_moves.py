@@ -86,3 +86,19 @@ def test_full_neighbour_lists_give_a_reopt_local_optimum():
                 for v in p.clusters[int(seq_c[i])]:
                     t = rest[:g] + [v] + rest[g:]
                     assert p.tour_cost(t) >= base - 1e-7 * (1 + base)
+
+
+def test_iteration_budget_gives_the_same_tour_whatever_the_time_limit():
+    """solve_gtsp(iterations=N): the run depends on the seed only, not on the time limit or on how
+    the driver cuts the iterations into timed batches."""
+    from robocell.sequencing import solve_gtsp
+    rng = np.random.default_rng(12)
+    cost, clusters = _instance(rng, 45, True)
+    p = GTSPProblem(cost, clusters)
+    a = solve_gtsp(p, method="lns", time_limit=60, seed=3, iterations=700)
+    b = solve_gtsp(p, method="lns", time_limit=600, seed=3, iterations=700)
+    assert a.solution["tour"] == b.solution["tour"] and a.objective == b.objective
+    assert a.stats["iterations"] == 700 and not a.limit
+    assert check_tour(p, a.solution["tour"]) == []
+    c = solve_gtsp(p, method="lns", time_limit=60, seed=4, iterations=700)
+    assert check_tour(p, c.solution["tour"]) == []

@@ -15,6 +15,9 @@ def register_solve(problems) -> None:
         p = problems.add_parser(kind, help=help_text,
                                 description=help_text + ". Methods: auto, held_karp, cpsat, lns.")
         add_solver_options(p, default_method="auto")
+        p.add_argument("--iterations", type=int, default=None, metavar="N",
+                       help="lns: stop after N iterations (same tour for a seed whatever the "
+                            "machine load; the time limit stays a cap)")
         p.set_defaults(func=_handler, seq_kind=kind)
 
 
@@ -40,8 +43,11 @@ def _handler(args) -> int:
     if kind == "sop" and pf.kind != "sop":
         raise StationError("file is not a SOP instance", file=args.file, key="TYPE",
                            value=pf.header.get("TYPE"), fix=f"use `robocell solve {pf.kind}`")
+    if args.iterations is not None and args.iterations < 1:
+        raise StationError("iterations must be positive", key="--iterations",
+                           value=args.iterations, fix="give N >= 1")
     res = solve_gtsp(pf.problem, method=args.method, time_limit=args.time_limit, seed=args.seed,
-                     kind=kind)
+                     kind=kind, iterations=args.iterations)
     tour = pf.tour_labels(res.solution.get("tour", []))
     out = SolveResult(res.problem, res.status, res.objective, res.bound, res.seconds,
                       {"tour": tour}, res.method, res.limit, res.stats)

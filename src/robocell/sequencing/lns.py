@@ -1,19 +1,28 @@
 """Large-neighbourhood search for the GTSP / ATSP / SOP, in the spirit of GLNS (Smith & Imeson 2017).
 
-One iteration: remove k clusters from the current tour (random, segment or worst removal), reinsert
-them one by one at their cheapest position and node (randomized by a small noise), then local search:
+One iteration: remove k clusters from the current tour (random, segment or worst removal) and
+reinsert them one by one at their cheapest position and node (randomized by a small noise), or,
+without precedences, a double bridge (swap two adjacent segments of <= 50 clusters); then local
+search until no move improves:
 
 * re-opt: remove one cluster and reinsert it at its best position with its best node (or-opt of
-  length 1 with node choice), until no improvement;
+  length 1 with node choice);
+* or-opt: move a segment of 2-3 clusters elsewhere, same direction (valid for asymmetric costs);
 * 2-opt on the cluster order (symmetric costs without precedences only);
 * cluster optimization: for the fixed cluster order, the best node of every cluster by a shortest
   path through the layered graph (exact for that order).
 
-Acceptance is simulated annealing on the objective. Precedences (SOP) are kept feasible at every
-step: insertion positions are limited to after all predecessors and before all successors (on the
-transitive closure), so every move is precedence-feasible. The inner loops are numba-compiled;
-Python only drives batches against the time limit. With ``max_iterations`` (and no time limit hit)
-the run is deterministic for a seed.
+Without precedences every placement (reinsertion, re-opt, or-opt, 2-opt) only tries the places next
+to the ``NB_K`` nearest clusters (cheapest arc between them), so a local-search pass costs O(m K)
+instead of O(m^2). With precedences (SOP) the moves scan every place and positions are limited to
+after all predecessors and before all successors (on the transitive closure), so every move is
+precedence-feasible.
+
+Acceptance is simulated annealing on the objective; back to the best tour after ``RESET * m``
+iterations without improvement, a cold restart (new trial) after ``TRIAL * m``. The inner loops are
+numba-compiled; Python only drives batches against the time limit. With ``max_iterations`` the
+annealing schedule follows the iteration count, so the run depends on the seed only (the time
+limit stays an upper cap).
 """
 from __future__ import annotations
 
@@ -418,6 +427,53 @@ def _reduced(seq_v, i, k):
 
 
 @njit(cache=True)
+def _best_insertion_nb(c, seq_c, seq_v, pos, L, cost, cptr, cnodes, nbr, start, closed, noise):
+    """_best_insertion restricted to the places next to the neighbour clusters of c that are in
+    the sequence (pos[x] >= 0); the full scan when none is. No precedences."""
+    lo = 1 if L > 0 and ((closed and start < 0) or seq_c[0] == start) else 0
+    best = np.inf
+    bp = -1
+    bv = -1
+    for t in range(2 * nbr.shape[1]):
+        j = pos[nbr[c, t // 2]]
+        if j < 0:
+            continue
+        g = j + (t % 2)                 # the gap before / after the neighbour
+        if closed and g == 0:
+            g = L
+        if g < lo:
+            continue
+        a = -1
+        b = -1
+        if g > 0:
+            a = seq_v[g - 1]
+        elif closed:
+            a = seq_v[L - 1]
+        if g < L:
+            b = seq_v[g]
+        elif closed:
+            b = seq_v[0]
+        base = cost[a, b] if a >= 0 and b >= 0 else 0.0
+        for k in range(cptr[c], cptr[c + 1]):
+            v = cnodes[k]
+            d = -base
+            if a >= 0:
+                d += cost[a, v]
+            if b >= 0:
+                d += cost[v, b]
+            if noise > 0.0:
+                d += noise * (2.0 * np.random.random() - 1.0)
+            if d < best:
+                best = d
+                bp = g
+                bv = v
+    if bp < 0:
+        return _best_insertion(c, seq_c, seq_v, L, cost, cptr, cnodes, np.zeros((1, 1), np.bool_),
+                               False, start, closed, noise)
+    return best, bp, bv
+
+
+@njit(cache=True)
 def _reopt_nb(seq_c, seq_v, pos, L, cost, cptr, cnodes, nbr, start, closed, max_passes):
     """Re-opt with neighbour lists: move one cluster, with its best node, next to a neighbour
     cluster (or keep its place with a better node) when that is cheaper."""
@@ -672,6 +728,7 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, nbr, nbd, start, close
     par = np.empty(n, dtype=np.int64)
     newv = np.empty(m, dtype=np.int64)
     removed = np.empty(m, dtype=np.int64)
+    pos = np.empty(m, dtype=np.int64)
     keys = np.empty(m)
     sav = np.empty(m)
     nrem_max = m - first
@@ -689,8 +746,15 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, nbr, nbd, start, close
         k = 1 + int((min(kmax, nrem_max) - 1) * np.random.random() ** 2)
         if k > nrem_max:
             k = nrem_max
-        kind = np.random.randint(3)
-        if kind == 0:      # random removal
+        kind = np.random.randint(3 if has_prec or m < 8 else 4)
+        if kind == 3:      # double bridge: swap two adjacent segments B C (no removal)
+            k = 0
+            lmax = min(50, (m - 1) // 3)
+            lb = 1 + np.random.randint(lmax)
+            lc = 1 + np.random.randint(lmax)
+            s = 1 + np.random.randint(m - lb - lc)
+            _move_segment(tmp_c, tmp_v, s, lb, s + lc)
+        elif kind == 0:    # random removal
             perm = np.random.permutation(nrem_max)[:k] + first
             perm.sort()
             for j in range(k - 1, -1, -1):
@@ -719,11 +783,20 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, nbr, nbd, start, close
         order = np.argsort(keys[:k])
         # insertion noise: absolute, in units of the mean arc cost of the current tour
         noise = 0.0 if np.random.random() < 0.5 else 0.3 * np.random.random() * abs(state[0]) / m
+        if not has_prec:
+            pos[:] = -1
+            _set_pos(tmp_c, pos, 0, L)
         for j in order:
             c = removed[j]
-            d, p, u = _best_insertion(c, tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec,
-                                      start, closed, noise)
+            if has_prec or c == start:
+                d, p, u = _best_insertion(c, tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec,
+                                          start, closed, noise)
+            else:
+                d, p, u = _best_insertion_nb(c, tmp_c, tmp_v, pos, L, cost, cptr, cnodes, nbr,
+                                             start, closed, noise)
             L = _insert(tmp_c, tmp_v, L, p, c, u)
+            if not has_prec:
+                _set_pos(tmp_c, pos, p, L)
         _local_search(tmp_c, tmp_v, L, cost, cptr, cnodes, prec, has_prec, start, closed,
                       sym, dist, par, newv, nbr, nbd)
         new = _tour_cost(tmp_v, L, cost, closed)

@@ -93,12 +93,12 @@ def _m_milp(problem, kind, time_limit, seed, t0):
     return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", "time", stats)
 
 
-def _m_auto(problem, kind, time_limit, seed, t0):
+def _m_auto(problem, kind, time_limit, seed, t0, **kw):
     from robocell.sequencing.held_karp import held_karp_size
     states, work = held_karp_size(problem)
     if states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK:
         return _m_held_karp(problem, kind, time_limit, seed, t0)
-    return _m_lns(problem, kind, time_limit, seed, t0)
+    return _m_lns(problem, kind, time_limit, seed, t0, **kw)
 
 
 METHODS: dict[str, Callable] = {
@@ -111,11 +111,13 @@ METHODS: dict[str, Callable] = {
 
 
 def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_limit: float = 10.0,
-               seed: int = 0, kind: str = "gtsp") -> SolveResult:
+               seed: int = 0, kind: str = "gtsp", iterations: int | None = None) -> SolveResult:
     """Solve a GTSPProblem. solution = {"tour": [node index per cluster, in visiting order]}.
 
     ``time_limit`` in seconds; ``seed`` makes the heuristic reproducible (up to where the time limit
-    cuts it). Infeasible precedences give status infeasible.
+    cuts it). ``iterations`` (methods lns and auto): stop lns after that many LNS iterations, so a
+    seed gives the same tour whatever the machine load; the time limit stays an upper cap.
+    Infeasible precedences give status infeasible.
     """
     if not isinstance(problem, GTSPProblem):
         raise TypeError("solve_gtsp expects a GTSPProblem")
@@ -127,7 +129,9 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
     problem.precedence_closure()          # StationError on a precedence cycle
     if _trivially_infeasible(problem):
         return _result(kind, Status.INFEASIBLE, None, None, None, t0, name)
-    if func in METHODS.values():
+    if func in (_m_lns, _m_auto) and iterations is not None:
+        res = func(problem, kind, time_limit, seed, t0, max_iterations=int(iterations))
+    elif func in METHODS.values():
         res = func(problem, kind, time_limit, seed, t0)
     else:
         tour = func(problem, time_limit=time_limit, seed=seed)
