@@ -242,7 +242,7 @@ def main(argv=None):
     warm_up()
     lines = ["# Sequencing benchmark", "",
              f"Date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC. Machine: "
-             f"{platform.machine()}, {os.cpu_count()} cores, shared with up to 7 other developers "
+             f"{platform.machine()}, {os.cpu_count()} cores, shared with other engineers "
              f"running jobs at the same time (timings are noisy and pessimistic). Python "
              f"{platform.python_version()}. Command: `benchmarks/sequencing/run.py "
              f"{' '.join(argv if argv is not None else sys.argv[1:])}`.", ""]

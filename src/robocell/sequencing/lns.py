@@ -2,7 +2,7 @@
 
 One iteration: remove k clusters from the current tour (random, segment or worst removal) and
 reinsert them one by one at their cheapest position and node (randomized by a small noise), or,
-without precedences, a double bridge (swap two adjacent segments of <= 50 clusters); then local
+without precedences, a double bridge (swap two adjacent segments of <= ``DB_MAX`` clusters); then local
 search until no move improves:
 
 * re-opt: remove one cluster and reinsert it at its best position with its best node (or-opt of
@@ -38,6 +38,7 @@ TEMP0 = 0.0002  # initial annealing temperature, relative to the best objective
 KMAX = 60       # most clusters removed in one iteration
 RESET = 5       # back to the best tour after RESET * m iterations without improvement
 TRIAL = 20      # a trial ends (cold restart) after TRIAL * m iterations without improvement
+DB_MAX = 50     # longest segment (clusters) swapped by the double bridge
 
 
 @njit(cache=True)
@@ -712,7 +713,7 @@ def _construct(seq_c, seq_v, m, start, cost, cptr, cnodes, prec, has_prec, npred
 @njit(cache=True)
 def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, nbr, nbd, start, closed, sym,
                cur_c, cur_v, best_c, best_v, state, n_iter, frac_time, seed, kmax, reset_after,
-               trial_stall, g_best, g_stall, max_stall, target, max_it, temp0):
+               trial_stall, g_best, g_stall, max_stall, target, max_it, temp0, dbmax):
     """Run up to n_iter LNS iterations. state = [cur_cost, best_cost, stall, iterations].
 
     Every iteration reseeds the generator with seed + iteration number, and the batch stops at the
@@ -749,7 +750,7 @@ def _lns_batch(cost, cptr, cnodes, prec, has_prec, npred, nbr, nbd, start, close
         kind = np.random.randint(3 if has_prec or m < 8 else 4)
         if kind == 3:      # double bridge: swap two adjacent segments B C (no removal)
             k = 0
-            lmax = min(50, (m - 1) // 3)
+            lmax = min(dbmax, (m - 1) // 3)
             lb = 1 + np.random.randint(lmax)
             lc = 1 + np.random.randint(lmax)
             s = 1 + np.random.randint(m - lb - lc)
@@ -918,7 +919,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                    best_c, best_v, state, nb, frac, seed * 1_000_003, kmax, reset_after,
                    trial_stall, g_best, int(state[3] - g_stall_base), int(max_stall or 0),
                    -np.inf if target is None else target + 1e-9, int(max_iterations or 0),
-                   TEMP0)
+                   TEMP0, DB_MAX)
         dt = time.perf_counter() - tb
         b += 1
         # aim at batches of ~20 ms so the time limit is kept and Python overhead stays small
