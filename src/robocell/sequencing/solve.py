@@ -8,6 +8,9 @@ Methods (``METHODS``):
              incumbent, lazy cluster subtour cuts (closed tours without precedences;
              others go to cpsat); the strongest exact method for GTSP-LIB instances
   lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
+  sop        sequential ordering (singleton clusters with precedences or an open path): Held-Karp
+             when small, else iterated SOP-3-exchange local search (sop.py); others go to lns.
+             auto picks it for singleton-cluster problems with precedences
 
 A custom method is a callable ``f(problem, time_limit=..., seed=...) -> list[int]`` (a tour); its
 tour is checked and costed here.
@@ -93,11 +96,30 @@ def _m_milp(problem, kind, time_limit, seed, t0):
     return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", "time", stats)
 
 
-def _m_auto(problem, kind, time_limit, seed, t0):
+def _hk_small(problem):
     from robocell.sequencing.held_karp import held_karp_size
     states, work = held_karp_size(problem)
-    if states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK:
+    return states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK
+
+
+def _m_sop(problem, kind, time_limit, seed, t0):
+    if _hk_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
+    from robocell.sequencing.sop import sop_ils
+    out = sop_ils(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
+                  seed=seed)
+    if out is None:
+        return _m_lns(problem, kind, time_limit, seed, t0)
+    tour, obj, stats = out
+    limit = "time" if stats.get("time_limit_hit") else None
+    return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "sop", limit, stats)
+
+
+def _m_auto(problem, kind, time_limit, seed, t0):
+    if _hk_small(problem):
+        return _m_held_karp(problem, kind, time_limit, seed, t0)
+    if problem.precedences and all(len(c) == 1 for c in problem.clusters):
+        return _m_sop(problem, kind, time_limit, seed, t0)
     return _m_lns(problem, kind, time_limit, seed, t0)
 
 
@@ -107,6 +129,7 @@ METHODS: dict[str, Callable] = {
     "cpsat": _m_cpsat,
     "milp": _m_milp,
     "lns": _m_lns,
+    "sop": _m_sop,
 }
 
 
