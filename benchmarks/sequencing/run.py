@@ -194,12 +194,16 @@ def bench_tsp(data, tl, lines):
               f"10 s).", ""]
 
 
-def bench_sop(data, tl, lines):
+def bench_sop(data, tl, lines, method="sop"):
+    from robocell.sequencing.sop import sop_ils
     rows = list(csv.DictReader(open(data / "soplib/best_known.csv")))
     lines += ["## SOP (TSPLIB SOP and SOPLIB2006 R.200/300/400 present in the data)", "",
-              f"lns, seed 0, time limit {tl} s (stops at the best-known value).", "",
-              "| instance | n | best-known | lns | gap % | s |", "|---|---|---|---|---|---|"]
+              f"{method}, seed 0, time limit {tl} s (stops at the best-known value).", "",
+              f"| instance | n | best-known | {method} | gap % | s |", "|---|---|---|---|---|---|"]
     small, allg = [], []
+    warm = GTSPProblem(np.arange(36.0).reshape(6, 6) % 7, [[v] for v in range(6)], [(1, 2)], 0,
+                       False)
+    sop_ils(warm, time_limit=1.0, seed=0, max_iterations=20)      # numba compilation
     for r in sorted(rows, key=lambda r: r["file"]):
         f = data / "soplib" / r["file"]
         if not r["file"] or not f.is_file():
@@ -207,7 +211,10 @@ def bench_sop(data, tl, lines):
         pf = read_problem(f)
         bk = float(r["best_known"])
         t0 = time.perf_counter()
-        tour, _, _ = lns(pf.problem, time_limit=tl, seed=0, max_stall=0, target=bk)
+        if method == "sop":
+            tour, _, _ = sop_ils(pf.problem, time_limit=tl, seed=0, target=bk)
+        else:
+            tour, _, _ = lns(pf.problem, time_limit=tl, seed=0, max_stall=0, target=bk)
         sec = time.perf_counter() - t0
         obj = verified(pf, tour)
         gap = 100 * (obj - bk) / bk if bk else 0.0
@@ -232,6 +239,8 @@ def main(argv=None):
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--ortools-time-limit", type=float, default=None,
                     help="OR-Tools time limit per GTSP instance (default: --time-limit; 0 = skip)")
+    ap.add_argument("--sop-method", default="sop", choices=["sop", "lns"],
+                    help="SOP heuristic: sop (iterated SOP-3-exchange, the default of auto) or lns")
     ap.add_argument("--out", default=str(REPO / "benchmarks/results/sequencing.md"))
     args = ap.parse_args(argv)
     data = Path(args.data_dir)
@@ -252,7 +261,7 @@ def main(argv=None):
     if "tsp" in sets:
         bench_tsp(data, args.tsp_time_limit, lines)
     if "sop" in sets:
-        bench_sop(data, args.time_limit, lines)
+        bench_sop(data, args.time_limit, lines, args.sop_method)
     if "exact" in sets:
         bench_exact(data, args.exact_time_limit, lines)
     lines.append(f"Total benchmark time {time.perf_counter() - t0:.0f} s.")

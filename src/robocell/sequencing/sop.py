@@ -34,6 +34,7 @@ from numba import njit
 from robocell.sequencing.problem import GTSPProblem
 
 EPS = 1e-9
+KICK_MAX = 12  # longest segment of a double-bridge kick
 
 
 @njit(cache=True)
@@ -261,7 +262,7 @@ def _ils_batch(C, sptr, slist, pptr, plist, npred0, cur, best, state, n_iter, se
     instack = np.zeros(N, dtype=np.bool_)
     stamp = int(state[4])
     cand = np.empty(N, dtype=np.int64)
-    maxlen = max(1, min(8, (N - 2) // 3))
+    maxlen = max(1, min(KICK_MAX, (N - 2) // 3))
     for _ in range(n_iter):
         if state[1] <= target or (max_it > 0 and state[3] >= max_it):
             break
