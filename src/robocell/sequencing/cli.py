@@ -13,7 +13,9 @@ def register_solve(problems) -> None:
     from robocell.cli import add_solver_options
     for kind, help_text in KINDS.items():
         p = problems.add_parser(kind, help=help_text,
-                                description=help_text + ". Methods: auto, held_karp, cpsat, lns.")
+                                description=help_text + ". Methods: auto, held_karp, cpsat, milp, "
+                                            "lns, sop, large. Coordinate files above "
+                                            "6000 nodes are solved without a matrix (large).")
         add_solver_options(p, default_method="auto")
         p.set_defaults(func=_handler, seq_kind=kind)
 
@@ -23,7 +25,7 @@ def _handler(args) -> int:
     from robocell.errors import StationError
     from robocell.result import SolveResult
     from robocell.sequencing.formats import read_problem
-    from robocell.sequencing.solve import METHODS, solve_gtsp
+    from robocell.sequencing.solve import METHODS, solve_coords, solve_gtsp
 
     if args.method not in METHODS:
         raise StationError("unknown method", key="--method", value=args.method,
@@ -32,7 +34,7 @@ def _handler(args) -> int:
         raise StationError("time limit must be positive", key="--time-limit",
                            value=args.time_limit, fix="give seconds > 0")
     kind = args.seq_kind
-    pf = read_problem(args.file, kind="gtsp" if kind == "gtsp" else None)
+    pf = read_problem(args.file, kind="gtsp" if kind == "gtsp" else None, allow_large=True)
     if kind in ("tsp", "atsp") and pf.kind not in ("tsp", "atsp"):
         raise StationError(f"file is a {pf.kind.upper()} instance, not {kind.upper()}",
                            file=args.file, key="TYPE", value=pf.header.get("TYPE"),
@@ -40,8 +42,12 @@ def _handler(args) -> int:
     if kind == "sop" and pf.kind != "sop":
         raise StationError("file is not a SOP instance", file=args.file, key="TYPE",
                            value=pf.header.get("TYPE"), fix=f"use `robocell solve {pf.kind}`")
-    res = solve_gtsp(pf.problem, method=args.method, time_limit=args.time_limit, seed=args.seed,
-                     kind=kind)
+    if not hasattr(pf.problem, "cost"):          # large.CoordProblem: no matrix
+        res = solve_coords(pf.problem, method=args.method, time_limit=args.time_limit,
+                           seed=args.seed, kind=kind)
+    else:
+        res = solve_gtsp(pf.problem, method=args.method, time_limit=args.time_limit,
+                         seed=args.seed, kind=kind)
     tour = pf.tour_labels(res.solution.get("tour", []))
     out = SolveResult(res.problem, res.status, res.objective, res.bound, res.seconds,
                       {"tour": tour}, res.method, res.limit, res.stats)

@@ -157,8 +157,12 @@ def _explicit_matrix(path, fmt, n, w, line):
     return M + M.T - np.diag(np.diag(M))
 
 
-def read_problem(path, kind: str | None = None) -> ProblemFile:
-    """Read a TSPLIB / GTSP-LIB / SOP file. ``kind`` (tsp/atsp/gtsp/sop) overrides the TYPE."""
+def read_problem(path, kind: str | None = None, *, allow_large: bool = False) -> ProblemFile:
+    """Read a TSPLIB / GTSP-LIB / SOP file. ``kind`` (tsp/atsp/gtsp/sop) overrides the TYPE.
+
+    Files with more than MAX_NODES nodes are refused (StationError) unless ``allow_large``: then a
+    coordinate-based TSP/GTSP file gives a ``large.CoordProblem`` (coordinates, no matrix; solved
+    by ``large.solve_large``) and any other large file still a clear error."""
     path = Path(path)
     text = read_input(path, errors="replace")
     lines = text.splitlines()
@@ -206,10 +210,22 @@ def read_problem(path, kind: str | None = None) -> ProblemFile:
                    value=header["DIMENSION"], fix="give the number of nodes") from None
     if n < 1:
         raise _err(path, "DIMENSION must be positive", key="DIMENSION", value=n)
-    if n > MAX_NODES:
-        raise _err(path, f"{n} nodes is beyond the dense-matrix limit of {MAX_NODES} nodes",
-                   key="DIMENSION", value=n, fix="use an instance with fewer nodes")
     etype = header.get("EDGE_WEIGHT_TYPE", "").upper()
+    large = n > MAX_NODES
+    if large:
+        from robocell.sequencing.large import MODES
+        gb = n * n * 8 / 1e9
+        if not allow_large:
+            raise _err(path, f"{n} nodes is beyond the dense-matrix limit of {MAX_NODES} nodes "
+                       f"({gb:.1f} GB)", key="DIMENSION", value=n,
+                       fix="use `robocell solve` (coordinate files of any size) or "
+                           "read_problem(..., allow_large=True)")
+        if etype not in MODES or kind == "sop":
+            raise _err(path, f"{n} nodes with EDGE_WEIGHT_TYPE {etype or '-'} needs a dense "
+                       f"matrix of {gb:.1f} GB (the limit is {MAX_NODES} nodes)",
+                       key="EDGE_WEIGHT_TYPE", value=etype or None,
+                       fix="files above the limit must give coordinates (EUC_2D, CEIL_2D, ATT, "
+                           "MAN_2D, MAX_2D, GEO, EUC_3D) and be TSP or GTSP")
     labels = np.arange(1, n + 1, dtype=np.int64)
     if etype == "EXPLICIT":
         if "EDGE_WEIGHT_SECTION" not in data:
@@ -235,7 +251,7 @@ def read_problem(path, kind: str | None = None) -> ProblemFile:
         labels = arr[:, 0].astype(np.int64)
         if len(set(labels.tolist())) != n:
             raise _err(path, "duplicate node numbers in NODE_COORD_SECTION", key=f"line {line}")
-        cost = _coord_matrix(path, etype, arr[:, 1:])
+        cost = None if large else _coord_matrix(path, etype, arr[:, 1:])
     else:
         raise _err(path, "missing EDGE_WEIGHT_TYPE", key="EDGE_WEIGHT_TYPE",
                    fix="add e.g. 'EDGE_WEIGHT_TYPE : EUC_2D'")
@@ -269,6 +285,13 @@ def read_problem(path, kind: str | None = None) -> ProblemFile:
                        "sets", key="GTSP_SETS", fix="make them agree")
     else:
         clusters = [[k] for k in range(n)]
+    if large:
+        from robocell.sequencing.large import CoordProblem
+        try:
+            problem = CoordProblem(arr[:, 1:], etype, clusters, name=name)
+        except StationError as exc:
+            raise _err(path, str(exc)) from None
+        return ProblemFile(str(path), name, kind, problem, labels, header)
     if kind == "sop":
         neg = cost == -1
         np.fill_diagonal(neg, False)

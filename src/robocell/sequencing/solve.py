@@ -8,6 +8,10 @@ Methods (``METHODS``):
              incumbent, lazy cluster subtour cuts (closed tours without precedences;
              others go to cpsat); the strongest exact method for GTSP-LIB instances
   lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
+  large      closed symmetric GTSP/TSP without precedences, neighbour-list 2-opt / or-opt, cluster
+             optimization and iterated local search (large.py), keeps short time limits on
+             thousands of clusters, a cheap valid bound; auto picks it above
+             large.AUTO_CLUSTERS clusters (others go to lns)
   sop        sequential ordering (singleton clusters with precedences or an open path): Held-Karp
              when small, else iterated SOP-3-exchange local search (sop.py); others go to lns.
              auto picks it for singleton-cluster problems with precedences
@@ -115,9 +119,49 @@ def _m_sop(problem, kind, time_limit, seed, t0):
     return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "sop", limit, stats)
 
 
+def _large_ok(problem):
+    return problem.closed and not problem.precedences and problem.is_symmetric()
+
+
+def _m_large(problem, kind, time_limit, seed, t0):
+    if not _large_ok(problem):
+        return _m_lns(problem, kind, time_limit, seed, t0)
+    from robocell.sequencing.large import solve_large
+    tour, obj, bound, stats = solve_large(
+        problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)), seed=seed)
+    if bound is not None and obj - bound <= 1e-9 * max(1.0, abs(obj)):
+        return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "large", stats=stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", "time", stats)
+
+
+def solve_coords(problem, *, method: str = "auto", time_limit: float = 10.0, seed: int = 0,
+                 kind: str = "gtsp") -> SolveResult:
+    """Solve a ``large.CoordProblem`` (a coordinate file above formats.MAX_NODES nodes, no
+    matrix): only the ``large`` method applies (``auto`` = ``large``)."""
+    from robocell.sequencing.large import solve_large
+    if method not in ("auto", "large"):
+        raise StationError(f"method {method} needs the dense matrix, which is not built above "
+                           "the node limit", key="--method", value=method,
+                           fix="use --method auto or large")
+    if time_limit is None or not time_limit > 0:
+        raise StationError("time_limit must be positive", key="time_limit", value=time_limit,
+                           fix="give seconds > 0")
+    t0 = time.perf_counter()
+    tour, obj, bound, stats = solve_large(problem, time_limit=time_limit, seed=seed)
+    errs = check_tour(problem, tour)
+    if errs:   # an internal bug, never a user error
+        raise RuntimeError(f"sequencing method large produced an invalid tour: {errs}")
+    if bound is not None and obj - bound <= 1e-9 * max(1.0, abs(obj)):
+        return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "large", stats=stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", "time", stats)
+
+
 def _m_auto(problem, kind, time_limit, seed, t0):
+    from robocell.sequencing.large import AUTO_CLUSTERS
     if _hk_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
+    if problem.num_clusters > AUTO_CLUSTERS and _large_ok(problem):
+        return _m_large(problem, kind, time_limit, seed, t0)
     if problem.precedences and all(len(c) == 1 for c in problem.clusters):
         return _m_sop(problem, kind, time_limit, seed, t0)
     return _m_lns(problem, kind, time_limit, seed, t0)
@@ -130,6 +174,7 @@ METHODS: dict[str, Callable] = {
     "milp": _m_milp,
     "lns": _m_lns,
     "sop": _m_sop,
+    "large": _m_large,
 }
 
 
