@@ -285,8 +285,9 @@ def _qpush(c, queue, inq, qs):
 
 
 @njit(cache=True)
-def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp):
-    """2-opt + or-opt with neighbour lists, driven by the queue. Returns the gain (<= 0)."""
+def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp, cptr, cnodes):
+    """2-opt + or-opt with neighbour lists, driven by the queue; a single cluster moved by or-opt
+    (or left in place) takes its best node for the new neighbours. Returns the gain (<= 0)."""
     m = order.shape[0]
     K = nbr.shape[1]
     total = 0.0
@@ -331,6 +332,57 @@ def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp):
                 break
         if improved:
             continue
+        # ---- one cluster: best node in place or at an insertion next to a neighbour
+        if cptr[a + 1] - cptr[a] > 1 and m >= 3:
+            i = pos[a]
+            p = order[(i - 1) % m]
+            nx = order[(i + 1) % m]
+            va = node[a]
+            pn = node[p]
+            xn = node[nx]
+            old = _d(pn, va, mode, X, M) + _d(va, xn, mode, X, M)
+            g = old - _d(pn, xn, mode, X, M)
+            bestd = -1e-9
+            bq = -2
+            bv = -1
+            for k in range(cptr[a], cptr[a + 1]):           # in place
+                v = cnodes[k]
+                dlt = _d(pn, v, mode, X, M) + _d(v, xn, mode, X, M) - old
+                if dlt < bestd:
+                    bestd = dlt
+                    bq = -1
+                    bv = v
+            for kk in range(K):
+                c = nbr[a, kk]
+                if c < 0:
+                    break
+                pcc = pos[c]
+                for side in range(2):
+                    q1 = pcc if side == 0 else (pcc - 1) % m
+                    if q1 == i or (q1 + 1) % m == i:
+                        continue
+                    un = node[order[q1]]
+                    wn = node[order[(q1 + 1) % m]]
+                    duw = _d(un, wn, mode, X, M)
+                    for k in range(cptr[a], cptr[a + 1]):
+                        v = cnodes[k]
+                        dlt = _d(un, v, mode, X, M) + _d(v, wn, mode, X, M) - duw - g
+                        if dlt < bestd:
+                            bestd = dlt
+                            bq = q1
+                            bv = v
+            if bv >= 0:
+                node[a] = bv
+                if bq >= 0:
+                    u = order[bq]
+                    w = order[(bq + 1) % m]
+                    _move_segment(order, pos, i, 1, bq, False, tmp)
+                    _qpush(u, queue, inq, qs)
+                    _qpush(w, queue, inq, qs)
+                total += bestd
+                for c in (p, nx, a):
+                    _qpush(c, queue, inq, qs)
+                continue
         # ---- or-opt: segment starting at a, 1..3 clusters forward
         for L in range(1, 4):
             if L + 2 > m:
@@ -417,7 +469,7 @@ def _kick(order, pos, node, mode, X, M, queue, inq, qs, maxw, tmp):
 
 
 @njit(cache=True)
-def _ils(order, pos, node, nbr, mode, X, M, n_iter, seed, it0, maxw):
+def _ils(order, pos, node, nbr, mode, X, M, n_iter, seed, it0, maxw, cptr, cnodes):
     """n_iter kick + local search iterations, each kept when not worse, else undone.
     Returns the total cost change (<= 0)."""
     m = order.shape[0]
@@ -426,16 +478,19 @@ def _ils(order, pos, node, nbr, mode, X, M, n_iter, seed, it0, maxw):
     qs = np.zeros(2, dtype=np.int64)
     tmp = np.empty(m, dtype=np.int64)
     save_o = order.copy()
+    save_n = node.copy()
     total = 0.0
     for it in range(n_iter):
         np.random.seed(seed + it0 + it)
         dk = _kick(order, pos, node, mode, X, M, queue, inq, qs, maxw, tmp)
-        dl = _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, 1 << 40, tmp)
+        dl = _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, 1 << 40, tmp, cptr, cnodes)
         if dk + dl <= 1e-9:
             total += dk + dl
             save_o[:] = order
+            save_n[:] = node
         else:
             order[:] = save_o
+            node[:] = save_n
             for k in range(m):
                 pos[order[k]] = k
     return total
@@ -687,7 +742,7 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
         inq[:] = True
         qs[0], qs[1] = 0, m
         while qs[1] > 0 and time.perf_counter() < deadline:
-            _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, 2000, tmp)
+            _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, 2000, tmp, cptr, cnodes)
         inq[:] = False
         qs[1] = 0
 
@@ -709,7 +764,7 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
     since_copt = 0.0
     while m >= 8 and time.perf_counter() < deadline:
         tb = time.perf_counter()
-        _ils(order, pos, node, nbr, mode, X, M, batch, seed * 1_000_003, it, maxw)
+        _ils(order, pos, node, nbr, mode, X, M, batch, seed * 1_000_003, it, maxw, cptr, cnodes)
         it += batch
         dt = time.perf_counter() - tb
         since_copt += dt
