@@ -43,7 +43,11 @@ import numpy as np
 from numba import njit
 from scipy.spatial import cKDTree
 
-AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clusters here
+AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clusters here,
+# and those where lns's non-interruptible first construction + local search is expected to take
+# more than half the time limit: about max(0.5e-6 n^2, 1.5e-6 m^2) s (fitted on the CLI sweep)
+LNS_START_S_PER_N2 = 0.5e-6
+LNS_START_S_PER_M2 = 1.5e-6
 K_NEIGHBOURS = 8
 BOUND_NODES_PER_S = 10_000   # the coordinate bound is computed when n <= this x time limit
 MAX_WINDOW = 50            # longest segment of a double-bridge kick
@@ -586,6 +590,34 @@ def _cluster_opt(order, node, cptr, cnodes, mode, X, M, max_work):
     return best - old
 
 
+def prefer_large(num_nodes: int, num_clusters: int, time_limit: float) -> bool:
+    """auto's rule (for closed symmetric instances without precedences), see AUTO_CLUSTERS."""
+    if num_clusters > AUTO_CLUSTERS:
+        return True
+    est = max(LNS_START_S_PER_N2 * num_nodes ** 2, LNS_START_S_PER_M2 * num_clusters ** 2)
+    return est > 0.5 * time_limit
+
+
+@njit(cache=True)
+def symmetric(M):
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            if M[i, j] != M[j, i]:
+                return False
+    return True
+
+
+@njit(cache=True)
+def _integral(M):
+    n = M.shape[0]
+    for i in range(n):
+        for j in range(n):
+            if M[i, j] != np.floor(M[i, j]):
+                return False
+    return True
+
+
 # ----------------------------------------------------------------------------- bound
 
 @njit(cache=True)
@@ -707,7 +739,7 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
         bound = lower_bound(d1, d2, node_cl, m, True)
     elif not coords:
         d1, d2 = _dense_two_nearest(M, node_cl)
-        bound = lower_bound(d1, d2, node_cl, m, bool(np.all(M == np.round(M))))
+        bound = lower_bound(d1, d2, node_cl, m, bool(_integral(M)))
     # representatives and initial order
     if coords:
         cent = np.zeros((m, pts.shape[1]))

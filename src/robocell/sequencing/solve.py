@@ -11,7 +11,8 @@ Methods (``METHODS``):
   large      closed symmetric GTSP/TSP without precedences, neighbour-list 2-opt / or-opt, cluster
              optimization and iterated local search (large.py), keeps short time limits on
              thousands of clusters, a cheap valid bound; auto picks it above
-             large.AUTO_CLUSTERS clusters (others go to lns)
+             large.AUTO_CLUSTERS clusters or when lns's non-interruptible start would take more
+             than half the time limit (large.prefer_large); others go to lns
   sop        sequential ordering (singleton clusters with precedences or an open path): Held-Karp
              when small, else iterated SOP-3-exchange local search (sop.py); others go to lns.
              auto picks it for singleton-cluster problems with precedences
@@ -120,7 +121,8 @@ def _m_sop(problem, kind, time_limit, seed, t0):
 
 
 def _large_ok(problem):
-    return problem.closed and not problem.precedences and problem.is_symmetric()
+    from robocell.sequencing.large import symmetric
+    return problem.closed and not problem.precedences and symmetric(problem.cost)
 
 
 def _m_large(problem, kind, time_limit, seed, t0):
@@ -157,10 +159,10 @@ def solve_coords(problem, *, method: str = "auto", time_limit: float = 10.0, see
 
 
 def _m_auto(problem, kind, time_limit, seed, t0):
-    from robocell.sequencing.large import AUTO_CLUSTERS
+    from robocell.sequencing.large import prefer_large
     if _hk_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
-    if problem.num_clusters > AUTO_CLUSTERS and _large_ok(problem):
+    if prefer_large(problem.num_nodes, problem.num_clusters, time_limit) and _large_ok(problem):
         return _m_large(problem, kind, time_limit, seed, t0)
     if problem.precedences and all(len(c) == 1 for c in problem.clusters):
         return _m_sop(problem, kind, time_limit, seed, t0)
