@@ -41,11 +41,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from scipy.spatial import cKDTree
 
 AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clusters here,
 # and those where lns's non-interruptible first construction + local search is expected to take
-# more than half the time limit: about max(0.5e-6 n^2, 1.5e-6 m^2) s (fitted on the CLI sweep)
+# more than the time limit: about max(0.5e-6 n^2, 1.5e-6 m^2) s (fitted on the CLI sweep)
 LNS_START_S_PER_N2 = 0.5e-6
 LNS_START_S_PER_M2 = 1.5e-6
 K_NEIGHBOURS = 8
@@ -595,7 +594,7 @@ def prefer_large(num_nodes: int, num_clusters: int, time_limit: float) -> bool:
     if num_clusters > AUTO_CLUSTERS:
         return True
     est = max(LNS_START_S_PER_N2 * num_nodes ** 2, LNS_START_S_PER_M2 * num_clusters ** 2)
-    return est > 0.5 * time_limit
+    return est > time_limit
 
 
 @njit(cache=True)
@@ -643,6 +642,7 @@ def _two_nearest_coords(prob: CoordProblem, node_cl, k=16):
     other clusters, by one KD-tree query of k neighbours in the metric of the rounding (L2, L1 for
     MAN_2D, Linf for MAX_2D; the rounding is monotone in it). When fewer than two of the k nearest
     are in other clusters, the distance to the k-th nearest node bounds the missing ones."""
+    from scipy.spatial import cKDTree
     p = {MAN_2D: 1, MAX_2D: np.inf}.get(prob.mode, 2)
     pts = prob.xy
     n = len(pts)
@@ -679,6 +679,7 @@ def lower_bound(d1, d2, node_cl, m, integral):
 # ----------------------------------------------------------------------------- driver
 
 def _neighbours(points, K):
+    from scipy.spatial import cKDTree
     m = len(points)
     k = min(K + 1, m)
     _, idx = cKDTree(points).query(points, k=k)

@@ -12,7 +12,7 @@ Methods (``METHODS``):
              optimization and iterated local search (large.py), keeps short time limits on
              thousands of clusters, a cheap valid bound; auto picks it above
              large.AUTO_CLUSTERS clusters or when lns's non-interruptible start would take more
-             than half the time limit (large.prefer_large); others go to lns
+             than the time limit (large.prefer_large); others go to lns
   sop        sequential ordering (singleton clusters with precedences or an open path): Held-Karp
              when small, else iterated SOP-3-exchange local search (sop.py); others go to lns.
              auto picks it for singleton-cluster problems with precedences
