@@ -9,7 +9,9 @@ node per cluster, precedences), and its objective recomputed from the file: from
 matrix, or for files above the dense-matrix limit from the coordinates with numpy (EUC_2D,
 CEIL_2D), independently of the solver's on-the-fly distances. ``--fresh-large`` also runs each
 file above the limit in a fresh process and records its wall time (reading, numba cache loading
-and the solve) against the time limit.
+and the solve) against the time limit. The large method's kernels are compiled into numba's cache
+first (`large.compile_kernels`), so no timing includes a first compilation (10-20 s after an edit
+or a fresh install).
 """
 from __future__ import annotations
 
@@ -106,6 +108,8 @@ def main(argv=None):
     ap.add_argument("--out", default=str(REPO / "benchmarks/results/sequencing_cli_sweep.md"))
     args = ap.parse_args(argv)
     data = Path(args.data_dir)
+    from robocell.sequencing.large import compile_kernels
+    compile_kernels()            # numba's on-disk cache filled before anything is timed
     start = datetime.datetime.now(datetime.timezone.utc)
     rows = []
     todo = files(data)

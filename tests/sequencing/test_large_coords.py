@@ -65,8 +65,8 @@ def test_generated_large_gtsp_through_the_cli(tmp_path):
     limit = 3.0
     # compile in this process first (numba's on-disk cache), so that the time check below measures
     # the solver and not a first compilation in the subprocess
-    from robocell.sequencing.large import solve_large
-    solve_large(CoordProblem(xy[:60], "EUC_2D", [[v] for v in range(60)]), time_limit=0.2)
+    from robocell.sequencing.large import compile_kernels
+    compile_kernels()
     out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "gtsp", str(f),
                           "--time-limit", str(limit), "--json"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr

@@ -821,3 +821,37 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
 def _sphere(rad):
     lat, lon = rad[:, 0], rad[:, 1]
     return np.column_stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)])
+
+
+def compile_kernels():
+    """Call every kernel once on a tiny instance (coordinates and a read-only matrix), so numba
+    compiles them into its on-disk cache; a later process then only loads them."""
+    rng = np.random.default_rng(0)
+    xy = rng.uniform(0, 100, (24, 2))
+    clusters = [[2 * k, 2 * k + 1] for k in range(12)]
+    p = CoordProblem(xy, "EUC_2D", clusters)
+    D = np.floor(np.sqrt(((xy[:, None] - xy[None]) ** 2).sum(-1)) + 0.5)
+    D.setflags(write=False)
+    cptr = np.arange(0, 25, 2, dtype=np.int64)
+    cnodes = np.arange(24, dtype=np.int64)
+    node_cl = np.repeat(np.arange(12), 2)
+    for mode, X, M in ((p.mode, p._X, _NOM), (DENSE, _NOX, D)):
+        node = cnodes[cptr[:-1]].copy()
+        order = _nearest_neighbour_order(node, 0, mode, X, M)
+        pos = np.empty(12, dtype=np.int64)
+        pos[order] = np.arange(12)
+        nbr = _dense_neighbours(np.ascontiguousarray(D), node, K_NEIGHBOURS)
+        queue = order.copy()
+        inq = np.ones(12, dtype=np.bool_)
+        qs = np.array([0, 12], dtype=np.int64)
+        _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, 1000, np.empty(12, np.int64),
+            cptr, cnodes)
+        _cluster_opt(order, node, cptr, cnodes, mode, X, M, 10 ** 6)
+        _ils(order, pos, node, nbr, mode, X, M, 5, 0, 0, 2, cptr, cnodes)
+        _tour_len(node[order], mode, X, M)
+        _pair_dists(np.arange(3), np.arange(3), mode, X, M)
+    symmetric(D)
+    _integral(D)
+    _dense_two_nearest(D, node_cl)
+    _hilbert_keys(np.arange(4, dtype=np.int64), np.arange(4, dtype=np.int64), 16)
+    _two_nearest_coords(p, node_cl)
