@@ -145,3 +145,31 @@ def test_huge_explicit_file_is_a_clear_error(tmp_path):
     out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "atsp", str(f)],
                          capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr
+
+
+def test_cli_keeps_coordinates_when_large_would_run_anyway(tmp_path):
+    """A 2000-node EUC_2D TSP under the node limit: with auto and a 1 s limit the CLI solves it on
+    coordinates (no matrix); the tour is checked on the matrix read by the library."""
+    rng = np.random.default_rng(6)
+    n = 2000
+    xy = np.round(rng.uniform(0, 10000, (n, 2)))
+    f = tmp_path / "gen2000.tsp"
+    f.write_text("NAME : gen2000\nTYPE : TSP\nDIMENSION : 2000\nEDGE_WEIGHT_TYPE : EUC_2D\n"
+                 "NODE_COORD_SECTION\n" + "".join(f"{k + 1} {x:.0f} {y:.0f}\n"
+                                                  for k, (x, y) in enumerate(xy)) + "EOF\n")
+    from robocell.sequencing.large import compile_kernels, prefer_large
+    compile_kernels()
+    assert prefer_large(n, n, 1.0)
+    pf = read_problem(f, allow_large=True, prefer_coords=lambda n, m: prefer_large(n, m, 1.0))
+    assert isinstance(pf.problem, CoordProblem)
+    out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "tsp", str(f),
+                          "--time-limit", "1", "--json"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["method"] == "large"
+    dense = read_problem(f)                       # matrix path, independent distances
+    assert hasattr(dense.problem, "cost")
+    tour = [v - 1 for v in res["solution"]["tour"]]
+    assert check_tour(dense.problem, tour) == []
+    assert dense.problem.tour_cost(tour) == res["objective"]
+    assert res["bound"] <= res["objective"]

@@ -34,7 +34,14 @@ def _handler(args) -> int:
         raise StationError("time limit must be positive", key="--time-limit",
                            value=args.time_limit, fix="give seconds > 0")
     kind = args.seq_kind
-    pf = read_problem(args.file, kind="gtsp" if kind == "gtsp" else None, allow_large=True)
+    from robocell.sequencing.large import prefer_large
+
+    def prefer_coords(n, m):          # `large` would run anyway: keep coordinates, no matrix
+        return args.method in ("auto", "large") and (args.method == "large"
+                                                     or prefer_large(n, m, args.time_limit))
+
+    pf = read_problem(args.file, kind="gtsp" if kind == "gtsp" else None, allow_large=True,
+                      prefer_coords=prefer_coords)
     if kind in ("tsp", "atsp") and pf.kind not in ("tsp", "atsp"):
         raise StationError(f"file is a {pf.kind.upper()} instance, not {kind.upper()}",
                            file=args.file, key="TYPE", value=pf.header.get("TYPE"),

@@ -157,12 +157,16 @@ def _explicit_matrix(path, fmt, n, w, line):
     return M + M.T - np.diag(np.diag(M))
 
 
-def read_problem(path, kind: str | None = None, *, allow_large: bool = False) -> ProblemFile:
+def read_problem(path, kind: str | None = None, *, allow_large: bool = False,
+                 prefer_coords=None) -> ProblemFile:
     """Read a TSPLIB / GTSP-LIB / SOP file. ``kind`` (tsp/atsp/gtsp/sop) overrides the TYPE.
 
     Files with more than MAX_NODES nodes are refused (StationError) unless ``allow_large``: then a
     coordinate-based TSP/GTSP file gives a ``large.CoordProblem`` (coordinates, no matrix; solved
-    by ``large.solve_large``) and any other large file still a clear error."""
+    by ``large.solve_large``) and any other large file still a clear error. With ``allow_large``,
+    ``prefer_coords(n, m)`` (nodes, clusters) -> bool also gives a CoordProblem for smaller
+    coordinate TSP/GTSP files when it returns True (the CLI: when `large` would be used anyway, so
+    the n x n matrix is not built)."""
     path = Path(path)
     text = read_input(path, errors="replace")
     lines = text.splitlines()
@@ -251,7 +255,7 @@ def read_problem(path, kind: str | None = None, *, allow_large: bool = False) ->
         labels = arr[:, 0].astype(np.int64)
         if len(set(labels.tolist())) != n:
             raise _err(path, "duplicate node numbers in NODE_COORD_SECTION", key=f"line {line}")
-        cost = None if large else _coord_matrix(path, etype, arr[:, 1:])
+        cost = None            # built after the sets, unless the coordinates are kept
     else:
         raise _err(path, "missing EDGE_WEIGHT_TYPE", key="EDGE_WEIGHT_TYPE",
                    fix="add e.g. 'EDGE_WEIGHT_TYPE : EUC_2D'")
@@ -285,6 +289,13 @@ def read_problem(path, kind: str | None = None, *, allow_large: bool = False) ->
                        "sets", key="GTSP_SETS", fix="make them agree")
     else:
         clusters = [[k] for k in range(n)]
+    if etype != "EXPLICIT" and not large:
+        from robocell.sequencing.large import MODES
+        if (allow_large and prefer_coords is not None and etype in MODES and kind != "sop"
+                and prefer_coords(n, len(clusters))):
+            large = True
+        else:
+            cost = _coord_matrix(path, etype, arr[:, 1:])
     if large:
         from robocell.sequencing.large import CoordProblem
         try:
