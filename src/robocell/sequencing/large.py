@@ -49,6 +49,7 @@ LNS_START_S_PER_N2 = 0.5e-6
 LNS_START_S_PER_M2 = 1.5e-6
 K_NEIGHBOURS = 8
 BOUND_NODES_PER_S = 10_000   # the coordinate bound is computed when n <= this x time limit
+COPT_RATE = 1e7          # distance evaluations per second assumed for the cluster optimization
 MAX_WINDOW = 50            # longest segment of a double-bridge kick
 
 DENSE, EUC_2D, CEIL_2D, ATT, MAN_2D, MAX_2D, GEO, EUC_3D = range(8)
@@ -781,11 +782,21 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
 
     avg = cptr[-1] / m
     copt_work = int(max(4 * m * avg * avg, 2e6))
+    one_source = m * avg * avg               # distance evaluations of one layered shortest path
+
+    def copt():
+        """Cluster optimization within the remaining time (about COPT_RATE evaluations/s): skipped
+        when even one source would not fit, fewer sources when time is short."""
+        rem = deadline - time.perf_counter()
+        if one_source > COPT_RATE * rem:
+            return 0.0
+        return _cluster_opt(order, node, cptr, cnodes, mode, X, M,
+                            int(min(copt_work, COPT_RATE * rem)))
     full_ls()
     rounds = 0
     while time.perf_counter() < deadline and rounds < 5:
         rounds += 1
-        d = _cluster_opt(order, node, cptr, cnodes, mode, X, M, copt_work)
+        d = copt()
         if d >= -1e-9:
             break
         nbr = nbrs()
@@ -807,7 +818,7 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
             batch //= 2
         if since_copt > 0.1 * time_limit and time.perf_counter() < deadline:
             since_copt = 0.0
-            if _cluster_opt(order, node, cptr, cnodes, mode, X, M, copt_work) < -1e-9:
+            if copt() < -1e-9:
                 nbr = nbrs()
     stats["iterations"] = it
     stats["time_limit_hit"] = True
