@@ -8,6 +8,14 @@ Methods (``METHODS``):
              incumbent, lazy cluster subtour cuts (closed tours without precedences;
              others go to cpsat); the strongest exact method for GTSP-LIB instances
   lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
+  large      closed symmetric GTSP/TSP without precedences, neighbour-list 2-opt / or-opt, cluster
+             optimization and iterated local search (large.py), keeps short time limits on
+             thousands of clusters, a cheap valid bound; auto picks it above
+             large.AUTO_CLUSTERS clusters or when lns's non-interruptible start would take more
+             than the time limit (large.prefer_large); others go to lns
+  sop        sequential ordering (singleton clusters with precedences or an open path): Held-Karp
+             when small, else iterated SOP-3-exchange local search (sop.py); others go to lns.
+             auto picks it for singleton-cluster problems with precedences
 
 A custom method is a callable ``f(problem, time_limit=..., seed=...) -> list[int]`` (a tour); its
 tour is checked and costed here.
@@ -93,11 +101,73 @@ def _m_milp(problem, kind, time_limit, seed, t0):
     return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", "time", stats)
 
 
-def _m_auto(problem, kind, time_limit, seed, t0, **kw):
+def _hk_small(problem):
     from robocell.sequencing.held_karp import held_karp_size
     states, work = held_karp_size(problem)
-    if states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK:
+    return states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK
+
+
+def _m_sop(problem, kind, time_limit, seed, t0, **kw):
+    if _hk_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
+    from robocell.sequencing.sop import sop_ils
+    out = sop_ils(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
+                  seed=seed, **kw)
+    if out is None:
+        return _m_lns(problem, kind, time_limit, seed, t0, **kw)
+    tour, obj, stats = out
+    limit = "time" if stats.get("time_limit_hit") else None
+    return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "sop", limit, stats)
+
+
+def _large_ok(problem):
+    from robocell.sequencing.large import symmetric
+    return problem.closed and not problem.precedences and symmetric(problem.cost)
+
+
+def _m_large(problem, kind, time_limit, seed, t0):
+    if not _large_ok(problem):
+        return _m_lns(problem, kind, time_limit, seed, t0)
+    from robocell.sequencing.large import solve_large
+    tour, obj, bound, stats = solve_large(
+        problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)), seed=seed)
+    if bound is not None and obj - bound <= 1e-9 * max(1.0, abs(obj)):
+        return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "large", stats=stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", "time", stats)
+
+
+def solve_coords(problem, *, method: str = "auto", time_limit: float = 10.0, seed: int = 0,
+                 kind: str = "gtsp") -> SolveResult:
+    """Solve a ``large.CoordProblem`` (a coordinate file above formats.MAX_NODES nodes, no
+    matrix): only the ``large`` method applies (``auto`` = ``large``)."""
+    from robocell.sequencing.large import solve_large
+    if method not in ("auto", "large"):
+        raise StationError(f"method {method} needs the dense matrix, which is not built above "
+                           "the node limit", key="--method", value=method,
+                           fix="use --method auto or large")
+    if time_limit is None or not time_limit > 0:
+        raise StationError("time_limit must be positive", key="time_limit", value=time_limit,
+                           fix="give seconds > 0")
+    t0 = time.perf_counter()
+    tour, obj, bound, stats = solve_large(problem, time_limit=time_limit, seed=seed)
+    errs = check_tour(problem, tour)
+    if errs:   # an internal bug, never a user error
+        raise RuntimeError(f"sequencing method large produced an invalid tour: {errs}")
+    if bound is not None and obj - bound <= 1e-9 * max(1.0, abs(obj)):
+        return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "large", stats=stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", "time", stats)
+
+
+def _m_auto(problem, kind, time_limit, seed, t0, **kw):
+    from robocell.sequencing.large import prefer_large
+    if _hk_small(problem):
+        return _m_held_karp(problem, kind, time_limit, seed, t0)
+    # large is stopped by the clock only: with an iteration budget (kw) lns keeps it deterministic
+    if (not kw and prefer_large(problem.num_nodes, problem.num_clusters, time_limit)
+            and _large_ok(problem)):
+        return _m_large(problem, kind, time_limit, seed, t0)
+    if problem.precedences and all(len(c) == 1 for c in problem.clusters):
+        return _m_sop(problem, kind, time_limit, seed, t0, **kw)
     return _m_lns(problem, kind, time_limit, seed, t0, **kw)
 
 
@@ -107,6 +177,8 @@ METHODS: dict[str, Callable] = {
     "cpsat": _m_cpsat,
     "milp": _m_milp,
     "lns": _m_lns,
+    "sop": _m_sop,
+    "large": _m_large,
 }
 
 
@@ -129,7 +201,7 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
     problem.precedence_closure()          # StationError on a precedence cycle
     if _trivially_infeasible(problem):
         return _result(kind, Status.INFEASIBLE, None, None, None, t0, name)
-    if func in (_m_lns, _m_auto) and iterations is not None:
+    if func in (_m_lns, _m_auto, _m_sop) and iterations is not None:
         res = func(problem, kind, time_limit, seed, t0, max_iterations=int(iterations))
     elif func in METHODS.values():
         res = func(problem, kind, time_limit, seed, t0)
