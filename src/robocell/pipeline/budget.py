@@ -24,7 +24,7 @@ def routing_rounds(num_tasks: int, num_robots: int) -> int:
 def direction_trials(num_segments: int) -> int:
     """Coordinated route variants tried by the route-direction feedback per candidate: a trial
     costs about one lazy coordination, whose work grows with the number of segments."""
-    return int(min(64, max(16, 3000 // max(1, num_segments))))
+    return int(min(64, max(24, 6000 // max(1, num_segments))))
 
 
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best

@@ -112,7 +112,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     tried = []
     learned: set = set()          # balancing conflicts learned from coordination waits
     tried_conflicts: set = set()
-    max_feedback = 5
+    max_feedback = 8
     deadline_all = t_all + time_limit
     with stage("motions and coordination", total=len(candidates) + max_feedback) as advance:
         k = -1
