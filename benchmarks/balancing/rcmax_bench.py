@@ -18,6 +18,8 @@ def main():
     ap.add_argument("--reps", default="1", help="replicates, e.g. 1 or 1,2")
     ap.add_argument("--methods", default=",".join(METHODS), help="comma list of methods")
     ap.add_argument("--size", default=None, help="only this n:m, e.g. 200:20")
+    ap.add_argument("--files", default=None,
+                    help="only these instances (comma list of family/NNN.txt, or @FILE with one per line)")
     ap.add_argument("--out", default="rcmax", help="name of the section file in out/")
     ap.add_argument("--save-solutions", action="store_true",
                     help="also write out/<out>_solutions.json (machine per job, per method) for re-checking")
@@ -33,6 +35,10 @@ def main():
         rep = int(Path(f).stem) % 10 or 10
         if rep in reps and (args.size is None or args.size == f"{r['n_jobs']}:{r['m_machines']}"):
             files.append(f)
+    if args.files:
+        want = (Path(args.files[1:]).read_text().split() if args.files.startswith("@")
+                else args.files.split(","))
+        files = [f for f in want if f in bk]
     files.sort(key=lambda f: (bk[f]["type"], int(bk[f]["n_jobs"]), int(bk[f]["m_machines"])))
     rows = []
     for f in files:

@@ -231,3 +231,64 @@ def test_lagrangian_matches_highs_on_medium_instances():
         assert not check_rcmax(p, a.solution)
         assert a.status == Status.OPTIMAL and b.status == Status.OPTIMAL, (k, a.status, b.status)
         assert a.objective == pytest.approx(b.objective), k
+
+
+def test_probe_free_lower_bound_is_valid():
+    """The bound read off the knapsack tables of a probe at C (every c <= C) never exceeds the
+    optimum (enumeration), whatever C the probe runs at."""
+    from robocell.balancing import _rcmax_fast as fast
+    rng = np.random.default_rng(13)
+    hit = 0
+    for k in range(12):
+        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+        t = rng.integers(1, 15, size=(n, m)).astype(float)
+        t[rng.random((n, m)) < 0.2] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
+        opt = min(v for _, v in _all_schedules(t))
+        T = np.where(np.isfinite(t), t, -1).astype(np.int64)
+        for C in range(int(opt) - 2, int(opt) + 6):
+            st = {"lb": 0}
+            fast.lagrangian_probe_ls(T, C, 0.1, k, None, state=st)
+            assert st["lb"] <= opt, (k, C, st["lb"], opt)
+            hit += st["lb"] > 0
+    assert hit > 0   # the free bound is not always trivial
+
+
+def test_lagrangian_bound_valid_when_not_proven():
+    """Time limits too short to prove: the reported bound (Lagrangian bisection / feasibility
+    MILPs) stays <= the optimum found by HiGHS with a long limit, and the solution is valid."""
+    rng = np.random.default_rng(17)
+    for k in range(4):
+        n, m = 40, 4
+        base = rng.integers(20, 60, size=n)
+        t = (base[:, None] + rng.integers(0, 6, size=(n, m))).astype(float)   # correlated jobs
+        p = RcmaxProblem(t)
+        exact = solve_rcmax(p, method="milp", time_limit=60, seed=k)
+        assert exact.status == Status.OPTIMAL
+        for tl in (0.3, 1.0):
+            r = solve_rcmax(p, method="lagrangian", time_limit=tl, seed=k)
+            assert not check_rcmax(p, r.solution)
+            assert r.bound <= exact.objective + 1e-9, (k, tl, r.bound, exact.objective)
+            assert r.objective >= exact.objective - 1e-9
+
+
+def test_milp_feasibility_with_work_costs_against_enumeration():
+    """MILP with the makespan fixed at C and the total work as objective (the bottom-up step):
+    a schedule of makespan <= C exactly when enumeration has one."""
+    from robocell.balancing.rcmax import solve_milp
+    rng = np.random.default_rng(19)
+    for k in range(8):
+        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+        t = rng.integers(1, 15, size=(n, m)).astype(float)
+        p = RcmaxProblem(t)
+        opt = min(v for _, v in _all_schedules(t))
+        for C in (opt - 1, opt, opt + 1):
+            r = solve_milp(p, time_limit=10, upper_bound=C, lower_bound=C, max_solutions=1,
+                           work_costs=p.opt_time)
+            if C < opt:
+                assert r.status == Status.INFEASIBLE, (k, C)
+            else:
+                assert r.objective is not None and r.objective <= C + 1e-9, (k, C, r.status)
+                assert not check_rcmax(p, r.solution)
+                if C == opt:   # lower_bound = C is then a true bound and is what is reported
+                    assert r.bound == C and r.status == Status.OPTIMAL

@@ -314,6 +314,27 @@ def _knapsack_all(T, C, u, x, V, keep):
 
 
 @njit(cache=True)
+def _largest_infeasible(V, usum, lb):
+    """Largest c >= lb - 1 with usum - sum_i V[i, c] > tol (V[i, .] is non-decreasing in c);
+    lb - 1 when none."""
+    m, C1 = V.shape
+    tol = 1e-7 * max(1.0, usum)
+    lo, hi = lb - 1, C1 - 1   # invariant: c <= lo infeasible-or-known, answer in [lo, hi]
+    if lo < 0:
+        lo = -1
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        tot = 0.0
+        for i in range(m):
+            tot += V[i, mid]
+        if usum - tot > tol:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@njit(cache=True)
 def _fixings(T, C, u, g, V, fixed):
     """Mark (j, i) that cannot be 1 in a schedule with makespan <= C (Lagrangian reduced cost)."""
     n, m = T.shape
@@ -397,12 +418,22 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
     keep = np.zeros((n, C + 1), dtype=np.bool_)
     t_end = time.perf_counter() + time_limit
     theta, best_g, stall, it = theta0, -np.inf, 0, 0
+    lb = int(state.get("lb", 0)) if state is not None else 0
     while time.perf_counter() < t_end and theta > 1e-4:
         kp = _knapsack_all(T, C, u, x, V, keep)
         g = u.sum() - kp
         it += 1
         if g > 1e-7 * max(1.0, u.sum()):
+            if state is not None:
+                state["lb"] = max(lb, C + 1)
             return True, fixed, g, it, None
+        # the same tables bound every capacity c <= C: sum(u) > sum_i V_i[c] proves that no
+        # schedule has makespan <= c (free lower bound c + 1)
+        c_inf = _largest_infeasible(V, u.sum(), lb)
+        if c_inf + 1 > lb:
+            lb = c_inf + 1
+            if state is not None:
+                state["lb"] = lb
         _fixings(T, C, u, g, V, fixed)
         if np.any(fixed.all(axis=1)):
             return True, fixed, g, it, None
@@ -420,10 +451,238 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
         s = 1.0 - x.sum(axis=1)
         ss = float(s @ s)
         if ss == 0:
-            break
+            # every task in exactly one knapsack: the knapsack solutions are a schedule of
+            # makespan <= C (no certificate can exist at this C)
+            return False, fixed, best_g if best_g > -np.inf else g, it, x.argmax(axis=1).astype(np.int64)
         target = max(1.0, 0.02 * abs(g))
         u = np.maximum(0.0, u + theta * (target - g) / ss * s)
         if state is not None:
             state["u"] = u
             state["theta"] = theta
     return False, fixed, best_g, it, None
+
+
+@njit(cache=True)
+def _excess_tabu(P, ok, C, assign, max_iters, seed, tenure):
+    """Tabu search for a schedule of makespan <= C: minimizes the total excess
+    sum_r max(0, load_r - C) by moves and swaps that involve an overloaded robot, only into pairs
+    with ok[j, i] (e.g. not fixed by the Lagrangian reduced costs at C). Best admissible move per
+    iteration (moving a task back to a robot it left is tabu for `tenure` +- random iterations,
+    unless it reaches a new best excess). Works on `assign` in place; returns the best excess
+    (0 = assign has makespan <= C)."""
+    np.random.seed(seed)
+    n, m = P.shape
+    loads = np.zeros(m)
+    for j in range(n):
+        loads[assign[j]] += P[j, assign[j]]
+    tabu = np.zeros((n, m), dtype=np.int64)   # iteration until which j -> i is tabu
+
+    def ex(v):
+        return v - C if v > C else 0.0
+
+    cur = 0.0
+    for i in range(m):
+        cur += ex(loads[i])
+    best = cur
+    best_assign = assign.copy()
+    for it in range(max_iters):
+        if best <= 1e-9:
+            break
+        bd, bj, bi, bl = np.inf, -1, -1, -1
+        nties = 0
+        for j in range(n):
+            a = assign[j]
+            if loads[a] <= C:
+                continue
+            la = loads[a] - P[j, a]
+            dla = ex(la) - ex(loads[a])
+            for i in range(m):
+                if i == a or not ok[j, i]:
+                    continue
+                d = dla + ex(loads[i] + P[j, i]) - ex(loads[i])
+                if tabu[j, i] > it and cur + d >= best - 1e-9:
+                    continue
+                if d < bd - 1e-9:
+                    bd, bj, bi, bl, nties = d, j, i, -1, 1
+                elif d <= bd + 1e-9:
+                    nties += 1
+                    if np.random.randint(nties) == 0:
+                        bj, bi, bl = j, i, -1
+            # swaps with a task l on another robot i
+            for l in range(n):
+                i = assign[l]
+                if i == a or not ok[j, i] or not ok[l, a]:
+                    continue
+                na = la + P[l, a]
+                ni = loads[i] - P[l, i] + P[j, i]
+                d = ex(na) - ex(loads[a]) + ex(ni) - ex(loads[i])
+                if (tabu[j, i] > it or tabu[l, a] > it) and cur + d >= best - 1e-9:
+                    continue
+                if d < bd - 1e-9:
+                    bd, bj, bi, bl, nties = d, j, i, l, 1
+                elif d <= bd + 1e-9:
+                    nties += 1
+                    if np.random.randint(nties) == 0:
+                        bj, bi, bl = j, i, l
+        if bj < 0:
+            break
+        a = assign[bj]
+        loads[a] -= P[bj, a]
+        loads[bi] += P[bj, bi]
+        assign[bj] = bi
+        tabu[bj, a] = it + tenure + np.random.randint(tenure + 1)
+        if bl >= 0:
+            loads[bi] -= P[bl, bi]
+            loads[a] += P[bl, a]
+            assign[bl] = a
+            tabu[bl, bi] = it + tenure + np.random.randint(tenure + 1)
+        cur = 0.0
+        for i in range(m):
+            cur += ex(loads[i])
+        if cur < best - 1e-9:
+            best = cur
+            best_assign[:] = assign
+    assign[:] = best_assign
+    return best
+
+
+def target_search(P: np.ndarray, C: float, init, time_limit: float, seed: int, ok=None):
+    """Tabu search on the total excess over C from `init` (restarts from the best found, with a
+    new random stream, until time_limit s). Returns an assignment of makespan <= C or None.
+    ok: (tasks, robots) bool mask of pairs the search may move tasks to (default: all allowed)."""
+    P = np.ascontiguousarray(P, dtype=float)
+    allowed = P < BIG
+    ok = allowed if ok is None else (np.asarray(ok, dtype=np.bool_) & allowed)
+    a = np.array(init, dtype=np.int64)
+    n, m = P.shape
+    t_end = time.perf_counter() + time_limit
+    rnd = 0
+    while True:
+        e = _excess_tabu(P, ok, float(C), a, 2000, seed * 7919 + rnd, max(3, min(20, n // m)))
+        rnd += 1
+        if e <= 1e-9:
+            return a
+        if time.perf_counter() >= t_end:
+            return None
+
+
+@njit(cache=True)
+def _pair_dp(T, assign, k, i, C, lst, choice, f):
+    """Exact re-split of the tasks of robots k and i (integer times T, -1 = not allowed): after the
+    call f[c] = least load on i when the load on k is exactly c (c <= C; > 1e17 = impossible) and
+    choice[q, c] tells where task lst[q] goes. Returns the number of tasks in lst."""
+    n = T.shape[0]
+    cnt = 0
+    for j in range(n):
+        if assign[j] == k or assign[j] == i:
+            lst[cnt] = j
+            cnt += 1
+    INF = 1e18
+    for c in range(C + 1):
+        f[c] = INF
+    f[0] = 0.0
+    for q in range(cnt):
+        j = lst[q]
+        wk = T[j, k]
+        wi = T[j, i]
+        for c in range(C, -1, -1):
+            b = INF
+            ch = False
+            if wi >= 0 and f[c] < INF:
+                b = f[c] + wi
+            if wk >= 0 and c >= wk and f[c - wk] < b:
+                b = f[c - wk]
+                ch = True
+            f[c] = b
+            choice[q, c] = ch
+    return cnt
+
+
+@njit(cache=True)
+def _pair_apply(T, assign, loads, k, i, c, lst, cnt, choice):
+    for q in range(cnt - 1, -1, -1):
+        j = lst[q]
+        if choice[q, c]:
+            assign[j] = k
+            c -= T[j, k]
+        else:
+            assign[j] = i
+    loads[k] = 0.0
+    loads[i] = 0.0
+    for q in range(cnt):
+        j = lst[q]
+        loads[assign[j]] += T[j, assign[j]]
+
+
+@njit(cache=True)
+def _pair_search(T, C, assign, max_steps, seed):
+    """Search for a schedule of makespan <= C by exact two-robot re-splits (DP): an overloaded
+    robot k and each partner i in random order; a re-split that lowers the pair's total excess
+    over C is applied; when none does, a random re-split of k with a random partner that keeps
+    the pair's excess (plateau move, changes which tasks are together). In place; returns the
+    final total excess (0 = makespan <= C)."""
+    np.random.seed(seed)
+    n, m = T.shape
+    loads = np.zeros(m)
+    for j in range(n):
+        loads[assign[j]] += T[j, assign[j]]
+    lst = np.empty(n, dtype=np.int64)
+    choice = np.zeros((n, C + 1), dtype=np.bool_)
+    f = np.empty(C + 1)
+    perm = np.arange(m)
+    cand = np.empty(C + 1, dtype=np.int64)
+    for step in range(max_steps):
+        tot = 0.0
+        nover = 0
+        for r in range(m):
+            if loads[r] > C:
+                tot += loads[r] - C
+                nover += 1
+        if nover == 0:
+            return 0.0
+        pick = np.random.randint(nover)
+        k = -1
+        for r in range(m):
+            if loads[r] > C:
+                if pick == 0:
+                    k = r
+                    break
+                pick -= 1
+        np.random.shuffle(perm)
+        done = False
+        for q in range(m):
+            i = perm[q]
+            if i == k:
+                continue
+            before = max(loads[k] - C, 0.0) + max(loads[i] - C, 0.0)
+            cnt = _pair_dp(T, assign, k, i, C, lst, choice, f)
+            bc, bv = -1, before - 0.5
+            for c in range(C + 1):
+                if f[c] < 1e17:
+                    v = max(f[c] - C, 0.0)   # load on k is c <= C
+                    if v < bv:
+                        bc, bv = c, v
+            if bc >= 0:
+                _pair_apply(T, assign, loads, k, i, bc, lst, cnt, choice)
+                done = True
+                break
+        if not done:
+            # plateau move: random partner, random re-split with the same pair excess; the load
+            # on k may also exceed C here, so the DP is run with the pair's own cap
+            i = np.random.randint(m - 1)
+            if i >= k:
+                i += 1
+            before = max(loads[k] - C, 0.0) + max(loads[i] - C, 0.0)
+            cnt = _pair_dp(T, assign, k, i, C, lst, choice, f)
+            nc = 0
+            for c in range(C + 1):
+                if f[c] < 1e17 and max(f[c] - C, 0.0) <= before + 1e-9:
+                    cand[nc] = c
+                    nc += 1
+            if nc > 0:
+                _pair_apply(T, assign, loads, k, i, cand[np.random.randint(nc)], lst, cnt, choice)
+    tot = 0.0
+    for r in range(m):
+        if loads[r] > C:
+            tot += loads[r] - C
+    return tot

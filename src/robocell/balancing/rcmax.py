@@ -278,13 +278,18 @@ def _quiet_highs(highspy):
 
 def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
                upper_bound: float | None = None, hint=None, forbidden=None,
-               max_solutions: int | None = None) -> SolveResult:
+               max_solutions: int | None = None, lower_bound: float | None = None,
+               work_costs=None) -> SolveResult:
     """MILP 3.3 on HiGHS (one thread). Bound = HiGHS' dual bound.
 
     upper_bound: only schedules with makespan <= upper_bound are searched (status INFEASIBLE with
     stats {"below": upper_bound} when there is none); forbidden: (tasks, robots) bool mask of pairs
     left out (reduced-cost fixing of the dedicated method); max_solutions: stop after that many
-    improving solutions (status FEASIBLE unless HiGHS proved optimality)."""
+    improving solutions (status FEASIBLE unless HiGHS proved optimality); lower_bound: a proven lower
+    bound on the makespan, given to HiGHS as the lower bound of the makespan variable (it stops
+    when it reaches it); work_costs: optional cost per option (array like opt_time) minimized
+    instead of the makespan, for feasibility runs with the makespan fixed (lower = upper bound):
+    it steers HiGHS' LP and heuristics (e.g. total work, Lagrangian reduced costs)."""
     import highspy
     t0 = time.perf_counter()
     n, m = problem.num_tasks, problem.num_robots
@@ -314,6 +319,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     # columns: options 0..k-1, then c
     ncol = k + 1
     col_cost = np.zeros(ncol); col_cost[k] = 1.0
+    if work_costs is not None:
+        col_cost[:k] = np.asarray(work_costs, dtype=float); col_cost[k] = 0.0
     lower = np.zeros(ncol); upper = np.ones(ncol); upper[k] = inf
     rows_lo, rows_hi, entries = [], [], []  # entries: (row, col, val)
     # load rows: sum t x - c <= 0
@@ -356,8 +363,9 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
         upper[:k][drop] = 0.0
         lp.col_upper_ = upper
     h.passModel(lp)
-    if upper_bound is not None:
-        h.changeColBounds(k, 0.0, float(upper_bound))
+    if upper_bound is not None or lower_bound is not None:
+        h.changeColBounds(k, 0.0 if lower_bound is None else float(lower_bound),
+                          inf if upper_bound is None else float(upper_bound))
     if hint is not None:
         x = np.zeros(ncol)
         mach, alts = hint
@@ -376,6 +384,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
                                "milp", None, {"below": upper_bound})
         return _result(problem, "milp", t0, None, None, None, True, None, infeasible=True)
     bound = info.mip_dual_bound if math.isfinite(info.mip_dual_bound) else None
+    if work_costs is not None:
+        bound = lower_bound
     if info.primal_solution_status < 2:
         return _result(problem, "milp", t0, None, None, bound, False, "time")
     x = np.array(h.getSolution().col_value)[:k]
@@ -384,6 +394,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     for o in chosen:
         machines[problem.opt_task[o]] = int(problem.opt_robot[o]); alts[problem.opt_task[o]] = int(problem.opt_alt[o])
     proven = status == highspy.HighsModelStatus.kOptimal
+    if work_costs is not None:   # HiGHS' bound and optimality are about the work, not the makespan
+        bound, proven = lower_bound, False
     return _result(problem, "milp", t0, machines, alts, bound, proven, "time",
                    {"nodes": int(info.mip_node_count)})
 
@@ -511,44 +523,99 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             lb = max(lb, r0.bound or 0.0)
         else:
             ub = math.inf
-    forbidden = None
     probe = None
+    forbidden_at = lambda C: None    # noqa: E731  (no Lagrangian fixings without the probe)
     if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
         T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
         stats["lagrangian_iterations"] = 0
         Pr = None if has_conf else P   # the Lagrangian heuristic ignores conflicts: off with them
         stats["lagrangian_heuristic"] = 0
-        pstate = {}   # multipliers carried from probe to probe
+        states = {}   # capacity C -> multipliers and step size carried from probe to probe at C
+        fixes = {}    # capacity C -> (task, robot) pairs in no schedule of makespan <= C
+
+        def gap():
+            return ub - math.ceil(lb - 1e-9)
+
+        def take(found):
+            """Schedule of the Lagrangian heuristic; True when it lowers ub."""
+            nonlocal best, ub
+            if found is None:
+                return False
+            alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(found)]
+            val = rcmax_makespan(problem, found, alts)
+            if val >= ub:
+                return False
+            best, ub = (list(map(int, found)), alts), val
+            stats["heuristic"] = ub
+            stats["lagrangian_heuristic"] += 1
+            return True
+
+        def lprobe(C, budget, fresh=False):
+            """Knapsack Lagrangian probe at capacity C: (proven C infeasible, schedule found by the
+            Lagrangian heuristic or None). Raises lb (also by the free bound of the DP tables)
+            and records the fixings at C. fresh: start from u = fastest time per task instead of
+            the multipliers of earlier probes."""
+            nonlocal lb
+            st = states.get(C)
+            if fresh:
+                st = states[C] = {}
+            elif st is None:
+                st = {}
+                near = [c for c in states if "u" in states[c]]
+                if near:   # warm start from the nearest capacity probed before
+                    st["u"] = np.array(states[min(near, key=lambda c: abs(c - C))]["u"])
+                states[C] = st
+            st["lb"] = int(math.ceil(lb - 1e-9))
+            b = max(0.02, min(budget, deadline - time.perf_counter()))
+            proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, C, b, int(seed), Pr, state=st)
+            stats["lagrangian_iterations"] += int(iters)
+            lb = max(lb, float(st.get("lb", 0)), float(C + 1) if proven else 0.0)
+            fixes[C] = fixed if C not in fixes else (fixes[C] | fixed)
+            stats["lagrangian_bound"] = int(math.ceil(lb - 1e-9))
+            return proven, found
+
+        def forbidden_at(C):
+            """Pairs fixed for every schedule of makespan <= C (fixings at C' >= C stay valid)."""
+            masks = [f for c, f in fixes.items() if c >= C]
+            if not masks:
+                return None
+            out = np.logical_or.reduce(masks)
+            stats["fixed_pairs"] = int(out.sum())
+            return out
 
         def probe(budget):
-            """Probe at C = ub - 1 (repeated while the Lagrangian heuristic improves ub); True
-            when ub is proven optimal. Fixings stay valid when C decreases."""
-            nonlocal best, ub, lb, forbidden
+            """Top-down probe at C = ub - 1 (repeated while the Lagrangian heuristic improves ub);
+            True when ub is proven optimal."""
             while True:
-                if ub - math.ceil(lb - 1e-9) < 1:
-                    lb = max(lb, ub)
+                if gap() < 1:
                     return True
-                b = max(0.02, min(budget, deadline - time.perf_counter()))
-                proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, int(round(ub)) - 1, b,
-                                                                          int(seed), Pr, state=pstate)
-                stats["lagrangian_iterations"] += int(iters)
-                stats["lagrangian_value"] = float(g)
-                if proven:
-                    lb = ub
+                proven, found = lprobe(int(round(ub)) - 1, budget)
+                if proven or gap() < 1:
                     return True
-                forbidden = fixed if forbidden is None else (forbidden | fixed)
-                stats["fixed_pairs"] = int(forbidden.sum())
-                if found is None:
+                if not take(found) or time.perf_counter() >= deadline:
                     return False
-                alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(found)]
-                val = rcmax_makespan(problem, found, alts)
-                if val >= ub:
-                    return False
-                best, ub = (list(map(int, found)), alts), val
-                stats["heuristic"] = ub
-                stats["lagrangian_heuristic"] += 1
-                if time.perf_counter() >= deadline:
-                    return False
+
+        def bisect(budget, per):
+            """Lower bound by bisection on C in [lb, ub - 1]: a probe that proves C infeasible
+            gives lb = C + 1; a failed probe (no certificate found) moves the upper end down. True
+            when ub is proven optimal."""
+            t_end = min(deadline, time.perf_counter() + budget)
+            hi = int(round(ub)) - 1       # probed at the top-down step, not proven
+            while time.perf_counter() < t_end:
+                lo = int(math.ceil(lb - 1e-9))
+                hi = min(hi, int(round(ub)) - 1)
+                if lo >= ub:
+                    return True
+                if lo >= hi:
+                    break
+                mid = (lo + hi) // 2
+                proven, found = lprobe(mid, min(per, t_end - time.perf_counter()))
+                stats["bisection_probes"] = stats.get("bisection_probes", 0) + 1
+                if take(found):
+                    continue
+                if not proven:
+                    hi = mid
+            return gap() < 1
 
         # short probe (easy instances are proven here); then more local search in chunks, a
         # quick probe after each improvement; then a longer probe at the incumbent.
@@ -569,7 +636,43 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                     done = probe(0.03 * time_limit)
             stats["heuristic_chunks"] = chunk
         if not done:
-            probe(0.1 * time_limit)
+            done = probe(0.1 * time_limit)
+        if not done:
+            done = bisect(0.1 * time_limit, 0.03 * time_limit)
+        # bottom-up (Åblad et al.): feasibility MILP at C = lb on the model reduced by the fixings
+        # at C; infeasible -> lb = C + 1, next C; a schedule -> optimal (its makespan is <= lb).
+        bottom_end = time.perf_counter() + 0.5 * (deadline - time.perf_counter())
+        fresh_probed = set()
+        # fresh probes (u = fastest time per task) at the lowest capacities C = lb .. ub - 1: their
+        # knapsack solutions often form a schedule of makespan <= C when lb is tight
+        C = int(math.ceil(lb - 1e-9))
+        while not done and C < ub and C < math.ceil(lb - 1e-9) + 6 and time.perf_counter() < bottom_end:
+            fresh_probed.add(C)
+            proven, found = lprobe(C, 0.02 * time_limit, fresh=True)
+            if take(found) or gap() < 1:
+                break
+            C += 1
+        done = done or gap() < 1
+        while not done and gap() >= 2 and time.perf_counter() < bottom_end:
+            C = int(math.ceil(lb - 1e-9))
+            if C not in fresh_probed:
+                fresh_probed.add(C)
+                proven, found = lprobe(C, 0.03 * time_limit, fresh=True)
+                if take(found) or proven:
+                    continue
+            # objective: total work (steers HiGHS' LP and diving; the makespan is fixed at C)
+            r = solve_milp(problem, time_limit=bottom_end - time.perf_counter(), seed=seed,
+                           upper_bound=C, lower_bound=C, forbidden=forbidden_at(C), max_solutions=1,
+                           work_costs=problem.opt_time)
+            stats["milp_feasibility_runs"] = stats.get("milp_feasibility_runs", 0) + 1
+            if r.status == Status.INFEASIBLE:
+                lb = max(lb, C + 1.0)
+                stats["lagrangian_bound"] = int(math.ceil(lb - 1e-9))
+                continue
+            if r.objective is not None and r.objective < ub:
+                best = (r.solution["machines"], r.solution["alternatives"])
+                ub = r.objective
+            break
     if lb >= ub - 1e-9 * max(1, ub):
         return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
     remaining = deadline - time.perf_counter()
@@ -585,9 +688,11 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         remaining = deadline - time.perf_counter()
         if remaining <= 0.01:
             return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
-        r = solve_milp(problem, time_limit=remaining, seed=seed,
-                       upper_bound=(ub - step) if math.isfinite(ub) and step else None,
-                       forbidden=forbidden, hint=best if step == 0 else None,
+        top = (ub - step) if math.isfinite(ub) and step else None
+        r = solve_milp(problem, time_limit=remaining, seed=seed, upper_bound=top,
+                       lower_bound=math.ceil(lb - 1e-9) if step and lb > 0 else None,
+                       forbidden=forbidden_at(int(round(top))) if top is not None else None,
+                       hint=best if step == 0 else None,
                        max_solutions=1 if stepwise else None)
         stats["milp_runs"] += 1
         stats["milp"] = r.status.value
@@ -597,6 +702,8 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         if improved:
             best = (r.solution["machines"], r.solution["alternatives"])
             ub = r.objective
+        if r.objective is not None and r.objective <= math.ceil(lb - 1e-9) + 1e-9 * max(1, ub):
+            return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
         if r.status == Status.OPTIMAL and r.objective is not None and r.objective <= ub:
             return _result(problem, "lagrangian", t0, *best, lb, True, "time", stats)
         if not (stepwise and improved):
