@@ -292,3 +292,34 @@ def test_milp_feasibility_with_work_costs_against_enumeration():
                 assert not check_rcmax(p, r.solution)
                 if C == opt:   # lower_bound = C is then a true bound and is what is reported
                     assert r.bound == C and r.status == Status.OPTIMAL
+
+
+def test_lagrangian_on_non_integer_times():
+    """Non-integer times: the probe runs on floor(t * scale) (a relaxation); its bound stays <= the
+    HiGHS optimum, beats the trivial bound on correlated instances, and the method still proves
+    the optimum (same value as HiGHS)."""
+    from robocell.balancing.rcmax import _trivial_bound
+    rng = np.random.default_rng(23)
+    better = 0
+    for k in range(4):
+        n, m = 14, 3
+        base = rng.uniform(2.0, 9.0, size=n)
+        t = base[:, None] + rng.uniform(0.0, 0.8, size=(n, m))
+        t[rng.random((n, m)) < 0.15] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = base + 0.3
+        p = RcmaxProblem(t)
+        assert not p.is_integral
+        exact = solve_rcmax(p, method="milp", time_limit=60, seed=k)
+        assert exact.status == Status.OPTIMAL
+        r = solve_rcmax(p, method="lagrangian", time_limit=10, seed=k)
+        assert not check_rcmax(p, r.solution)
+        assert r.status == Status.OPTIMAL
+        assert r.objective == pytest.approx(exact.objective, rel=1e-9)
+        lag = r.stats.get("lagrangian_bound")
+        if lag is not None:
+            assert lag <= exact.objective + 1e-9
+            better += lag > _trivial_bound(p) + 1e-9
+        short = solve_rcmax(p, method="lagrangian", time_limit=0.2, seed=k)
+        assert not check_rcmax(p, short.solution)
+        assert short.bound <= exact.objective + 1e-9
+    assert better > 0

@@ -525,16 +525,39 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             ub = math.inf
     probe = None
     forbidden_at = lambda C: None    # noqa: E731  (no Lagrangian fixings without the probe)
-    if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
-        T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
+    cap = None
+    integral = problem.is_integral
+    if math.isfinite(ub) and ub - (math.ceil(lb - 1e-9) if integral else lb) > 1e-9 * max(1.0, ub):
+        # Capacities of the knapsack probe are integers: the times themselves for integer data,
+        # else floor(t * sc) (a relaxation: a schedule of makespan M has floored loads <= M * sc,
+        # so a capacity c proven infeasible gives the bound (c + 1) / sc).
+        if integral:
+            sc = 1.0
+            T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
+        else:
+            # capacity about min(50000, 2e7 / (n m)) (DP work per iteration n m C <= 2e7)
+            sc = 10.0 ** math.floor(math.log10(max(1e-300, min(5e4, 2e7 / (n * m)) / ub)))
+            T = np.where(np.isfinite(problem.times),
+                         np.maximum(0.0, np.floor(problem.times * sc - 1e-6)), -1).astype(np.int64)
+        stats["lagrangian_scale"] = sc
+
+        def cap(v):
+            """Largest capacity whose knapsacks admit every schedule of makespan < v."""
+            return int(round(v)) - 1 if integral else int(math.ceil(v * sc - 1e-9)) - 1
+
+        Tm = np.where(T >= 0, T, np.iinfo(np.int64).max).min(axis=1)
+        lbs = int(max(Tm.max(), -(-int(Tm.sum()) // m)))   # trivial bound of the capacity data
+        if integral:
+            lbs = max(lbs, int(math.ceil(lb - 1e-9)))
         stats["lagrangian_iterations"] = 0
-        Pr = None if has_conf else P   # the Lagrangian heuristic ignores conflicts: off with them
+        # the Lagrangian heuristic ignores conflicts: off with them; its times in capacity units
+        Pr = None if has_conf else (P if integral else np.where(P < 1e17, P * sc, 1e18))
         stats["lagrangian_heuristic"] = 0
         states = {}   # capacity C -> multipliers and step size carried from probe to probe at C
-        fixes = {}    # capacity C -> (task, robot) pairs in no schedule of makespan <= C
+        fixes = {}    # capacity C -> (task, robot) pairs in no schedule of makespan < (C + 1) / sc
 
-        def gap():
-            return ub - math.ceil(lb - 1e-9)
+        def closed():
+            return lbs > cap(ub)
 
         def take(found):
             """Schedule of the Lagrangian heuristic; True when it lowers ub."""
@@ -555,7 +578,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             Lagrangian heuristic or None). Raises lb (also by the free bound of the DP tables)
             and records the fixings at C. fresh: start from u = fastest time per task instead of
             the multipliers of earlier probes."""
-            nonlocal lb
+            nonlocal lb, lbs
             st = states.get(C)
             if fresh:
                 st = states[C] = {}
@@ -565,17 +588,18 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 if near:   # warm start from the nearest capacity probed before
                     st["u"] = np.array(states[min(near, key=lambda c: abs(c - C))]["u"])
                 states[C] = st
-            st["lb"] = int(math.ceil(lb - 1e-9))
+            st["lb"] = lbs
             b = max(0.02, min(budget, deadline - time.perf_counter()))
             proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, C, b, int(seed), Pr, state=st)
             stats["lagrangian_iterations"] += int(iters)
-            lb = max(lb, float(st.get("lb", 0)), float(C + 1) if proven else 0.0)
+            lbs = max(lbs, int(st.get("lb", 0)), C + 1 if proven else 0)
+            lb = max(lb, lbs / sc)
             fixes[C] = fixed if C not in fixes else (fixes[C] | fixed)
-            stats["lagrangian_bound"] = int(math.ceil(lb - 1e-9))
+            stats["lagrangian_bound"] = lbs / sc
             return proven, found
 
         def forbidden_at(C):
-            """Pairs fixed for every schedule of makespan <= C (fixings at C' >= C stay valid)."""
+            """Pairs fixed for every schedule of makespan < (C + 1) / sc (fixings at C' >= C)."""
             masks = [f for c, f in fixes.items() if c >= C]
             if not masks:
                 return None
@@ -584,43 +608,42 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             return out
 
         def probe(budget):
-            """Top-down probe at C = ub - 1 (repeated while the Lagrangian heuristic improves ub);
+            """Top-down probe at C = cap(ub) (repeated while the Lagrangian heuristic improves ub);
             True when ub is proven optimal."""
             while True:
-                if gap() < 1:
+                if closed():
                     return True
-                proven, found = lprobe(int(round(ub)) - 1, budget)
-                if proven or gap() < 1:
+                proven, found = lprobe(cap(ub), budget)
+                if proven or closed():
                     return True
                 if not take(found) or time.perf_counter() >= deadline:
                     return False
 
         def bisect(budget, per):
-            """Lower bound by bisection on C in [lb, ub - 1]: a probe that proves C infeasible
-            gives lb = C + 1; a failed probe (no certificate found) moves the upper end down. True
-            when ub is proven optimal."""
+            """Lower bound by bisection on C in [lbs, cap(ub)]: a probe that proves C infeasible
+            gives lbs = C + 1; a failed probe (no certificate found) moves the upper end down.
+            True when ub is proven optimal."""
             t_end = min(deadline, time.perf_counter() + budget)
-            hi = int(round(ub)) - 1       # probed at the top-down step, not proven
+            hi = cap(ub)       # probed at the top-down step, not proven
             while time.perf_counter() < t_end:
-                lo = int(math.ceil(lb - 1e-9))
-                hi = min(hi, int(round(ub)) - 1)
-                if lo >= ub:
+                hi = min(hi, cap(ub))
+                if closed():
                     return True
-                if lo >= hi:
+                if lbs >= hi:
                     break
-                mid = (lo + hi) // 2
+                mid = (lbs + hi) // 2
                 proven, found = lprobe(mid, min(per, t_end - time.perf_counter()))
                 stats["bisection_probes"] = stats.get("bisection_probes", 0) + 1
                 if take(found):
                     continue
                 if not proven:
                     hi = mid
-            return gap() < 1
+            return closed()
 
         # short probe (easy instances are proven here); then more local search in chunks, a
         # quick probe after each improvement; then a longer probe at the incumbent.
         done = probe(0.2 * time_limit)
-        if not done and not has_conf:
+        if not done and not has_conf and integral:
             ls_end = time.perf_counter() + 0.25 * time_limit
             chunk = 0
             while not done and time.perf_counter() < ls_end:
@@ -639,22 +662,21 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             done = probe(0.1 * time_limit)
         if not done:
             done = bisect(0.1 * time_limit, 0.03 * time_limit)
-        # bottom-up (Åblad et al.): feasibility MILP at C = lb on the model reduced by the fixings
-        # at C; infeasible -> lb = C + 1, next C; a schedule -> optimal (its makespan is <= lb).
+        # fresh probes (u = fastest time per task) at the lowest capacities lbs .. cap(ub)
         bottom_end = time.perf_counter() + 0.5 * (deadline - time.perf_counter())
         fresh_probed = set()
-        # fresh probes (u = fastest time per task) at the lowest capacities C = lb .. ub - 1: their
-        # knapsack solutions often form a schedule of makespan <= C when lb is tight
-        C = int(math.ceil(lb - 1e-9))
-        while not done and C < ub and C < math.ceil(lb - 1e-9) + 6 and time.perf_counter() < bottom_end:
+        C = lbs
+        while not done and C <= cap(ub) and C < lbs + 6 and time.perf_counter() < bottom_end:
             fresh_probed.add(C)
             proven, found = lprobe(C, 0.02 * time_limit, fresh=True)
-            if take(found) or gap() < 1:
+            if take(found) or closed():
                 break
             C += 1
-        done = done or gap() < 1
-        while not done and gap() >= 2 and time.perf_counter() < bottom_end:
-            C = int(math.ceil(lb - 1e-9))
+        done = done or closed()
+        # bottom-up (Åblad et al.; integer data): feasibility MILP at C = lb on the model reduced
+        # by the fixings at C; infeasible -> lb = C + 1, next C; a schedule -> optimal.
+        while integral and not done and ub - lbs >= 2 and time.perf_counter() < bottom_end:
+            C = lbs
             if C not in fresh_probed:
                 fresh_probed.add(C)
                 proven, found = lprobe(C, 0.03 * time_limit, fresh=True)
@@ -666,46 +688,48 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                            work_costs=problem.opt_time)
             stats["milp_feasibility_runs"] = stats.get("milp_feasibility_runs", 0) + 1
             if r.status == Status.INFEASIBLE:
-                lb = max(lb, C + 1.0)
-                stats["lagrangian_bound"] = int(math.ceil(lb - 1e-9))
+                lbs = C + 1
+                lb = max(lb, float(lbs))
+                stats["lagrangian_bound"] = lbs
                 continue
             if r.objective is not None and r.objective < ub:
                 best = (r.solution["machines"], r.solution["alternatives"])
                 ub = r.objective
             break
+        if closed():
+            lb = max(lb, ub)
     if lb >= ub - 1e-9 * max(1, ub):
         return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
-    remaining = deadline - time.perf_counter()
-    if remaining <= 0.01:
-        return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
-    step = 1.0 if problem.is_integral else 0.0
-    # HiGHS on the reduced model below the incumbent. With the Lagrangian probe available it stops
-    # at its first (improving) solution, the probe is retried at the new incumbent, and HiGHS
-    # restarts below it: a schedule found by HiGHS often makes the probe's proof easy.
+    # HiGHS on the model reduced by the fixings, restricted to schedules better than the
+    # incumbent (integer data: makespan <= ub - 1; else <= ub, the fixings cover makespan < ub).
+    # With the probe available it stops at its first (improving) solution, the probe is retried
+    # at the new incumbent, and HiGHS restarts below it: a schedule found by HiGHS often makes
+    # the probe's proof easy.
     stepwise = probe is not None
     stats["milp_runs"] = 0
     while True:
         remaining = deadline - time.perf_counter()
         if remaining <= 0.01:
             return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
-        top = (ub - step) if math.isfinite(ub) and step else None
+        top = None if not math.isfinite(ub) else (ub - 1 if integral else ub)
         r = solve_milp(problem, time_limit=remaining, seed=seed, upper_bound=top,
-                       lower_bound=math.ceil(lb - 1e-9) if step and lb > 0 else None,
-                       forbidden=forbidden_at(int(round(top))) if top is not None else None,
-                       hint=best if step == 0 else None,
+                       lower_bound=(math.ceil(lb - 1e-9) if integral else lb) if lb > 0 else None,
+                       forbidden=forbidden_at(cap(ub)) if cap is not None and top is not None else None,
+                       hint=best if not integral else None,
                        max_solutions=1 if stepwise else None)
         stats["milp_runs"] += 1
         stats["milp"] = r.status.value
-        if r.status == Status.INFEASIBLE and best is not None:     # nothing below ub: ub optimal
+        if r.status == Status.INFEASIBLE and best is not None:     # nothing better than ub
             return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
-        improved = r.objective is not None and r.objective < ub
+        improved = r.objective is not None and r.objective < ub - 1e-9 * max(1.0, ub)
         if improved:
             best = (r.solution["machines"], r.solution["alternatives"])
             ub = r.objective
-        if r.objective is not None and r.objective <= math.ceil(lb - 1e-9) + 1e-9 * max(1, ub):
+        if r.objective is not None and r.objective <= (math.ceil(lb - 1e-9) if integral else lb) + 1e-9 * max(1, ub):
             return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
-        if r.status == Status.OPTIMAL and r.objective is not None and r.objective <= ub:
-            return _result(problem, "lagrangian", t0, *best, lb, True, "time", stats)
+        if r.status == Status.OPTIMAL and r.objective is not None:
+            # optimal on the reduced model, which holds every schedule better than the incumbent
+            return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
         if not (stepwise and improved):
             break
         if probe(min(0.05 * time_limit, 0.3 * (deadline - time.perf_counter()))):
