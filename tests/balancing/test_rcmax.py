@@ -323,3 +323,20 @@ def test_lagrangian_on_non_integer_times():
         assert not check_rcmax(p, short.solution)
         assert short.bound <= exact.objective + 1e-9
     assert better > 0
+
+
+def test_lagrangian_with_many_conflicts_matches_brute_force():
+    """Dense conflicts among the fast options (the knapsack probe ignores conflicts, so every
+    schedule it or its heuristic proposes must be re-checked): valid, optimal, bound <= optimum."""
+    rng = np.random.default_rng(29)
+    for k in range(16):
+        n, m = int(rng.integers(4, 7)), int(rng.integers(2, 4))
+        p = random_problem(rng, n, m, k % 2 == 1, 14, integral=k % 4 != 3)
+        bf = brute_force(p)
+        r = solve_rcmax(p, method="lagrangian", time_limit=5.0, seed=k)
+        if math.isinf(bf):
+            assert r.status == Status.INFEASIBLE, k
+            continue
+        assert not check_rcmax(p, r.solution), k
+        assert r.bound <= bf + 1e-6, k
+        assert r.status == Status.OPTIMAL and r.objective == pytest.approx(bf, rel=1e-9), (k, r.objective, bf)

@@ -568,6 +568,8 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             val = rcmax_makespan(problem, found, alts)
             if val >= ub:
                 return False
+            if has_conf and check_rcmax(problem, {"machines": list(map(int, found)), "alternatives": alts}):
+                return False   # the knapsacks ignore conflicts: such a schedule may violate one
             best, ub = (list(map(int, found)), alts), val
             stats["heuristic"] = ub
             stats["lagrangian_heuristic"] += 1
