@@ -714,11 +714,15 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         if remaining <= 0.01:
             return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
         top = None if not math.isfinite(ub) else (ub - 1 if integral else ub)
-        r = solve_milp(problem, time_limit=remaining, seed=seed, upper_bound=top,
-                       lower_bound=(math.ceil(lb - 1e-9) if integral else lb) if lb > 0 else None,
+        low = (math.ceil(lb - 1e-9) if integral else lb) if lb > 0 else None
+        # makespan fixed (integer data, lb = ub - 1): a feasibility MILP, with the total work as
+        # objective to steer HiGHS (as in the bottom-up step)
+        fixed_c = integral and top is not None and low is not None and low >= top
+        r = solve_milp(problem, time_limit=remaining, seed=seed, upper_bound=top, lower_bound=low,
                        forbidden=forbidden_at(cap(ub)) if cap is not None and top is not None else None,
                        hint=best if not integral else None,
-                       max_solutions=1 if stepwise else None)
+                       max_solutions=1 if stepwise else None,
+                       work_costs=problem.opt_time if fixed_c else None)
         stats["milp_runs"] += 1
         stats["milp"] = r.status.value
         if r.status == Status.INFEASIBLE and best is not None:     # nothing better than ub
