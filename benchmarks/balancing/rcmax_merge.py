@@ -1,5 +1,5 @@
-"""Merge a 70-instance run of the dedicated method with a run of HiGHS / CP-SAT on a subset (both
-written by rcmax_bench.py in out/): python rcmax_merge.py DEDICATED SOLVERS OUT [TITLE].
+"""Merge a 70-instance run of the dedicated method with runs of HiGHS / CP-SAT on a subset (all
+written by rcmax_bench.py in out/): python rcmax_merge.py DEDICATED SOLVERS[+SOLVERS2...] OUT [TITLE].
 Writes out/OUT.md: per-instance table (HiGHS/CP-SAT '' where not run), summary over all instances
 and over the subset, per-family counts with the LR (300 s) proofs of best_known.csv."""
 import csv
@@ -37,18 +37,25 @@ def main():
     ded, sol, out_name = sys.argv[1], sys.argv[2], sys.argv[3]
     title = sys.argv[4] if len(sys.argv) > 4 else "R||Cmax — 60 s per instance"
     a, ahead = table(ded)
-    b, bhead = table(sol)
+    b, bhead = {}, []
+    for name in sol.split("+"):      # several solver runs: NAME1+NAME2+...
+        rows, head = table(name)
+        bhead += [f"({name})"] + head
+        for f, cells in rows.items():
+            b.setdefault(f, {}).update(cells)
     d = REPO.parent / "shared" / "data" / "rcmax_fanjul_ruiz"
     bk = {r["file"]: r for r in csv.DictReader(open(d / "best_known.csv"))}
     methods = [("lagrangian", a), ("HiGHS", b), ("CP-SAT", b)]
     out = [f"## {title}\n", f"Dedicated method (all instances): {' '.join(ahead)}\n",
            f"HiGHS and CP-SAT (subset, same code and settings): {' '.join(bhead)}\n",
+           "(The 'Run' lines are the benchmark scripts' fixed header, stamped when each table was "
+           "written, i.e. at the end of the run; see the summary for who shared the machine.)\n",
            "`bk` = best known (`*` = proven optimal by LR 300 s, Gurobi 300 s or CPLEX 2 h); `P` = "
            "proven optimal in the limit; s = seconds; empty = not run on this instance.\n",
            "| instance | n | m | bk | LR 300 s proved | dedicated | s | HiGHS | s | CP-SAT | s |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
     fam = {}
-    sub = [f for f in a if f in b]
+    sub = [f for f in a if f in b and "HiGHS" in b[f] and "CP-SAT" in b[f]]
     for f in a:
         r = bk[f]
         cells = []
@@ -82,6 +89,13 @@ def main():
     out += ["", "**All instances, dedicated method**", ""] + summary(list(a), methods[:1])
     if sub:
         out += ["", f"**Subset run by all three ({len(sub)} instances)**", ""] + summary(sub, methods)
+        for key, src in methods[1:]:
+            both = [f for f in sub if parse(a[f]["lagrangian"][0])[1] and parse(src[f][key][0])[1]]
+            if both:
+                out.append(f"\nProven by both the dedicated method and {key}: {len(both)}; median s to proof "
+                           f"{statistics.median(a[f]['lagrangian'][1] for f in both):.2f} (dedicated) vs "
+                           f"{statistics.median(src[f][key][1] for f in both):.2f} ({key}); dedicated faster on "
+                           f"{sum(a[f]['lagrangian'][1] < src[f][key][1] for f in both)}/{len(both)}.")
     out += ["", "**Per family (dedicated method, of 10)**", "",
             "| family | LR 300 s proved | reached best known | proven optimal |", "|---|---|---|---|"]
     for k, st in fam.items():
