@@ -231,3 +231,112 @@ def test_lagrangian_matches_highs_on_medium_instances():
         assert not check_rcmax(p, a.solution)
         assert a.status == Status.OPTIMAL and b.status == Status.OPTIMAL, (k, a.status, b.status)
         assert a.objective == pytest.approx(b.objective), k
+
+
+def test_probe_free_lower_bound_is_valid():
+    """The bound read off the knapsack tables of a probe at C (every c <= C) never exceeds the
+    optimum (enumeration), whatever C the probe runs at."""
+    from robocell.balancing import _rcmax_fast as fast
+    rng = np.random.default_rng(13)
+    hit = 0
+    for k in range(12):
+        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+        t = rng.integers(1, 15, size=(n, m)).astype(float)
+        t[rng.random((n, m)) < 0.2] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
+        opt = min(v for _, v in _all_schedules(t))
+        T = np.where(np.isfinite(t), t, -1).astype(np.int64)
+        for C in range(int(opt) - 2, int(opt) + 6):
+            st = {"lb": 0}
+            fast.lagrangian_probe_ls(T, C, 0.1, k, None, state=st)
+            assert st["lb"] <= opt, (k, C, st["lb"], opt)
+            hit += st["lb"] > 0
+    assert hit > 0   # the free bound is not always trivial
+
+
+def test_lagrangian_bound_valid_when_not_proven():
+    """Time limits too short to prove: the reported bound (Lagrangian bisection / feasibility
+    MILPs) stays <= the optimum found by HiGHS with a long limit, and the solution is valid."""
+    rng = np.random.default_rng(17)
+    for k in range(4):
+        n, m = 40, 4
+        base = rng.integers(20, 60, size=n)
+        t = (base[:, None] + rng.integers(0, 6, size=(n, m))).astype(float)   # correlated jobs
+        p = RcmaxProblem(t)
+        exact = solve_rcmax(p, method="milp", time_limit=60, seed=k)
+        assert exact.status == Status.OPTIMAL
+        for tl in (0.3, 1.0):
+            r = solve_rcmax(p, method="lagrangian", time_limit=tl, seed=k)
+            assert not check_rcmax(p, r.solution)
+            assert r.bound <= exact.objective + 1e-9, (k, tl, r.bound, exact.objective)
+            assert r.objective >= exact.objective - 1e-9
+
+
+def test_milp_feasibility_with_work_costs_against_enumeration():
+    """MILP with the makespan fixed at C and the total work as objective (the bottom-up step):
+    a schedule of makespan <= C exactly when enumeration has one."""
+    from robocell.balancing.rcmax import solve_milp
+    rng = np.random.default_rng(19)
+    for k in range(8):
+        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+        t = rng.integers(1, 15, size=(n, m)).astype(float)
+        p = RcmaxProblem(t)
+        opt = min(v for _, v in _all_schedules(t))
+        for C in (opt - 1, opt, opt + 1):
+            r = solve_milp(p, time_limit=10, upper_bound=C, lower_bound=C, max_solutions=1,
+                           work_costs=p.opt_time)
+            if C < opt:
+                assert r.status == Status.INFEASIBLE, (k, C)
+            else:
+                assert r.objective is not None and r.objective <= C + 1e-9, (k, C, r.status)
+                assert not check_rcmax(p, r.solution)
+                if C == opt:   # lower_bound = C is then a true bound and is what is reported
+                    assert r.bound == C and r.status == Status.OPTIMAL
+
+
+def test_lagrangian_on_non_integer_times():
+    """Non-integer times: the probe runs on floor(t * scale) (a relaxation); its bound stays <= the
+    HiGHS optimum, beats the trivial bound on correlated instances, and the method still proves
+    the optimum (same value as HiGHS)."""
+    from robocell.balancing.rcmax import _trivial_bound
+    rng = np.random.default_rng(23)
+    better = 0
+    for k in range(4):
+        n, m = 14, 3
+        base = rng.uniform(2.0, 9.0, size=n)
+        t = base[:, None] + rng.uniform(0.0, 0.8, size=(n, m))
+        t[rng.random((n, m)) < 0.15] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = base + 0.3
+        p = RcmaxProblem(t)
+        assert not p.is_integral
+        exact = solve_rcmax(p, method="milp", time_limit=60, seed=k)
+        assert exact.status == Status.OPTIMAL
+        r = solve_rcmax(p, method="lagrangian", time_limit=10, seed=k)
+        assert not check_rcmax(p, r.solution)
+        assert r.status == Status.OPTIMAL
+        assert r.objective == pytest.approx(exact.objective, rel=1e-9)
+        lag = r.stats.get("lagrangian_bound")
+        if lag is not None:
+            assert lag <= exact.objective + 1e-9
+            better += lag > _trivial_bound(p) + 1e-9
+        short = solve_rcmax(p, method="lagrangian", time_limit=0.2, seed=k)
+        assert not check_rcmax(p, short.solution)
+        assert short.bound <= exact.objective + 1e-9
+    assert better > 0
+
+
+def test_lagrangian_with_many_conflicts_matches_brute_force():
+    """Dense conflicts among the fast options (the knapsack probe ignores conflicts, so every
+    schedule it or its heuristic proposes must be re-checked): valid, optimal, bound <= optimum."""
+    rng = np.random.default_rng(29)
+    for k in range(16):
+        n, m = int(rng.integers(4, 7)), int(rng.integers(2, 4))
+        p = random_problem(rng, n, m, k % 2 == 1, 14, integral=k % 4 != 3)
+        bf = brute_force(p)
+        r = solve_rcmax(p, method="lagrangian", time_limit=5.0, seed=k)
+        if math.isinf(bf):
+            assert r.status == Status.INFEASIBLE, k
+            continue
+        assert not check_rcmax(p, r.solution), k
+        assert r.bound <= bf + 1e-6, k
+        assert r.status == Status.OPTIMAL and r.objective == pytest.approx(bf, rel=1e-9), (k, r.objective, bf)

@@ -314,6 +314,27 @@ def _knapsack_all(T, C, u, x, V, keep):
 
 
 @njit(cache=True)
+def _largest_infeasible(V, usum, lb):
+    """Largest c >= lb - 1 with usum - sum_i V[i, c] > tol (V[i, .] is non-decreasing in c);
+    lb - 1 when none."""
+    m, C1 = V.shape
+    tol = 1e-7 * max(1.0, usum)
+    lo, hi = lb - 1, C1 - 1   # invariant: c <= lo infeasible-or-known, answer in [lo, hi]
+    if lo < 0:
+        lo = -1
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        tot = 0.0
+        for i in range(m):
+            tot += V[i, mid]
+        if usum - tot > tol:
+            lo = mid
+        else:
+            hi = mid - 1
+    return lo
+
+
+@njit(cache=True)
 def _fixings(T, C, u, g, V, fixed):
     """Mark (j, i) that cannot be 1 in a schedule with makespan <= C (Lagrangian reduced cost)."""
     n, m = T.shape
@@ -397,12 +418,22 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
     keep = np.zeros((n, C + 1), dtype=np.bool_)
     t_end = time.perf_counter() + time_limit
     theta, best_g, stall, it = theta0, -np.inf, 0, 0
+    lb = int(state.get("lb", 0)) if state is not None else 0
     while time.perf_counter() < t_end and theta > 1e-4:
         kp = _knapsack_all(T, C, u, x, V, keep)
         g = u.sum() - kp
         it += 1
         if g > 1e-7 * max(1.0, u.sum()):
+            if state is not None:
+                state["lb"] = max(lb, C + 1)
             return True, fixed, g, it, None
+        # the same tables bound every capacity c <= C: sum(u) > sum_i V_i[c] proves that no
+        # schedule has makespan <= c (free lower bound c + 1)
+        c_inf = _largest_infeasible(V, u.sum(), lb)
+        if c_inf + 1 > lb:
+            lb = c_inf + 1
+            if state is not None:
+                state["lb"] = lb
         _fixings(T, C, u, g, V, fixed)
         if np.any(fixed.all(axis=1)):
             return True, fixed, g, it, None
@@ -420,10 +451,13 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
         s = 1.0 - x.sum(axis=1)
         ss = float(s @ s)
         if ss == 0:
-            break
+            # every task in exactly one knapsack: the knapsack solutions are a schedule of
+            # makespan <= C (no certificate can exist at this C)
+            return False, fixed, best_g if best_g > -np.inf else g, it, x.argmax(axis=1).astype(np.int64)
         target = max(1.0, 0.02 * abs(g))
         u = np.maximum(0.0, u + theta * (target - g) / ss * s)
         if state is not None:
             state["u"] = u
             state["theta"] = theta
     return False, fixed, best_g, it, None
+

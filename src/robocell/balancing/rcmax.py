@@ -278,14 +278,20 @@ def _quiet_highs(highspy):
 
 def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
                upper_bound: float | None = None, hint=None, forbidden=None,
-               max_solutions: int | None = None, max_nodes: int | None = None) -> SolveResult:
+               max_solutions: int | None = None, lower_bound: float | None = None,
+               work_costs=None, max_nodes: int | None = None) -> SolveResult:
     """MILP 3.3 on HiGHS (one thread). Bound = HiGHS' dual bound.
 
     upper_bound: only schedules with makespan <= upper_bound are searched (status INFEASIBLE with
     stats {"below": upper_bound} when there is none); forbidden: (tasks, robots) bool mask of pairs
     left out (reduced-cost fixing of the dedicated method); max_solutions: stop after that many
-    improving solutions (status FEASIBLE unless HiGHS proved optimality); max_nodes: branch-and-bound
-    node limit, a work limit that keeps the result independent of the machine's speed."""
+    improving solutions (status FEASIBLE unless HiGHS proved optimality); lower_bound: a proven lower
+    bound on the makespan, given to HiGHS as the lower bound of the makespan variable (it stops
+    when it reaches it); work_costs: optional cost per option (array like opt_time) minimized
+    instead of the makespan, for feasibility runs with the makespan fixed (lower = upper bound):
+    it steers HiGHS' LP and heuristics (e.g. total work, Lagrangian reduced costs); max_nodes:
+    branch-and-bound node limit, a work limit that keeps the result independent of the machine's
+    speed (then `limit` is "work", not "time")."""
     import highspy
     t0 = time.perf_counter()
     n, m = problem.num_tasks, problem.num_robots
@@ -317,6 +323,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     # columns: options 0..k-1, then c
     ncol = k + 1
     col_cost = np.zeros(ncol); col_cost[k] = 1.0
+    if work_costs is not None:
+        col_cost[:k] = np.asarray(work_costs, dtype=float); col_cost[k] = 0.0
     lower = np.zeros(ncol); upper = np.ones(ncol); upper[k] = inf
     rows_lo, rows_hi, entries = [], [], []  # entries: (row, col, val)
     # load rows: sum t x - c <= 0
@@ -359,8 +367,9 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
         upper[:k][drop] = 0.0
         lp.col_upper_ = upper
     h.passModel(lp)
-    if upper_bound is not None:
-        h.changeColBounds(k, 0.0, float(upper_bound))
+    if upper_bound is not None or lower_bound is not None:
+        h.changeColBounds(k, 0.0 if lower_bound is None else float(lower_bound),
+                          inf if upper_bound is None else float(upper_bound))
     if hint is not None:
         x = np.zeros(ncol)
         mach, alts = hint
@@ -379,6 +388,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
                                "milp", None, {"below": upper_bound})
         return _result(problem, "milp", t0, None, None, None, True, None, infeasible=True)
     bound = info.mip_dual_bound if math.isfinite(info.mip_dual_bound) else None
+    if work_costs is not None:
+        bound = lower_bound
     if info.primal_solution_status < 2:
         return _result(problem, "milp", t0, None, None, bound, False, "time")
     x = np.array(h.getSolution().col_value)[:k]
@@ -387,6 +398,8 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     for o in chosen:
         machines[problem.opt_task[o]] = int(problem.opt_robot[o]); alts[problem.opt_task[o]] = int(problem.opt_alt[o])
     proven = status == highspy.HighsModelStatus.kOptimal
+    if work_costs is not None:   # HiGHS' bound and optimality are about the work, not the makespan
+        bound, proven = lower_bound, False
     limit = "time" if status == highspy.HighsModelStatus.kTimeLimit else "work"
     return _result(problem, "milp", t0, machines, alts, bound, proven, limit,
                    {"nodes": int(info.mip_node_count)})
@@ -515,49 +528,129 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             lb = max(lb, r0.bound or 0.0)
         else:
             ub = math.inf
-    forbidden = None
     probe = None
-    if problem.is_integral and math.isfinite(ub) and ub - math.ceil(lb - 1e-9) >= 1:
-        T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
+    forbidden_at = lambda C: None    # noqa: E731  (no Lagrangian fixings without the probe)
+    cap = None
+    integral = problem.is_integral
+    if math.isfinite(ub) and ub - (math.ceil(lb - 1e-9) if integral else lb) > 1e-9 * max(1.0, ub):
+        # Capacities of the knapsack probe are integers: the times themselves for integer data,
+        # else floor(t * sc) (a relaxation: a schedule of makespan M has floored loads <= M * sc,
+        # so a capacity c proven infeasible gives the bound (c + 1) / sc).
+        if integral:
+            sc = 1.0
+            T = np.where(np.isfinite(problem.times), problem.times, -1).astype(np.int64)
+        else:
+            # capacity about min(50000, 2e7 / (n m)) (DP work per iteration n m C <= 2e7)
+            sc = 10.0 ** math.floor(math.log10(max(1e-300, min(5e4, 2e7 / (n * m)) / ub)))
+            T = np.where(np.isfinite(problem.times),
+                         np.maximum(0.0, np.floor(problem.times * sc - 1e-6)), -1).astype(np.int64)
+        stats["lagrangian_scale"] = sc
+
+        def cap(v):
+            """Largest capacity whose knapsacks admit every schedule of makespan < v."""
+            return int(round(v)) - 1 if integral else int(math.ceil(v * sc - 1e-9)) - 1
+
+        Tm = np.where(T >= 0, T, np.iinfo(np.int64).max).min(axis=1)
+        lbs = int(max(Tm.max(), -(-int(Tm.sum()) // m)))   # trivial bound of the capacity data
+        if integral:
+            lbs = max(lbs, int(math.ceil(lb - 1e-9)))
         stats["lagrangian_iterations"] = 0
-        Pr = None if has_conf else P   # the Lagrangian heuristic ignores conflicts: off with them
+        # the Lagrangian heuristic ignores conflicts: off with them; its times in capacity units
+        Pr = None if has_conf else (P if integral else np.where(P < 1e17, P * sc, 1e18))
         stats["lagrangian_heuristic"] = 0
-        pstate = {}   # multipliers carried from probe to probe
+        states = {}   # capacity C -> multipliers and step size carried from probe to probe at C
+        fixes = {}    # capacity C -> (task, robot) pairs in no schedule of makespan < (C + 1) / sc
+
+        def closed():
+            return lbs > cap(ub)
+
+        def take(found):
+            """Schedule of the Lagrangian heuristic; True when it lowers ub."""
+            nonlocal best, ub
+            if found is None:
+                return False
+            alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(found)]
+            val = rcmax_makespan(problem, found, alts)
+            if val >= ub:
+                return False
+            if has_conf and check_rcmax(problem, {"machines": list(map(int, found)), "alternatives": alts}):
+                return False   # the knapsacks ignore conflicts: such a schedule may violate one
+            best, ub = (list(map(int, found)), alts), val
+            stats["heuristic"] = ub
+            stats["lagrangian_heuristic"] += 1
+            return True
+
+        def lprobe(C, budget, fresh=False):
+            """Knapsack Lagrangian probe at capacity C: (proven C infeasible, schedule found by the
+            Lagrangian heuristic or None). Raises lb (also by the free bound of the DP tables)
+            and records the fixings at C. fresh: start from u = fastest time per task instead of
+            the multipliers of earlier probes."""
+            nonlocal lb, lbs
+            st = states.get(C)
+            if fresh:
+                st = states[C] = {}
+            elif st is None:
+                st = {}
+                near = [c for c in states if "u" in states[c]]
+                if near:   # warm start from the nearest capacity probed before
+                    st["u"] = np.array(states[min(near, key=lambda c: abs(c - C))]["u"])
+                states[C] = st
+            st["lb"] = lbs
+            b = max(0.02, min(budget, deadline - time.perf_counter()))
+            proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, C, b, int(seed), Pr, state=st)
+            stats["lagrangian_iterations"] += int(iters)
+            lbs = max(lbs, int(st.get("lb", 0)), C + 1 if proven else 0)
+            lb = max(lb, lbs / sc)
+            fixes[C] = fixed if C not in fixes else (fixes[C] | fixed)
+            stats["lagrangian_bound"] = lbs / sc
+            return proven, found
+
+        def forbidden_at(C):
+            """Pairs fixed for every schedule of makespan < (C + 1) / sc (fixings at C' >= C)."""
+            masks = [f for c, f in fixes.items() if c >= C]
+            if not masks:
+                return None
+            out = np.logical_or.reduce(masks)
+            stats["fixed_pairs"] = int(out.sum())
+            return out
 
         def probe(budget):
-            """Probe at C = ub - 1 (repeated while the Lagrangian heuristic improves ub); True
-            when ub is proven optimal. Fixings stay valid when C decreases."""
-            nonlocal best, ub, lb, forbidden
+            """Top-down probe at C = cap(ub) (repeated while the Lagrangian heuristic improves ub);
+            True when ub is proven optimal."""
             while True:
-                if ub - math.ceil(lb - 1e-9) < 1:
-                    lb = max(lb, ub)
+                if closed():
                     return True
-                b = max(0.02, min(budget, deadline - time.perf_counter()))
-                proven, fixed, g, iters, found = fast.lagrangian_probe_ls(T, int(round(ub)) - 1, b,
-                                                                          int(seed), Pr, state=pstate)
-                stats["lagrangian_iterations"] += int(iters)
-                stats["lagrangian_value"] = float(g)
-                if proven:
-                    lb = ub
+                proven, found = lprobe(cap(ub), budget)
+                if proven or closed():
                     return True
-                forbidden = fixed if forbidden is None else (forbidden | fixed)
-                stats["fixed_pairs"] = int(forbidden.sum())
-                if found is None:
+                if not take(found) or time.perf_counter() >= deadline:
                     return False
-                alts = [_best_alt(problem, i, int(r)) for i, r in enumerate(found)]
-                val = rcmax_makespan(problem, found, alts)
-                if val >= ub:
-                    return False
-                best, ub = (list(map(int, found)), alts), val
-                stats["heuristic"] = ub
-                stats["lagrangian_heuristic"] += 1
-                if time.perf_counter() >= deadline:
-                    return False
+
+        def bisect(budget, per):
+            """Lower bound by bisection on C in [lbs, cap(ub)]: a probe that proves C infeasible
+            gives lbs = C + 1; a failed probe (no certificate found) moves the upper end down.
+            True when ub is proven optimal."""
+            t_end = min(deadline, time.perf_counter() + budget)
+            hi = cap(ub)       # probed at the top-down step, not proven
+            while time.perf_counter() < t_end:
+                hi = min(hi, cap(ub))
+                if closed():
+                    return True
+                if lbs >= hi:
+                    break
+                mid = (lbs + hi) // 2
+                proven, found = lprobe(mid, min(per, t_end - time.perf_counter()))
+                stats["bisection_probes"] = stats.get("bisection_probes", 0) + 1
+                if take(found):
+                    continue
+                if not proven:
+                    hi = mid
+            return closed()
 
         # short probe (easy instances are proven here); then more local search in chunks, a
         # quick probe after each improvement; then a longer probe at the incumbent.
         done = probe(0.2 * time_limit)
-        if not done and not has_conf:
+        if not done and not has_conf and integral:
             ls_end = time.perf_counter() + 0.25 * time_limit
             chunk = 0
             while not done and time.perf_counter() < ls_end:
@@ -573,36 +666,81 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                     done = probe(0.03 * time_limit)
             stats["heuristic_chunks"] = chunk
         if not done:
-            probe(0.1 * time_limit)
+            done = probe(0.1 * time_limit)
+        if not done:
+            done = bisect(0.1 * time_limit, 0.03 * time_limit)
+        # fresh probes (u = fastest time per task) at the lowest capacities lbs .. cap(ub)
+        bottom_end = time.perf_counter() + 0.5 * (deadline - time.perf_counter())
+        fresh_probed = set()
+        C = lbs
+        while not done and C <= cap(ub) and C < lbs + 6 and time.perf_counter() < bottom_end:
+            fresh_probed.add(C)
+            proven, found = lprobe(C, 0.02 * time_limit, fresh=True)
+            if take(found) or closed():
+                break
+            C += 1
+        done = done or closed()
+        # bottom-up (Åblad et al.; integer data): feasibility MILP at C = lb on the model reduced
+        # by the fixings at C; infeasible -> lb = C + 1, next C; a schedule -> optimal.
+        while integral and not done and ub - lbs >= 2 and time.perf_counter() < bottom_end:
+            C = lbs
+            if C not in fresh_probed:
+                fresh_probed.add(C)
+                proven, found = lprobe(C, 0.03 * time_limit, fresh=True)
+                if take(found) or proven:
+                    continue
+            # objective: total work (steers HiGHS' LP and diving; the makespan is fixed at C)
+            r = solve_milp(problem, time_limit=bottom_end - time.perf_counter(), seed=seed,
+                           upper_bound=C, lower_bound=C, forbidden=forbidden_at(C), max_solutions=1,
+                           work_costs=problem.opt_time)
+            stats["milp_feasibility_runs"] = stats.get("milp_feasibility_runs", 0) + 1
+            if r.status == Status.INFEASIBLE:
+                lbs = C + 1
+                lb = max(lb, float(lbs))
+                stats["lagrangian_bound"] = lbs
+                continue
+            if r.objective is not None and r.objective < ub:
+                best = (r.solution["machines"], r.solution["alternatives"])
+                ub = r.objective
+            break
+        if closed():
+            lb = max(lb, ub)
     if lb >= ub - 1e-9 * max(1, ub):
         return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
-    remaining = deadline - time.perf_counter()
-    if remaining <= 0.01:
-        return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
-    step = 1.0 if problem.is_integral else 0.0
-    # HiGHS on the reduced model below the incumbent. With the Lagrangian probe available it stops
-    # at its first (improving) solution, the probe is retried at the new incumbent, and HiGHS
-    # restarts below it: a schedule found by HiGHS often makes the probe's proof easy.
+    # HiGHS on the model reduced by the fixings, restricted to schedules better than the
+    # incumbent (integer data: makespan <= ub - 1; else <= ub, the fixings cover makespan < ub).
+    # With the probe available it stops at its first (improving) solution, the probe is retried
+    # at the new incumbent, and HiGHS restarts below it: a schedule found by HiGHS often makes
+    # the probe's proof easy.
     stepwise = probe is not None
     stats["milp_runs"] = 0
     while True:
         remaining = deadline - time.perf_counter()
         if remaining <= 0.01:
             return _result(problem, "lagrangian", t0, *best, lb, False, "time", stats)
-        r = solve_milp(problem, time_limit=remaining, seed=seed,
-                       upper_bound=(ub - step) if math.isfinite(ub) and step else None,
-                       forbidden=forbidden, hint=best if step == 0 else None,
-                       max_solutions=1 if stepwise else None)
+        top = None if not math.isfinite(ub) else (ub - 1 if integral else ub)
+        low = (math.ceil(lb - 1e-9) if integral else lb) if lb > 0 else None
+        # makespan fixed (integer data, lb = ub - 1): a feasibility MILP, with the total work as
+        # objective to steer HiGHS (as in the bottom-up step)
+        fixed_c = integral and top is not None and low is not None and low >= top
+        r = solve_milp(problem, time_limit=remaining, seed=seed, upper_bound=top, lower_bound=low,
+                       forbidden=forbidden_at(cap(ub)) if cap is not None and top is not None else None,
+                       hint=best if not integral else None,
+                       max_solutions=1 if stepwise else None,
+                       work_costs=problem.opt_time if fixed_c else None)
         stats["milp_runs"] += 1
         stats["milp"] = r.status.value
-        if r.status == Status.INFEASIBLE and best is not None:     # nothing below ub: ub optimal
+        if r.status == Status.INFEASIBLE and best is not None:     # nothing better than ub
             return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
-        improved = r.objective is not None and r.objective < ub
+        improved = r.objective is not None and r.objective < ub - 1e-9 * max(1.0, ub)
         if improved:
             best = (r.solution["machines"], r.solution["alternatives"])
             ub = r.objective
-        if r.status == Status.OPTIMAL and r.objective is not None and r.objective <= ub:
-            return _result(problem, "lagrangian", t0, *best, lb, True, "time", stats)
+        if r.objective is not None and r.objective <= (math.ceil(lb - 1e-9) if integral else lb) + 1e-9 * max(1, ub):
+            return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
+        if r.status == Status.OPTIMAL and r.objective is not None:
+            # optimal on the reduced model, which holds every schedule better than the incumbent
+            return _result(problem, "lagrangian", t0, *best, ub, True, None, stats)
         if not (stepwise and improved):
             break
         if probe(min(0.05 * time_limit, 0.3 * (deadline - time.perf_counter()))):
