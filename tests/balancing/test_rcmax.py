@@ -61,6 +61,16 @@ def random_problem(rng, n, m, with_alts, num_conf, integral=True):
                         alternatives=alts if with_alts else None, conflicts=tuple(conf))
 
 
+@pytest.fixture(scope="module", autouse=True)
+def compiled():
+    """Compile the dedicated method's kernels first (numba, 10-20 s on a fresh machine), so
+    that the time limits below measure the method and not the compiler."""
+    rng = np.random.default_rng(0)
+    for with_alts, integral in ((False, True), (True, False)):
+        solve_rcmax(random_problem(rng, 5, 2, with_alts, 2, integral=integral),
+                    method="lagrangian", time_limit=120.0)
+
+
 @pytest.mark.parametrize("method", ["lagrangian", "milp", "cpsat"])
 def test_exact_methods_match_brute_force(method):
     rng = np.random.default_rng(7)
@@ -68,7 +78,7 @@ def test_exact_methods_match_brute_force(method):
         p = random_problem(rng, int(rng.integers(2, 7)), int(rng.integers(1, 4)), k % 2 == 1,
                            int(rng.integers(0, 5)), integral=k % 3 != 2)
         bf = brute_force(p)
-        r = solve_rcmax(p, method=method, time_limit=5.0, seed=k)
+        r = solve_rcmax(p, method=method, time_limit=30.0, seed=k)
         if math.isinf(bf):
             assert r.status == Status.INFEASIBLE, (k, r)
             continue
