@@ -186,6 +186,27 @@ def _move_segment(seq_c, seq_v, i, l, dest):
 
 
 @njit(cache=True)
+def _node_at(seq_v, L, k, closed):
+    """Node at tour index k; k == L is index 0 again on a closed tour, no node (-1) on an open one."""
+    if k < L:
+        return seq_v[k]
+    if closed:
+        return seq_v[0]
+    return -1
+
+
+@njit(cache=True)
+def _cut_gain(seq_v, L, i, l, cost, closed):
+    """Cost saved by cutting the segment at indices i..i+l-1 (i >= 1) out and joining its ends."""
+    a = seq_v[i - 1]
+    b = _node_at(seq_v, L, i + l, closed)
+    g = cost[a, seq_v[i]]
+    if b >= 0:
+        g += cost[seq_v[i + l - 1], b] - cost[a, b]
+    return g
+
+
+@njit(cache=True)
 def _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, max_len, max_passes):
     """Or-opt: move a segment of 1..max_len clusters (same direction, same nodes) elsewhere.
 
@@ -200,15 +221,7 @@ def _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, max_len, max_passes):
             while i + l <= L:
                 s1 = seq_v[i]
                 sl = seq_v[i + l - 1]
-                a = seq_v[i - 1]
-                b = -1
-                if i + l < L:
-                    b = seq_v[i + l]
-                elif closed:
-                    b = seq_v[0]
-                g = cost[a, s1]
-                if b >= 0:
-                    g += cost[sl, b] - cost[a, b]
+                g = _cut_gain(seq_v, L, i, l, cost, closed)
                 best = -1e-7 * (1.0 + abs(g))
                 bdest = -1
                 # forward: insert after index j
@@ -223,11 +236,7 @@ def _or_opt(seq_c, seq_v, L, cost, prec, has_prec, closed, max_len, max_passes):
                         if blocked:
                             break
                     pv = seq_v[j]
-                    q = -1
-                    if j + 1 < L:
-                        q = seq_v[j + 1]
-                    elif closed:
-                        q = seq_v[0]
+                    q = _node_at(seq_v, L, j + 1, closed)
                     ins = cost[pv, s1]
                     if q >= 0:
                         ins += cost[sl, q] - cost[pv, q]
@@ -550,15 +559,7 @@ def _or_opt_nb(seq_c, seq_v, pos, L, cost, nbr, closed, max_len, max_passes):
             while i + l <= L:
                 s1 = seq_v[i]
                 sl = seq_v[i + l - 1]
-                a = seq_v[i - 1]
-                b = -1
-                if i + l < L:
-                    b = seq_v[i + l]
-                elif closed:
-                    b = seq_v[0]
-                g = cost[a, s1]
-                if b >= 0:
-                    g += cost[sl, b] - cost[a, b]
+                g = _cut_gain(seq_v, L, i, l, cost, closed)
                 best = -1e-7 * (1.0 + abs(g))
                 bj = -1
                 for t in range(2 * K):
@@ -573,11 +574,7 @@ def _or_opt_nb(seq_c, seq_v, pos, L, cost, nbr, closed, max_len, max_passes):
                     if (j >= i - 1 and j < i + l) or j < 0:
                         continue                    # inside the segment or its current place
                     u = seq_v[j]
-                    w = -1
-                    if j + 1 < L:
-                        w = seq_v[j + 1]
-                    elif closed:
-                        w = seq_v[0]
+                    w = _node_at(seq_v, L, j + 1, closed)
                     d = cost[u, s1] - g
                     if w >= 0:
                         d += cost[sl, w] - cost[u, w]
