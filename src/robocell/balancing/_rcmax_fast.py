@@ -187,6 +187,20 @@ def _greedy(P, fastest):
 
 
 @njit(cache=True)
+def _least_makespan_machine(P, loads, j):
+    """The allowed machine for job j that keeps the makespan lowest (ties: the shorter time)."""
+    base = loads.max()
+    bi, bv, bp = -1, np.inf, np.inf
+    for i in range(loads.shape[0]):
+        if P[j, i] >= BIG:
+            continue
+        v = max(base, loads[i] + P[j, i])
+        if v < bv or (v == bv and P[j, i] < bp):
+            bi, bv, bp = i, v, P[j, i]
+    return bi
+
+
+@njit(cache=True)
 def _ils_rounds(P, assign, best_assign, rounds, seed, temp):
     """`rounds` iterated-greedy steps (remove a few tasks, reinsert each where the makespan grows
     least, local search; accept with a constant-temperature rule); updates arrays in place."""
@@ -221,16 +235,7 @@ def _ils_rounds(P, assign, best_assign, rounds, seed, temp):
             loads[assign[j]] -= P[j, assign[j]]
         for q in range(cnt):
             j = removed[q]
-            base = 0.0
-            for i in range(m):
-                base = max(base, loads[i])
-            bi, bv, bp = -1, np.inf, np.inf
-            for i in range(m):
-                if P[j, i] >= BIG:
-                    continue
-                v = max(base, loads[i] + P[j, i])
-                if v < bv or (v == bv and P[j, i] < bp):
-                    bi, bv, bp = i, v, P[j, i]
+            bi = _least_makespan_machine(P, loads, j)
             assign[j] = bi
             loads[bi] += P[j, bi]
         vnd(P, assign, loads)
@@ -368,14 +373,7 @@ def _lagr_repair(P, x):
             if x[j, i] == 1 and P[j, i] < BIG and loads[i] + P[j, i] < bv:
                 bi, bv = i, loads[i] + P[j, i]
         if bi < 0:
-            base = loads.max()
-            bp = np.inf
-            for i in range(m):
-                if P[j, i] >= BIG:
-                    continue
-                v = max(base, loads[i] + P[j, i])
-                if v < bv or (v == bv and P[j, i] < bp):
-                    bi, bv, bp = i, v, P[j, i]
+            bi = _least_makespan_machine(P, loads, j)
         assign[j] = bi
         loads[bi] += P[j, bi]
     vnd(P, assign, loads)
