@@ -800,6 +800,12 @@ def _ortools_run(problem: RoutingProblem, *, time_limit: float, strategy: str) -
 METHODS = {"bnb": solve_bnb, "heuristic": solve_heuristic, "ortools": solve_ortools}
 
 
+def bnb_practical(problem: RoutingProblem) -> bool:
+    """Whether the exact branch and bound is the method of choice ("auto"): up to 4 robots x 12
+    tasks it proves optimality in seconds."""
+    return problem.num_robots <= 4 and problem.num_tasks <= 12
+
+
 def solve_routing(problem: RoutingProblem, *, method="auto", time_limit: float = 10.0,
                   seed: int = 0, **options) -> SolveResult:
     """Solve the min-max heterogeneous GVRP.
@@ -809,8 +815,7 @@ def solve_routing(problem: RoutingProblem, *, method="auto", time_limit: float =
     (OR-Tools routing reference), or a callable. Objective = makespan (s); bound = proven lower
     bound (s) when there is one. `options` go to the method (e.g. max_rounds for heuristic)."""
     if method == "auto":
-        small = problem.num_robots <= 4 and problem.num_tasks <= 12
-        method = "bnb" if small else "heuristic"
+        method = "bnb" if bnb_practical(problem) else "heuristic"
     name, fn = resolve_method(method, METHODS, "routing")
     res = fn(problem, time_limit=time_limit, seed=seed, **options)
     return res

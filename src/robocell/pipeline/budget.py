@@ -42,11 +42,10 @@ class Budget:
 
     def gtsp(self, problem, time_limit=None, seed=0):
         """A deterministic GTSP method for solve_gtsp(method=...): returns a tour."""
-        from robocell.sequencing.held_karp import held_karp, held_karp_size
+        from robocell.sequencing.held_karp import held_karp
         from robocell.sequencing.lns import lns
-        from robocell.sequencing.solve import AUTO_MAX_STATES, AUTO_MAX_WORK
-        states, work = held_karp_size(problem)
-        if states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK:
+        from robocell.sequencing.solve import held_karp_small
+        if held_karp_small(problem):
             tour, _ = held_karp(problem)
             if tour is not None:
                 return tour

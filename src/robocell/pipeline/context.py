@@ -111,7 +111,10 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
             m = reverse_motion(ctx.models[robot], back)
         else:
             m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed)
-            if _blocked_at_home(ctx, robot, m):
+            w = np.asarray(m.waypoints)
+            pieces = [(w[k], w[k + 1]) for k in range(len(w) - 1)]
+            if any(blocked_at_home(ctx, robot, pieces, o.name)
+                   for o in ctx.station.robots if o.name != robot):
                 # another robot standing at its home is in the way: robots start and end their
                 # cycle at home, so plan around the other robots at home when a path exists
                 from robocell.errors import NoPathError
@@ -126,16 +129,13 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
     return m
 
 
-def _blocked_at_home(ctx: Context, robot: str, motion) -> bool:
-    """Whether `motion` of `robot` comes closer than the robot-robot clearance to another robot
-    standing at its home (certified segment checks along the motion's polyline)."""
-    w = np.asarray(motion.waypoints)
-    if len(w) < 2:
-        return False
+def blocked_at_home(ctx: Context, robot: str, pieces, other: str) -> bool:
+    """Whether the straight joint-space pieces [(q0, q1), ...] of a motion of `robot` come closer
+    than the robot-robot clearance to robot `other` standing at its home (certified checks)."""
     c = ctx.station.requirements.clearance_robot_robot
-    return any(not ctx.world.check_segment_pair(robot, w[k], w[k + 1], o.name, o.q_home, o.q_home,
-                                                c).free
-               for o in ctx.station.robots if o.name != robot for k in range(len(w) - 1))
+    home = ctx.station.robot(other).q_home
+    return any(not ctx.world.check_segment_pair(robot, q0, q1, other, home, home, c).free
+               for q0, q1 in pieces)
 
 
 HOLD_TIME = 1e-3   # s: the settle time of the holds at home, and the shortest segment (a motion

@@ -49,6 +49,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     time_limit bounds the optimization stages (routing, coordination); task planning and motion
     planning run to completion. Deterministic for a given seed."""
     from robocell.balancing import solve_routing
+    from robocell.balancing.routing import bnb_practical
     from robocell.geometry import CollisionWorld
     from robocell.kinematics import build_robot_model
     from robocell.sync import robustness
@@ -72,7 +73,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         problem = routing_problem(ctx, graphs)
         budget = max(2.0, 0.15 * time_limit)
         candidates = []
-        small = problem.num_robots <= 4 and problem.num_tasks <= 12
+        small = bnb_practical(problem)
         if small:   # exact (Paper E branch and bound)
             first = solve_routing(problem, method="bnb", time_limit=budget, seed=seed)
         else:       # local search on a work budget

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from robocell.pipeline.segments import RobotProgram
-from robocell.pipeline.context import HOLD_TIME, Context, build_program
+from robocell.pipeline.context import HOLD_TIME, Context, blocked_at_home, build_program
 
 
 # ----------------------------------------------------------------------------------------------
@@ -50,7 +50,6 @@ def blocked_motions(ctx: Context, prog: RobotProgram) -> list:
     """Motion segments of `prog` that collide with another robot standing at its home: such a
     motion can only run while that robot is away, which robots starting and ending at home may
     make impossible. Certified checks of the motion against the static home configurations."""
-    clearance = ctx.station.requirements.clearance_robot_robot
     out = []
     for seg in prog.segments:
         if seg.kind != "motion" or seg.duration <= HOLD_TIME:
@@ -61,9 +60,7 @@ def blocked_motions(ctx: Context, prog: RobotProgram) -> list:
             key = ("home", prog.robot, seg.q_start.tobytes(), seg.q_end.tobytes(), o.name)
             hit = ctx.pair_cache.get(key)
             if hit is None:
-                hit = any(not ctx.world.check_segment_pair(prog.robot, q0, q1, o.name, o.q_home,
-                                                           o.q_home, clearance).free
-                          for q0, q1 in seg.pieces())
+                hit = blocked_at_home(ctx, prog.robot, seg.pieces(), o.name)
                 ctx.pair_cache[key] = hit
             if hit:
                 out.append(seg)

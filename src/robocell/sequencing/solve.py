@@ -101,14 +101,15 @@ def _m_milp(problem, kind, time_limit, seed, t0):
     return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", "time", stats)
 
 
-def _hk_small(problem):
+def held_karp_small(problem) -> bool:
+    """Whether Held-Karp solves the instance fast (about < 0.5 s): the `auto` rule."""
     from robocell.sequencing.held_karp import held_karp_size
     states, work = held_karp_size(problem)
     return states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK
 
 
 def _m_sop(problem, kind, time_limit, seed, t0, **kw):
-    if _hk_small(problem):
+    if held_karp_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
     from robocell.sequencing.sop import sop_ils
     out = sop_ils(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
@@ -160,7 +161,7 @@ def solve_coords(problem, *, method: str = "auto", time_limit: float = 10.0, see
 
 def _m_auto(problem, kind, time_limit, seed, t0, **kw):
     from robocell.sequencing.large import prefer_large
-    if _hk_small(problem):
+    if held_karp_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
     # large is stopped by the clock only: with an iteration budget (kw) lns keeps it deterministic
     if (not kw and prefer_large(problem.num_nodes, problem.num_clusters, time_limit)
