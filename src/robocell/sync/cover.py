@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from robocell.highs import new_highs
-from robocell.sync.problem import TIME_TOL, Precedence, SyncInput
+from robocell.sync.problem import TIME_TOL, SyncInput
 
 BIG = 1 << 30
 
@@ -155,11 +155,6 @@ def _reach_kernel(robot_of, k_of, sizes, ptr, arc_dst, n):
                 R[g, b] = k_of[h]
         R[g, r] = k_of[g] + 1
     return R, True
-
-
-def enforced(R, prec: Precedence) -> bool:
-    """True when the precedence of a zone is implied by the graph behind reach table ``R``."""
-    return bool(R[prec.p][prec.p_last, prec.q] <= prec.q_first)
 
 
 def _gains(R, P, cands_arr, uncovered):
