@@ -6,16 +6,13 @@ import pytest
 
 from robocell.sequencing import GTSPProblem, check_tour
 from robocell.sequencing import lns as L
+from _seq_helpers import random_clusters
 
 
 def _instance(rng, m, sym):
     sizes = rng.integers(1, 4, size=m)
     n = int(sizes.sum())
-    perm = rng.permutation(n)
-    clusters, k = [], 0
-    for s in sizes:
-        clusters.append([int(v) for v in perm[k:k + s]])
-        k += s
+    clusters = random_clusters(rng, sizes)
     pts = rng.uniform(0, 100, (n, 2))
     cost = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
     if not sym:

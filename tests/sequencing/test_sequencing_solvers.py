@@ -7,6 +7,7 @@ import pytest
 from robocell.errors import StationError
 from robocell.result import Status
 from robocell.sequencing import GTSPProblem, check_tour, solve_gtsp, solve_sop, solve_tsp
+from _seq_helpers import random_clusters
 
 
 def brute_force(cost, clusters, precs, start, closed):
@@ -36,11 +37,7 @@ def random_instance(rng):
     m = int(rng.integers(2, 6))
     sizes = rng.integers(1, 3, size=m)
     n = int(sizes.sum())
-    perm = rng.permutation(n)
-    clusters, k = [], 0
-    for s in sizes:
-        clusters.append([int(v) for v in perm[k:k + s]])
-        k += s
+    clusters = random_clusters(rng, sizes)
     cost = rng.uniform(0, 10, (n, n))
     if rng.random() < 0.3:
         cost = np.round(cost)
@@ -153,11 +150,7 @@ def test_auto_on_many_clusters_uses_heuristic():
 def _clustered(rng, m, sym, integral):
     sizes = rng.integers(1, 5, size=m)
     n = int(sizes.sum())
-    perm = rng.permutation(n)
-    clusters, k = [], 0
-    for s in sizes:
-        clusters.append([int(v) for v in perm[k:k + s]])
-        k += s
+    clusters = random_clusters(rng, sizes)
     if sym:
         pts = rng.uniform(0, 100, (n, 2))
         cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
