@@ -7,15 +7,23 @@ right tool for GTSP but slow for a pure TSP. Here every iteration is a small loc
   side of the cycle (the cost is symmetric, so either side gives the same cycle).
 * Local search driven by a FIFO queue of nodes (don't-look bits: a node is examined again only
   when one of its tour edges changed), with the K nearest neighbours of every node as candidates
-  (K = ``K_NEIGHBOURS``):
+  (K = ``K_NEIGHBOURS``), for each node in turn:
   - 2-opt, in the successor and the predecessor direction, first improvement;
   - or-opt: the segment of 1-3 nodes starting or ending at the node, moved next to a neighbour of
-    one of its end nodes, in the better orientation (best move over the candidates).
-* Kick: a double bridge on a short window (``... a | B | C | d ...`` -> ``... a | C | B | d ...``,
-  segments of 1..``KICK_MAX`` nodes starting at a random position), the local search then starts
-  from the six end nodes only.
+    one of its end nodes, in the better orientation (best move over the candidates);
+  - a Lin-Kernighan-style chain of up to 8 sequential 2-opt moves (breadth ``LK_BREADTH`` per
+    step, positive partial gain, added edges not removed again), kept at the first shorter tour
+    of the chain, else undone. Without it the search stalls at 2328 on rat195 (optimum 2323).
+* Kick, one of two double bridges (``... a | B | C | d ...`` -> ``... a | C | B | d ...``):
+  on a window (B and C of 1..``KICK_MAX`` nodes from a random position), or geometric (the
+  three cuts after a random node, a random neighbour of it and a random neighbour of that one),
+  ``GEO`` = share of the geometric ones; the local search then starts from the six end nodes.
 * Acceptance: the new tour is kept when it is not worse than the current one (plateaus are walked
-  on), else the kick is undone. No restarts.
+  on), else the kick is undone. After ``STALL`` kicks without a better tour the trial ends and a
+  new one starts from a nearest-neighbour tour (from a random node); the best tour is kept.
+
+Measured on rat195 (2 shared cores, load ~3.5): optimum in a median ~0.3 s over seeds 0-9, all
+within 2.2 s.
 
 The random numbers come from a xorshift generator whose state is carried from one compiled batch
 to the next, so for a seed the run is the same whatever the batch sizes: a run stopped by an
@@ -32,9 +40,9 @@ from robocell.sequencing.problem import GTSPProblem
 
 K_NEIGHBOURS = 10
 KICK_MAX = 50              # longest segment of a double-bridge kick
-TEMP = 0.0                 # annealing temperature, in mean tour edges
-GEO = 0.5                  # share of kicks that are geometric (_geo_kick)
-STALL = 20000                  # iterations without improvement before a new trial (0 = never)
+GEO = 0.5                  # share of the kicks that are geometric (_geo_kick), the rest window
+STALL = 2000               # kicks without a better tour in a trial before a new trial (0 = never)
+LK_BREADTH = (5, 3, 2, 1, 1, 1, 1, 1)   # alternatives per step of the LK-style chain (depth 8)
 EPS = 1e-9
 
 
@@ -252,9 +260,126 @@ def _or_opt_node(a, t, pos, C, nbr, queue, inq, qs, tmp):
 
 
 @njit(cache=True)
-def _local_search(t, pos, C, nbr, queue, inq, qs, tmp):
-    """2-opt + or-opt until the queue is empty. Returns the total gain (<= 0)."""
+def _succ(t, pos, x, dr):
     n = t.shape[0]
+    return t[(pos[x] + dr) % n]
+
+
+@njit(cache=True)
+def _rev_path(t, pos, u, v, dr):
+    """Reverse the path from u forward (direction dr) to v."""
+    if dr == 1:
+        _reverse(t, pos, pos[u], pos[v])
+    else:
+        _reverse(t, pos, pos[v], pos[u])
+
+
+@njit(cache=True)
+def _lk_node(t1, t, pos, C, nbr, queue, inq, qs, breadth, c3, c4, nc, ci, dirs, G, D, T2):
+    """Lin-Kernighan-style chain of 2-opt moves from t1 (both tour directions): with
+    t2 = succ(t1), a neighbour t3 of t2 with positive partial gain and t4 = pred(t3), the path
+    t2..t4 is reversed (edges t1-t2, t4-t3 out, t2-t3, t1-t4 in); the chain goes on from
+    t2 := t4, up to breadth.shape[0] steps with breadth[L] alternatives at step L (best first by
+    |t3 t4| - |t2 t3|). The first tour of the chain that is shorter is kept; otherwise every
+    reversal is undone. Edges added by the chain are not removed again. Returns the gain (< 0)
+    or 0.0."""
+    maxd = breadth.shape[0]
+    K = nbr.shape[1]
+    for dr0 in range(2):
+        dirs[0] = 1 if dr0 == 0 else -1
+        T2[0] = _succ(t, pos, t1, dirs[0])
+        G[0] = C[t1, T2[0]]
+        D[0] = 0.0
+        L = 0
+        fresh = True
+        while True:
+            if fresh:                       # candidate list of level L
+                t2 = T2[L]
+                dr = dirs[L]
+                nc[L] = 0
+                ci[L] = 0
+                B = breadth[L]
+                for kk in range(K):
+                    x3 = nbr[t2, kk]
+                    if x3 < 0:
+                        break
+                    g = G[L] - C[t2, x3]
+                    if g <= EPS:
+                        break
+                    if x3 == t1:
+                        continue
+                    x4 = _succ(t, pos, x3, -dr)
+                    if x4 == t2:
+                        continue
+                    tabu = False
+                    for q in range(L):       # (x3, x4) added earlier as (T2[q], c3[q, ci-1])
+                        y3 = c3[q, ci[q] - 1]
+                        if (T2[q] == x3 and y3 == x4) or (T2[q] == x4 and y3 == x3):
+                            tabu = True
+                            break
+                    if tabu:
+                        continue
+                    val = C[x3, x4] - C[t2, x3]
+                    # insertion into the sorted top-B list
+                    k = nc[L]
+                    if k < B:
+                        nc[L] += 1
+                    elif val <= C[c3[L, B - 1], c4[L, B - 1]] - C[t2, c3[L, B - 1]]:
+                        continue
+                    else:
+                        k = B - 1
+                    while k > 0 and val > C[c3[L, k - 1], c4[L, k - 1]] - C[t2, c3[L, k - 1]]:
+                        c3[L, k] = c3[L, k - 1]
+                        c4[L, k] = c4[L, k - 1]
+                        k -= 1
+                    c3[L, k] = x3
+                    c4[L, k] = x4
+                fresh = False
+            if ci[L] >= nc[L]:              # level exhausted: undo the move that led here
+                if L == 0:
+                    break
+                L -= 1
+                # the move of level L made succ(t1) = T2[L + 1]; reverse it back
+                _rev_path(t, pos, T2[L + 1], T2[L], dirs[L + 1])
+                if _succ(t, pos, t1, dirs[L]) != T2[L]:
+                    dirs[L] = -dirs[L]
+                continue
+            x3 = c3[L, ci[L]]
+            x4 = c4[L, ci[L]]
+            ci[L] += 1
+            t2 = T2[L]
+            dr = dirs[L]
+            delta = C[t1, x4] + C[t2, x3] - C[t1, t2] - C[x3, x4]
+            _rev_path(t, pos, t2, x4, dr)
+            ndr = dr if _succ(t, pos, t1, dr) == x4 else -dr
+            dtot = D[L] + delta
+            if dtot < -EPS:                  # shorter tour: keep the chain
+                _push(t1, queue, inq, qs)
+                for q in range(L + 1):
+                    _push(T2[q], queue, inq, qs)
+                    _push(c3[q, ci[q] - 1], queue, inq, qs)
+                    _push(c4[q, ci[q] - 1], queue, inq, qs)
+                return dtot
+            if L + 1 < maxd:
+                L += 1
+                dirs[L] = ndr
+                T2[L] = x4
+                G[L] = G[L - 1] - C[t2, x3] + C[x3, x4]
+                D[L] = dtot
+                fresh = True
+            else:                            # deepest level: undo this move, next candidate
+                _rev_path(t, pos, x4, t2, ndr)
+                if _succ(t, pos, t1, dr) != t2:
+                    dirs[L] = -dr
+    return 0.0
+
+
+@njit(cache=True)
+def _local_search(t, pos, C, nbr, queue, inq, qs, tmp, breadth, w):
+    """2-opt, or-opt, then the LK-style chain (when breadth is not empty) until the queue is
+    empty. w = the chain's work arrays (_lk_work). Returns the total gain (<= 0)."""
+    n = t.shape[0]
+    c3, c4, nc, ci, dirs, G, D, T2 = w
     total = 0.0
     while qs[1] > 0:
         a = queue[qs[0]]
@@ -266,8 +391,24 @@ def _local_search(t, pos, C, nbr, queue, inq, qs, tmp):
             total += d
             continue
         d = _or_opt_node(a, t, pos, C, nbr, queue, inq, qs, tmp)
-        total += d
+        if d < 0.0:
+            total += d
+            continue
+        if breadth.shape[0] > 1:
+            total += _lk_node(a, t, pos, C, nbr, queue, inq, qs, breadth, c3, c4, nc, ci, dirs,
+                              G, D, T2)
     return total
+
+
+@njit(cache=True)
+def _lk_work(breadth):
+    d = max(1, breadth.shape[0])
+    b = 1
+    for x in breadth:
+        b = max(b, x)
+    return (np.empty((d, b), dtype=np.int64), np.empty((d, b), dtype=np.int64),
+            np.zeros(d, dtype=np.int64), np.zeros(d, dtype=np.int64),
+            np.zeros(d, dtype=np.int64), np.zeros(d), np.zeros(d), np.zeros(d, dtype=np.int64))
 
 
 @njit(cache=True)
@@ -349,13 +490,13 @@ def _geo_kick(t, pos, C, nbr, queue, inq, qs, rs, tmp):
 
 
 @njit(cache=True)
-def _full_ls(t, pos, C, nbr):
+def _full_ls(t, pos, C, nbr, breadth):
     n = t.shape[0]
     queue = t.copy()
     inq = np.ones(n, dtype=np.bool_)
     qs = np.array([0, n], dtype=np.int64)
     tmp = np.empty(n, dtype=np.int64)
-    return _local_search(t, pos, C, nbr, queue, inq, qs, tmp)
+    return _local_search(t, pos, C, nbr, queue, inq, qs, tmp, breadth, _lk_work(breadth))
 
 
 @njit(cache=True)
@@ -365,12 +506,11 @@ def _urand(rs):
 
 
 @njit(cache=True)
-def _ils_batch(C, nbr, t, pos, best, state, n_iter, rs, maxw, target, temp, stall, geo):
+def _ils_batch(C, nbr, t, pos, best, state, n_iter, rs, maxw, target, stall, geo, breadth):
     """n_iter kick + local search iterations. state = [current cost, best cost, iterations,
     iteration of the last improvement, best cost of this trial, iterations since it improved];
-    t / pos = the current tour, best = the best tour. A kick that makes the tour worse by
-    delta is kept with probability exp(-delta / temp) (temp = 0: never); after ``stall``
-    iterations without a better tour in the trial (0 = never) a new trial starts from a
+    t / pos = the current tour, best = the best tour. A kick is kept when the tour is not
+    worse after the local search, else undone; after ``stall`` iterations without a better tour in the trial (0 = never) a new trial starts from a
     nearest-neighbour tour. Stops early when the best cost reaches target."""
     n = t.shape[0]
     queue = np.empty(n, dtype=np.int64)
@@ -378,6 +518,7 @@ def _ils_batch(C, nbr, t, pos, best, state, n_iter, rs, maxw, target, temp, stal
     qs = np.zeros(2, dtype=np.int64)
     tmp = np.empty(n, dtype=np.int64)
     save = t.copy()
+    w = _lk_work(breadth)
     for _ in range(n_iter):
         if state[1] <= target:
             break
@@ -385,7 +526,7 @@ def _ils_batch(C, nbr, t, pos, best, state, n_iter, rs, maxw, target, temp, stal
             t[:] = _nearest_neighbour(C, _rand(rs, n))
             for k in range(n):
                 pos[t[k]] = k
-            _full_ls(t, pos, C, nbr)
+            _full_ls(t, pos, C, nbr, breadth)
             save[:] = t
             state[0] = _tour_cost(t, C)
             state[4] = state[0]
@@ -394,11 +535,11 @@ def _ils_batch(C, nbr, t, pos, best, state, n_iter, rs, maxw, target, temp, stal
             dk = _geo_kick(t, pos, C, nbr, queue, inq, qs, rs, tmp)
         else:
             dk = _kick(t, pos, C, queue, inq, qs, maxw, rs, tmp)
-        dl = _local_search(t, pos, C, nbr, queue, inq, qs, tmp)
+        dl = _local_search(t, pos, C, nbr, queue, inq, qs, tmp, breadth, w)
         state[2] += 1.0
         state[5] += 1.0
         dlt = dk + dl
-        if dlt <= 0.0 or (temp > 0.0 and _urand(rs) < np.exp(-dlt / temp)):
+        if dlt <= 0.0:
             save[:] = t
             state[0] += dlt
             if state[0] < state[4] - EPS * (1.0 + abs(state[4])):
@@ -456,11 +597,11 @@ def ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     t = _nearest_neighbour(C, int(_rand(rs, n)))
     pos = np.empty(n, dtype=np.int64)
     pos[t] = np.arange(n)
-    _full_ls(t, pos, C, nbr)
+    breadth = np.asarray(LK_BREADTH, dtype=np.int64)
+    _full_ls(t, pos, C, nbr, breadth)
     cur = _tour_cost(t, C)
     best = t.copy()
     state = np.array([cur, cur, 0.0, 0.0, cur, 0.0])
-    temp = TEMP * cur / n
     stall = int(STALL)
     maxw = max(1, min(KICK_MAX, (n - 2) // 2))
     tgt = -np.inf if target is None else float(target) + 1e-9
@@ -478,7 +619,7 @@ def ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[2]))
         tb = time.perf_counter()
         b_before = state[1]
-        _ils_batch(C, nbr, t, pos, best, state, nb, rs, maxw, tgt, temp, stall, GEO)
+        _ils_batch(C, nbr, t, pos, best, state, nb, rs, maxw, tgt, stall, GEO, breadth)
         now = time.perf_counter()
         if state[1] < b_before:
             t_best = now - t0
