@@ -1,8 +1,8 @@
 """Sequencing benchmark: GTSP-LIB (vs best-known and vs OR-Tools routing), exact small GTSP-LIB,
-TSPLIB <= 200 nodes, SOP (TSPLIB + SOPLIB2006).
+TSPLIB <= 200 nodes (ils / lns), SOP (TSPLIB + SOPLIB2006).
 
     .venv/bin/python benchmarks/sequencing/run.py [--data-dir ../shared/data] [--sets gtsp,exact,tsp,sop]
-        [--time-limit 5] [--seeds 0] [--exact-time-limit 20] [--out benchmarks/results/sequencing.md]
+        [--time-limit 5] [--seeds 0] [--tsp-method auto|lns] [--exact-time-limit 20] [--out benchmarks/results/sequencing.md]
 
 Every objective printed here is recomputed from the file by GTSPProblem.tour_cost after
 check_tour validated the tour. The heuristic stops early when it reaches the best-known value
@@ -85,6 +85,8 @@ def warm_up():
     p = GTSPProblem(c, [[i, i + 1] for i in range(0, 12, 2)])
     lns(p, time_limit=1.0, max_iterations=20)
     solve_gtsp(p, method="held_karp")
+    from robocell.sequencing.ils import compile_kernels
+    compile_kernels()
     lns(GTSPProblem(c, [[i] for i in range(12)], precedences=[(1, 2)], start_cluster=0,
                     closed=False), time_limit=1.0, max_iterations=20)
 
@@ -160,7 +162,10 @@ def bench_exact(data, tl, lines):
               f"(target: all, each within 60 s).", ""]
 
 
-def bench_tsp(data, tl, lines):
+def bench_tsp(data, tl, lines, method="auto"):
+    """method auto: the heuristic auto picks above the Held-Karp size (ils for the symmetric
+    instances, lns for the asymmetric ones), used here on every instance; lns: lns on all."""
+    from robocell.sequencing.ils import applicable, ils
     best = {}
     for sub in ("tsp", "atsp"):
         for line in open(data / "tsplib" / sub / "bestSolutions.txt"):
@@ -171,8 +176,10 @@ def bench_tsp(data, tl, lines):
                 except (ValueError, IndexError):
                     pass
     lines += ["## TSPLIB symmetric and asymmetric, <= 200 nodes", "",
-              f"lns, seed 0, time limit {tl} s (stops at the optimal value).", "",
-              "| instance | n | optimal | lns | reached | s |", "|---|---|---|---|---|---|"]
+              f"{'ils (symmetric) / lns (asymmetric)' if method != 'lns' else 'lns'}, seed 0, "
+              f"time limit {tl} s (stops at the optimal value).", "",
+              "| instance | n | optimal | method | objective | reached | s |",
+              "|---|---|---|---|---|---|---|"]
     reached, tot = 0, 0
     files = sorted((data / "tsplib/tsp").glob("*.tsp")) + sorted((data / "tsplib/atsp").glob("*.atsp"))
     for f in files:
@@ -180,14 +187,19 @@ def bench_tsp(data, tl, lines):
         pf = read_problem(f)
         if pf.problem.num_nodes > 200 or name not in best:
             continue
+        use_ils = method != "lns" and applicable(pf.problem)
         t0 = time.perf_counter()
-        tour, _, _ = lns(pf.problem, time_limit=tl, seed=0, max_stall=0, target=best[name])
+        if use_ils:
+            tour, _, _ = ils(pf.problem, time_limit=tl, seed=0, target=best[name])
+        else:
+            tour, _, _ = lns(pf.problem, time_limit=tl, seed=0, max_stall=0, target=best[name])
         sec = time.perf_counter() - t0
         obj = verified(pf, tour)
         ok = obj <= best[name]
         reached += ok
         tot += 1
-        lines.append(f"| {name} | {pf.problem.num_nodes} | {best[name]:.0f} | {obj:.0f} | "
+        lines.append(f"| {name} | {pf.problem.num_nodes} | {best[name]:.0f} | "
+                     f"{'ils' if use_ils else 'lns'} | {obj:.0f} | "
                      f"{'yes' if ok else 'no'} | {sec:.2f} |")
         print(lines[-1], flush=True)
     lines += ["", f"**Summary:** optimal value reached on {reached}/{tot} (target: all within "
@@ -241,6 +253,9 @@ def main(argv=None):
                     help="OR-Tools time limit per GTSP instance (default: --time-limit; 0 = skip)")
     ap.add_argument("--sop-method", default="sop", choices=["sop", "lns"],
                     help="SOP heuristic: sop (iterated SOP-3-exchange, the default of auto) or lns")
+    ap.add_argument("--tsp-method", default="auto", choices=["auto", "lns"],
+                    help="TSPLIB heuristic: auto (ils on symmetric, lns on asymmetric, the "
+                         "choice of auto above the Held-Karp size) or lns for comparison")
     ap.add_argument("--out", default=str(REPO / "benchmarks/results/sequencing.md"))
     args = ap.parse_args(argv)
     data = Path(args.data_dir)
@@ -259,7 +274,7 @@ def main(argv=None):
     if "gtsp" in sets:
         bench_gtsp(data, args.time_limit, seeds, lines, args.ortools_time_limit)
     if "tsp" in sets:
-        bench_tsp(data, args.tsp_time_limit, lines)
+        bench_tsp(data, args.tsp_time_limit, lines, args.tsp_method)
     if "sop" in sets:
         bench_sop(data, args.time_limit, lines, args.sop_method)
     if "exact" in sets:

@@ -14,11 +14,11 @@ def register_solve(problems) -> None:
     for kind, help_text in KINDS.items():
         p = problems.add_parser(kind, help=help_text,
                                 description=help_text + ". Methods: auto, held_karp, cpsat, milp, "
-                                            "lns, sop, large. Coordinate files above "
+                                            "lns, sop, ils, large. Coordinate files above "
                                             "6000 nodes are solved without a matrix (large).")
         add_solver_options(p, default_method="auto")
         p.add_argument("--iterations", type=int, default=None, metavar="N",
-                       help="lns, sop: stop after N iterations (same tour for a seed whatever "
+                       help="lns, sop, ils: stop after N iterations (same tour for a seed whatever "
                             "the machine load; the time limit stays a cap; not for large)")
         p.set_defaults(func=_handler, seq_kind=kind)
 

@@ -1,7 +1,8 @@
 """Entry points: solve_gtsp, solve_tsp, solve_sop (method= a registered name or a callable).
 
 Methods (``METHODS``):
-  auto       Held-Karp when the DP is small (about < 0.5 s), otherwise lns
+  auto       Held-Karp when the DP is small (about < 0.5 s), otherwise large / ils / sop / lns as
+             described below
   held_karp  exact dynamic programming (numba); refuses instances with > 2^25 DP states
   cpsat      exact CP-SAT circuit model (hinted by a short lns run); optimal when proven in time
   milp       exact HiGHS MILP, root LP with cluster-union and cluster-pair subtour cuts, lns
@@ -13,6 +14,10 @@ Methods (``METHODS``):
              thousands of clusters, a cheap valid bound; auto picks it above
              large.AUTO_CLUSTERS clusters or when lns's non-interruptible start would take more
              than the time limit (large.prefer_large); others go to lns
+  ils        closed symmetric TSP (singleton clusters, no precedences): iterated 2-opt / or-opt /
+             LK-style local search with double-bridge kicks (ils.py; heuristic, status feasible,
+             no bound); others go to lns. auto picks it for those problems when Held-Karp is too
+             big and large is not chosen
   sop        sequential ordering (singleton clusters with precedences or an open path): Held-Karp
              when small, else iterated SOP-3-exchange local search (sop.py); others go to lns.
              auto picks it for singleton-cluster problems with precedences
@@ -108,6 +113,16 @@ def held_karp_small(problem) -> bool:
     return states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK
 
 
+def _m_ils(problem, kind, time_limit, seed, t0, **kw):
+    from robocell.sequencing.ils import applicable, ils
+    if not applicable(problem):
+        return _m_lns(problem, kind, time_limit, seed, t0, **kw)
+    tour, obj, stats = ils(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
+                           seed=seed, **kw)
+    limit = "time" if stats.get("time_limit_hit") else None
+    return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "ils", limit, stats)
+
+
 def _m_sop(problem, kind, time_limit, seed, t0, **kw):
     if held_karp_small(problem):
         return _m_held_karp(problem, kind, time_limit, seed, t0)
@@ -169,6 +184,9 @@ def _m_auto(problem, kind, time_limit, seed, t0, **kw):
         return _m_large(problem, kind, time_limit, seed, t0)
     if problem.precedences and all(len(c) == 1 for c in problem.clusters):
         return _m_sop(problem, kind, time_limit, seed, t0, **kw)
+    from robocell.sequencing.ils import applicable
+    if applicable(problem):
+        return _m_ils(problem, kind, time_limit, seed, t0, **kw)
     return _m_lns(problem, kind, time_limit, seed, t0, **kw)
 
 
@@ -179,6 +197,7 @@ METHODS: dict[str, Callable] = {
     "milp": _m_milp,
     "lns": _m_lns,
     "sop": _m_sop,
+    "ils": _m_ils,
     "large": _m_large,
 }
 
@@ -188,8 +207,9 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
     """Solve a GTSPProblem. solution = {"tour": [node index per cluster, in visiting order]}.
 
     ``time_limit`` in seconds; ``seed`` makes the heuristic reproducible (up to where the time limit
-    cuts it). ``iterations`` (methods lns and auto): stop lns after that many LNS iterations, so a
-    seed gives the same tour whatever the machine load; the time limit stays an upper cap.
+    cuts it). ``iterations`` (methods lns, sop, ils and auto): stop the heuristic after that many
+    iterations, so a seed gives the same tour whatever the machine load; the time limit stays an
+    upper cap.
     Infeasible precedences give status infeasible.
     """
     if not isinstance(problem, GTSPProblem):
@@ -202,7 +222,7 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
     problem.precedence_closure()          # StationError on a precedence cycle
     if _trivially_infeasible(problem):
         return _result(kind, Status.INFEASIBLE, None, None, None, t0, name)
-    if func in (_m_lns, _m_auto, _m_sop) and iterations is not None:
+    if func in (_m_lns, _m_auto, _m_sop, _m_ils) and iterations is not None:
         res = func(problem, kind, time_limit, seed, t0, max_iterations=int(iterations))
     elif func in METHODS.values():
         res = func(problem, kind, time_limit, seed, t0)
