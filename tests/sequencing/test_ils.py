@@ -139,3 +139,27 @@ def test_cli_ils_reaches_berlin52_optimum():
             for k in range(len(tour)))
     assert d == res["objective"] == 7542          # the TSPLIB optimum
     assert res["method"] == "ils" and res["status"] == "feasible"
+
+
+def test_batch_kernel_independent_of_the_batch_sizes():
+    """The driver's batch sizes follow the clock; the result of an iteration budget must not."""
+    rng = np.random.default_rng(4)
+    n = 80
+    C = euclid(rng, n)
+    nbr = I.neighbours(C, I.K_NEIGHBOURS)
+    breadth = np.asarray(I.LK_BREADTH, dtype=np.int64)
+    out = []
+    for sizes in ([600], [1, 99, 200, 300], [50] * 12):
+        rs = I._seed_state(7)
+        t = I._nearest_neighbour(C, 0)
+        pos = np.empty(n, dtype=np.int64)
+        pos[t] = np.arange(n)
+        I._full_ls(t, pos, C, nbr, breadth)
+        c = recompute(C, t)
+        best = t.copy()
+        state = np.array([c, c, 0.0, 0.0, c, 0.0])
+        for nb in sizes:
+            I._ils_batch(C, nbr, t, pos, best, state, nb, rs, 20, -np.inf, 100, 0.5, breadth)
+        assert state[2] == 600 and state[1] == pytest.approx(recompute(C, best))
+        out.append((best.tolist(), t.tolist(), state.tolist()))
+    assert out[0] == out[1] == out[2]
