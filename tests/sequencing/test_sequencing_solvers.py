@@ -181,3 +181,35 @@ def test_milp_cuts_valid_and_exact_vs_held_karp():
         assert bound == pytest.approx(opt, abs=1e-6)
     assert ncuts > 0
 
+
+
+def test_held_karp_bounded_matches_held_karp():
+    """The pruned per-start-node Held-Karp (relaxation completion bounds) gives the plain DP's
+    optimum, with and without an incumbent tour, symmetric and asymmetric, integral or not."""
+    from robocell.sequencing.held_karp import held_karp, held_karp_bounded
+    from robocell.sequencing.lns import lns
+    rng = np.random.default_rng(5)
+    for trial in range(16):
+        m = int(rng.integers(3, 8))
+        sizes = rng.integers(2, 6, size=m)
+        clusters = random_clusters(rng, sizes)
+        n = int(sizes.sum())
+        if trial % 2 == 0:
+            pts = rng.uniform(0, 100, (n, 2))
+            cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        else:
+            cost = rng.uniform(0, 100, (n, n))
+        if trial % 3 == 0:
+            cost = np.round(cost)
+        p = GTSPProblem(cost, clusters)
+        _, opt = held_karp(p)
+        tour, obj, _ = held_karp_bounded(p)
+        assert check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+        assert recompute(cost, tour, True) == pytest.approx(opt, abs=1e-6)
+        hint, _, _ = lns(p, time_limit=1.0, max_iterations=3, seed=trial)
+        tour, obj, _ = held_karp_bounded(p, hint)
+        assert check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+    r = solve_gtsp(GTSPProblem(cost, clusters), method="milp", time_limit=5)
+    assert r.status == Status.OPTIMAL and r.objective == pytest.approx(opt, abs=1e-6)

@@ -7,6 +7,12 @@ smallest cluster when no start is fixed, which is free by rotation). An open tou
 start uses a virtual source with zero cost to every node.
 
 Memory is 2^b * n * 12 bytes (b = number of non-start clusters, n = nodes); time ~ 2^b * n * n / m.
+
+Closed tours without precedences and with several start nodes (``held_karp_bounded``): one
+backward DP of the relaxation "return to any node of the start cluster" gives, for every state
+(S, v), an exact lower bound on the cheapest completion; the per-start-node DPs then expand only
+states whose cost plus completion bound beats the incumbent, and start nodes are taken in the
+order of their relaxed bound, stopping once that bound reaches the incumbent.
 """
 from __future__ import annotations
 
@@ -63,6 +69,44 @@ def _hk_kernel(cost, node_bit, cptr, cnodes, predmask, src, b, virtual_src, dp, 
                             dp[T, u] = val
                             par[T, u] = v
     return 0
+
+
+@njit(cache=True)
+def _hk_bounded_kernel(cost, cptr, cnodes, b, s, G, ub, dp, par):
+    """Per-start-node DP pruned by the completion bound G (see held_karp_bounded): states with
+    dp + G >= ub are not expanded. Returns the number of expanded states."""
+    full = (1 << b) - 1
+    dp[:, :] = np.inf
+    par[:, :] = -1
+    for c in range(b):
+        for k in range(cptr[c], cptr[c + 1]):
+            u = cnodes[k]
+            dp[1 << c, u] = cost[s, u]
+            par[1 << c, u] = s
+    expanded = 0
+    for S in range(1, full):
+        R = full ^ S
+        for cv in range(b):
+            if not (S >> cv) & 1:
+                continue
+            Rv = R | (1 << cv)
+            for kv in range(cptr[cv], cptr[cv + 1]):
+                v = cnodes[kv]
+                d = dp[S, v]
+                if d == np.inf or d + G[Rv, v] >= ub:
+                    continue
+                expanded += 1
+                for c in range(b):
+                    if (S >> c) & 1:
+                        continue
+                    T = S | (1 << c)
+                    for k in range(cptr[c], cptr[c + 1]):
+                        u = cnodes[k]
+                        val = d + cost[v, u]
+                        if val < dp[T, u]:
+                            dp[T, u] = val
+                            par[T, u] = v
+    return expanded
 
 
 def held_karp_size(problem: GTSPProblem) -> tuple[int, float]:
@@ -147,3 +191,70 @@ def held_karp(problem: GTSPProblem):
     if best_tour is None:
         return None, None
     return best_tour, problem.tour_cost(best_tour)
+
+
+def held_karp_bounded(problem: GTSPProblem, ub_tour=None):
+    """Exact optimum of a closed tour without precedences by per-start-node DPs pruned with an
+    exact relaxation bound. ``ub_tour``: a known tour (the incumbent); returned when nothing is
+    strictly cheaper (within 1e-9 relative). Returns (tour, objective, stats)."""
+    m, n = problem.num_clusters, problem.num_nodes
+    if problem.precedences or not problem.closed or m < 2:
+        raise ValueError("held_karp_bounded needs a closed tour without precedences")
+    cost = np.ascontiguousarray(problem.cost, dtype=np.float64)
+    start = problem.start_cluster            # the tour starts there (free by rotation if None)
+    if start is None:
+        start = int(np.argmin([len(c) for c in problem.clusters]))
+    others = [k for k in range(m) if k != start]
+    b = len(others)
+    if (1 << b) * n > MAX_STATES:
+        raise ValueError(f"Held-Karp needs {(1 << b) * n} states (limit {MAX_STATES})")
+    node_bit = np.full(n, -1, dtype=np.int64)
+    cptr = np.zeros(b + 1, dtype=np.int64)
+    cnodes = []
+    for i, k in enumerate(others):
+        cnodes.extend(problem.clusters[k])
+        node_bit[problem.clusters[k]] = i
+        cptr[i + 1] = len(cnodes)
+    cnodes = np.asarray(cnodes, dtype=np.int64)
+    starts = np.asarray(problem.clusters[start], dtype=np.int64)
+    full = (1 << b) - 1
+    # G[T, v]: cheapest path from v through the clusters of T (v's included) to any start node
+    G = np.empty((1 << b, n), dtype=np.float64)
+    parG = np.empty((1 << b, n), dtype=np.int32)
+    _hk_kernel(np.ascontiguousarray(cost.T), node_bit, cptr, cnodes, np.zeros(b, dtype=np.int64),
+               starts, b, False, G, parG)
+    del parG
+    lbs = np.array([np.min(cost[s, cnodes] + G[full, cnodes]) for s in starts])
+    best_tour, best = None, np.inf
+    if ub_tour is not None:
+        best_tour, best = list(ub_tour), problem.tour_cost(ub_tour)
+    dp = np.empty((1 << b, n), dtype=np.float64)
+    par = np.empty((1 << b, n), dtype=np.int32)
+    runs, expanded = 0, 0
+    for i in np.argsort(lbs, kind="stable"):
+        tol = 1e-9 * max(1.0, abs(best)) if np.isfinite(best) else 0.0
+        if lbs[i] >= best - tol:
+            break
+        s = int(starts[i])
+        expanded += _hk_bounded_kernel(cost, cptr, cnodes, b, s, G, best - tol, dp, par)
+        runs += 1
+        final = dp[full] + cost[:, s]
+        v = int(np.argmin(final))
+        if not final[v] < best - tol:
+            continue
+        path, S = [v], full
+        while True:
+            p = int(par[S, v])
+            S ^= 1 << int(node_bit[v])
+            if S == 0:
+                break
+            path.append(p)
+            v = p
+        path.append(s)
+        best_tour = path[::-1]
+        best = problem.tour_cost(best_tour)
+    stats = {"start_nodes": len(starts), "dp_runs": runs, "expanded": int(expanded),
+             "relaxed_bound": float(lbs.min())}
+    if best_tour is None:
+        return None, None, stats
+    return best_tour, problem.tour_cost(best_tour), stats

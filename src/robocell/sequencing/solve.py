@@ -6,7 +6,9 @@ Methods (``METHODS``):
   cpsat      exact CP-SAT circuit model (hinted by a short lns run); optimal when proven in time
   milp       exact HiGHS MILP, root LP with cluster-union and cluster-pair subtour cuts, lns
              incumbent, lazy cluster subtour cuts (closed tours without precedences;
-             others go to cpsat); the strongest exact method for GTSP-LIB instances
+             others go to cpsat); the strongest exact method for GTSP-LIB instances. Few
+             clusters with many nodes (bounded_held_karp_small) go to the pruned Held-Karp
+             (held_karp.held_karp_bounded) instead
   lns        GLNS-style large-neighbourhood search (heuristic, status feasible, no bound)
   large      closed symmetric GTSP/TSP without precedences, neighbour-list 2-opt / or-opt, cluster
              optimization and iterated local search (large.py), keeps short time limits on
@@ -33,6 +35,7 @@ from robocell.sequencing.problem import GTSPProblem, check_tour
 
 AUTO_MAX_STATES = 1 << 22
 AUTO_MAX_WORK = 3e8
+BOUNDED_HK_MAX_WORK = 1e9     # relaxations of one start node's DP (milp's held_karp_bounded rule)
 
 
 def _result(kind, status, tour, obj, bound, t0, method, limit=None, stats=None):
@@ -86,6 +89,10 @@ def _m_milp(problem, kind, time_limit, seed, t0):
         return _m_cpsat(problem, kind, time_limit, seed, t0)
     if problem.num_clusters <= 3:
         return _m_held_karp(problem, kind, time_limit, seed, t0)
+    if bounded_held_karp_small(problem):
+        from robocell.sequencing.held_karp import held_karp_bounded
+        tour, obj, stats = held_karp_bounded(problem)
+        return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "held_karp", stats=stats)
     from robocell.sequencing.lns import lns
     from robocell.sequencing.milp import solve_milp
     hint, hobj, _ = lns(problem, time_limit=min(2.0, 0.1 * time_limit), seed=seed)
@@ -106,6 +113,19 @@ def held_karp_small(problem) -> bool:
     from robocell.sequencing.held_karp import held_karp_size
     states, work = held_karp_size(problem)
     return states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK
+
+
+def bounded_held_karp_small(problem) -> bool:
+    """Whether the pruned per-start-node Held-Karp (held_karp_bounded) is the faster proof for a
+    closed tour without precedences: few clusters, many nodes (one start node's DP <= about 1 s;
+    the pruning usually skips most of the others). Used by the milp method."""
+    from robocell.sequencing.held_karp import MAX_STATES, held_karp_size
+    if problem.precedences or not problem.closed or problem.num_clusters < 2:
+        return False
+    states, work = held_karp_size(problem)
+    s = problem.start_cluster
+    reps = min(len(c) for c in problem.clusters) if s is None else len(problem.clusters[s])
+    return states <= MAX_STATES and work / reps <= BOUNDED_HK_MAX_WORK
 
 
 def _m_sop(problem, kind, time_limit, seed, t0, **kw):
