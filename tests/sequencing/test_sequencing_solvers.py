@@ -213,3 +213,35 @@ def test_held_karp_bounded_matches_held_karp():
         assert obj == pytest.approx(opt, abs=1e-6)
     r = solve_gtsp(GTSPProblem(cost, clusters), method="milp", time_limit=5)
     assert r.status == Status.OPTIMAL and r.objective == pytest.approx(opt, abs=1e-6)
+
+
+def test_milp_sparse_pricing_exact(monkeypatch):
+    """The sparse MILP (1 candidate edge per node and per cluster pair plus the hint tour, the rest
+    priced with the LP duals, then reduced-cost fixing against the hint) gives a bound <= the
+    Held-Karp optimum, the same root LP bound as the full model, and proves the same optimum."""
+    from robocell.sequencing import milp
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.lns import lns
+    monkeypatch.setattr(milp, "SPARSE_K", 1)
+    monkeypatch.setattr(milp, "SPARSE_PER_PAIR", 1)
+    rng = np.random.default_rng(3)
+    npriced = 0
+    for trial in range(8):
+        p = _clustered(rng, int(rng.integers(6, 10)), sym=True, integral=trial % 2 == 0)
+        _, opt = held_karp(p)
+        hint, hobj, _ = lns(p, time_limit=1.0, max_iterations=2, seed=trial)
+        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, sparse=True,
+                                          hint_tour=hint)
+        _, _, lpd, _, _ = milp.solve_milp(p, time_limit=10, lp_only=True, sparse=False)
+        npriced += st["priced"]
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        assert lp == pytest.approx(lpd, rel=1e-6)
+        tour, obj, bound, proven, _ = milp.solve_milp(p, time_limit=10, sparse=True,
+                                                      hint_objective=hobj, hint_tour=hint)
+        assert bound <= opt + 1e-6 * max(1.0, opt)
+        if tour is None:            # root bound reached the hint: the hint is optimal
+            assert hobj == pytest.approx(opt, abs=1e-6)
+            continue
+        assert proven and check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+    assert npriced > 0

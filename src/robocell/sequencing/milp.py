@@ -33,14 +33,22 @@ from robocell.highs import new_highs
 from robocell.sequencing.problem import GTSPProblem
 
 LP_SHARE = 0.75     # share of the time limit for the root cutting-plane loop (the rest: MILP)
+SPARSE_MIN_NODES = 1500   # symmetric instances above this: candidate edges + pricing
+SPARSE_K = 8              # candidate edges: each node's k cheapest to other clusters,
+SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint tour
+PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
+PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
+SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
 
 
 def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                hint_objective: float | None = None, hint_tour=None, lp_only: bool = False,
-               verbose: bool = False):
+               verbose: bool = False, sparse: bool | None = None):
     """Returns (tour | None, objective | None, bound | None, proven: bool, stats).
 
-    ``lp_only``: stop after the root LP cutting-plane loop (bound only; used by the tests)."""
+    ``lp_only``: stop after the root LP cutting-plane loop (bound only; used by the tests).
+    ``sparse``: start from a candidate edge set (with the hint tour's edges) and price the others
+    (default: symmetric with more than SPARSE_MIN_NODES nodes; needs hint_tour)."""
     import highspy
 
     t0 = time.perf_counter()
@@ -50,18 +58,28 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     node_cl = problem.node_cluster()
     C = problem.cost
     sym = problem.is_symmetric()
-    if sym:
-        iu, ju = np.triu_indices(n, 1)
+    if sparse is None:
+        sparse = sym and n > SPARSE_MIN_NODES
+    # (the hint tour keeps the restricted LP feasible)
+    sparse = bool(sparse and sym and m >= 3 and hint_tour is not None and len(hint_tour) == m)
+    if sparse:
+        iu, ju = _candidate_edges(C, node_cl, problem.clusters, hint_tour)
     else:
-        iu, ju = np.nonzero(~np.eye(n, dtype=bool))
-    keep = node_cl[iu] != node_cl[ju]
-    iu, ju = iu[keep], ju[keep]
+        if sym:
+            iu, ju = np.triu_indices(n, 1)
+        else:
+            iu, ju = np.nonzero(~np.eye(n, dtype=bool))
+        keep = node_cl[iu] != node_cl[ju]
+        iu, ju = iu[keep], ju[keep]
     ne = len(iu)
+    # column layout: x of the initial edges, then y (yoff + v), then x of priced edges (xcol)
+    yoff = ne
+    xcol = np.arange(ne, dtype=np.int64)
     h = new_highs()
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("threads", 1)
     inf = highspy.kHighsInf
-    nv = ne + n                     # x first, then y
+    nv = ne + n
     cost = np.concatenate([C[iu, ju], np.zeros(n)])
     h.addVars(nv, np.zeros(nv), np.ones(nv))
     h.changeColsCost(nv, np.arange(nv, dtype=np.int32), cost)
@@ -72,7 +90,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     nnz = 0
     for c in problem.clusters:
         starts.append(nnz)
-        idx.extend(ne + v for v in c)
+        idx.extend(yoff + v for v in c)
         val.extend([1.0] * len(c))
         nnz += len(c)
         lo.append(1.0)
@@ -85,7 +103,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             inc[ju[k]].append(k)
         for v in range(n):
             starts.append(nnz)
-            idx.extend(inc[v] + [ne + v])
+            idx.extend(inc[v] + [yoff + v])
             val.extend([1.0] * len(inc[v]) + [-2.0])
             nnz += len(inc[v]) + 1
             lo.append(0.0)
@@ -99,13 +117,14 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             for arcs in (e[order_out[out_ptr[v]:out_ptr[v + 1]]],
                          e[order_in[in_ptr[v]:in_ptr[v + 1]]]):
                 starts.append(nnz)
-                idx.extend(arcs.tolist() + [ne + v])
+                idx.extend(arcs.tolist() + [yoff + v])
                 val.extend([1.0] * len(arcs) + [-1.0])
                 nnz += len(arcs) + 1
                 lo.append(0.0)
                 up.append(0.0)
     h.addRows(len(lo), np.array(lo), np.array(up), nnz, np.array(starts, dtype=np.int32),
               np.array(idx, dtype=np.int32), np.array(val))
+    vk_v, vk_k = [], []             # the (v, K) of each x(v : K) <= y_v row, in row order
     if sym and m >= 3:
         # x(v : K) <= y_v: a visited node has its two neighbours in two different clusters
         rows_s, rows_i, nnz2 = [], [], 0
@@ -124,14 +143,19 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 if len(ks) < 2:
                     continue          # a single edge is already bounded by y_v via the degree row
                 st2.append(nnz2)
-                id2.extend(ks + [ne + v])
+                id2.extend(ks + [yoff + v])
                 va2.extend([1.0] * len(ks) + [-1.0])
                 nnz2 += len(ks) + 1
                 lo2.append(-inf)
                 up2.append(0.0)
+                vk_v.append(v)
+                vk_k.append(K)
         if lo2:
             h.addRows(len(lo2), np.array(lo2), np.array(up2), nnz2, np.array(st2, dtype=np.int32),
                       np.array(id2, dtype=np.int32), np.array(va2))
+    vk_v, vk_k = np.array(vk_v, dtype=np.int64), np.array(vk_k, dtype=np.int64)
+    vk_row = np.full((n, m), -1, dtype=np.int64)
+    vk_row[vk_v, vk_k] = m + n + np.arange(len(vk_v))
     best_tour, best_obj, bound, proven = None, None, None, False
     rounds, cuts = 0, 0
     # root: LP relaxation with cluster-union subtour cuts separated exactly (Stoer-Wagner on the
@@ -139,31 +163,46 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     allv = np.arange(nv, dtype=np.int32)
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
     added = set()
-    cut_keys = []                   # key of each cut row, in row order after the nbase model rows
+    cut_keys = []       # (key, upper, node mask T) of each cut row, in row order after nbase
     nbase = h.getNumRow()
     lp_rounds = 0
+    have = None
+    if sparse:
+        have = np.zeros((n, n), dtype=bool)
+        have[iu, ju] = True
+        have[ju, iu] = True
+        have[node_cl[:, None] == node_cl[None, :]] = True
+    priced_ok = not sparse      # True once the LP is optimal over all edges (bound valid)
+    priced, last_price = 0, -1
+    lp_obj = None
     while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
         h.setOptionValue("time_limit",
                          float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            priced_ok = not sparse
             break
         lp_rounds += 1
         lp_obj = float(h.getInfo().objective_function_value)
-        bound = lp_obj if bound is None else max(bound, lp_obj)
+        if not sparse:
+            bound = lp_obj if bound is None else max(bound, lp_obj)
         if verbose:
-            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, "
+            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, {len(iu)} edges, "
                   f"{time.perf_counter() - t0:.1f} s")
-        if hint_objective is not None and _rounded_bound(problem, lp_obj) >= hint_objective - 1e-6:
-            stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
+        if (hint_objective is not None and bound is not None
+                and _rounded_bound(problem, bound) >= hint_objective - 1e-6):
+            stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": len(iu),
                      "seconds": time.perf_counter() - t0}
-            return None, None, _rounded_bound(problem, lp_obj), False, stats
+            return None, None, _rounded_bound(problem, bound), False, stats
         sol = h.getSolution()
-        xs = np.asarray(sol.col_value)[:ne]
+        cols = np.asarray(sol.col_value)
+        xs = cols[xcol]
+        rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
+        cd = np.asarray(sol.col_dual) if sparse else None
         if len(cut_keys) > 200:
             # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
             rv = np.asarray(sol.row_value)[nbase:]
-            ru = np.array([up for _, up in cut_keys])
+            ru = np.array([k[1] for k in cut_keys])
             slack = np.flatnonzero(ru - rv > 1e-3)
             if len(slack) > 0:
                 h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
@@ -171,6 +210,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 for i in slack:
                     added.discard(cut_keys[i][0])
                 cut_keys = [k for i, k in enumerate(cut_keys) if i not in drop]
+                if sparse:
+                    rd = np.delete(rd, nbase + slack)
         Wc = np.zeros((m, m))
         np.add.at(Wc, (node_cl[iu], node_cl[ju]), xs)
         Wc = Wc + Wc.T
@@ -183,31 +224,82 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if key in added:
                 continue
             added.add(key)
-            cut_keys.append((key, _add_cut(buf, problem, key, iu, ju, sym, n, inf)))
+            cut_keys.append((key, *_add_cut(buf, problem, key, iu, ju, sym, n, inf, xcol)))
             cuts += 1
             new += 1
         if m >= 3:      # (the cluster-pair cuts dominate the cluster-union ones; both are cheap)
-            ys = np.asarray(sol.col_value)[ne:]
+            ys = cols[yoff:yoff + n]
             for S, ka, kb in _pair_cuts(xs, ys, iu, ju, node_cl, problem.clusters, m, n, sym,
                                         t0 + LP_SHARE * time_limit):
                 key = (S, ka, kb)
                 if key in added:
                     continue
                 added.add(key)
-                cut_keys.append((key, _add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n, ne,
-                                                    inf)))
+                cut_keys.append((key, *_add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n,
+                                                     yoff, inf, xcol)))
                 cuts += 1
                 new += 1
+        if sparse and (new == 0 or lp_rounds - last_price >= PRICE_EVERY):
+            # price every absent edge with the LP duals (degree, x(v:K) and cut rows); the LP
+            # value plus the negative reduced costs (each x <= 1) is a valid lower bound
+            last_price = lp_rounds
+            pu, pw, prc, negsum = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have,
+                                         -1e-7, PRICE_ADD)
+            lag = lp_obj + negsum
+            bound = lag if bound is None else max(bound, lag)
+            if verbose:
+                print(f"  pricing: {len(pu)} edges with negative reduced cost (sum {negsum:.1f}),"
+                      f" bound {bound:.1f}")
+            if len(pu) == 0 and new == 0:
+                priced_ok = True
+                break
+            if len(pu):
+                buf.flush(h)
+                iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
+                                          cut_keys, have)
+                priced += len(pu)
+                new += len(pu)
         buf.flush(h)
         if new == 0:
             break
+    root_bound = bound
+    complete = True         # the MILP's edge set holds every edge of a tour cheaper than hint
+    if sparse and priced_ok and hint_objective is not None:
+        # reduced-cost fixing: a tour using edge e costs >= LB + rc_e; only edges with
+        # rc_e <= UB - LB can be in a tour at least as cheap as the incumbent
+        gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
+        pu, pw, prc, _ = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have, gap,
+                                SPARSE_MAX_EDGES)
+        complete = len(pu) < SPARSE_MAX_EDGES
+        if len(pu):
+            iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
+                                      cut_keys, have)
+        if len(cd) == h.getNumCol() - len(pu):
+            hint_edges = set()
+            if hint_tour is not None:
+                t = [int(v) for v in hint_tour]
+                hint_edges = {(min(a, b), max(a, b)) for a, b in zip(t, t[1:] + t[:1])}
+            old = len(iu) - len(pu)
+            fix = [xcol[k] for k in range(old) if cd[xcol[k]] > gap
+                   and (int(iu[k]), int(ju[k])) not in hint_edges]
+            if fix:
+                fix = np.array(fix, dtype=np.int32)
+                h.changeColsBounds(len(fix), fix, np.zeros(len(fix)), np.zeros(len(fix)))
+        if verbose:
+            print(f"  reduced-cost fixing (gap {gap:.1f}): {len(pu)} edges added, "
+                  f"{len(iu)} in the MILP, complete={complete}")
+    elif sparse:
+        complete = False
+    ne = len(iu)
+    nv = h.getNumCol()
+    allv = np.arange(nv, dtype=np.int32)
     if lp_only:
-        stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
-                 "seconds": time.perf_counter() - t0}
+        stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": ne,
+                 "priced": priced, "seconds": time.perf_counter() - t0}
         return None, None, bound, False, stats
     if len(cut_keys) > 0 and h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
         rv = np.asarray(h.getSolution().row_value)[nbase:]
-        ru = np.array([up for _, up in cut_keys])
+        ru = np.array([k[1] for k in cut_keys])
         slack = np.flatnonzero(ru - rv > 1e-3)
         if len(slack) > 0:
             h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
@@ -223,9 +315,9 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if k is None:
                 ok = False
                 break
-            x0[k] += 1.0
-        x0[ne + np.array(t)] = 1.0
-        if ok and x0[:ne].max() <= 1.0:
+            x0[xcol[k]] += 1.0
+        x0[yoff + np.array(t)] = 1.0
+        if ok and x0[xcol].max() <= 1.0:
             hs = highspy.HighsSolution()
             hs.col_value = x0.tolist()
             hs.value_valid = True
@@ -241,15 +333,17 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         st = h.getModelStatus()
         info = h.getInfo()
         rounds += 1
-        if info.mip_dual_bound is not None and np.isfinite(info.mip_dual_bound):
+        if (complete and info.mip_dual_bound is not None and np.isfinite(info.mip_dual_bound)):
+            # (with a restricted edge set the MILP bound is valid only if reduced-cost fixing
+            # kept every edge that can be in a tour at least as cheap as the incumbent)
             bound = float(info.mip_dual_bound) if bound is None else max(bound,
                                                                          float(info.mip_dual_bound))
         if st == highspy.HighsModelStatus.kInfeasible:
             break
         if info.primal_solution_status != 2:       # no feasible integer point
             break
-        xs = np.asarray(h.getSolution().col_value)
-        sel = np.flatnonzero(xs[:ne] > 0.5)
+        xs = np.asarray(h.getSolution().col_value)[xcol]
+        sel = np.flatnonzero(xs > 0.5)
         # components of the chosen edges
         succ = {}
         adj = {}
@@ -282,20 +376,118 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 bound = best_obj
                 proven = True
             else:
-                bound = rb
+                bound = None if bound is None else rb
             break
         if len(comps) == 1:        # time limit inside the MILP with a single-cycle incumbent
             tour = _walk(comps[0], adj, succ, sym)
             best_tour, best_obj = tour, problem.tour_cost(tour)
             break
         for comp in comps:
-            _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf)
+            _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf, xcol)
             cuts += 1
         if st != highspy.HighsModelStatus.kOptimal:
             break
-    stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts,
+    stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts, "edges": ne,
              "seconds": time.perf_counter() - t0}
+    if sparse:
+        stats.update(priced=priced, priced_ok=priced_ok, complete=complete,
+                     root_bound=root_bound)
     return best_tour, best_obj, bound, proven, stats
+
+
+def _candidate_edges(C, node_cl, clusters, hint_tour):
+    """Initial edges of the sparse model (i < j): each node's k cheapest edges to other clusters,
+    the per_pair cheapest edges of every cluster pair, and the hint tour's edges."""
+    n, k, per_pair = len(C), min(SPARSE_K, len(C) - 1), SPARSE_PER_PAIR
+    pairs = set()
+    D = C + np.where(node_cl[:, None] == node_cl[None, :], np.inf, 0.0)
+    nn = np.argpartition(D, k, axis=1)[:, :k]
+    for v in range(n):
+        for w in nn[v]:
+            if np.isfinite(D[v, w]):
+                pairs.add((min(v, int(w)), max(v, int(w))))
+    m = len(clusters)
+    for a in range(m):
+        Ka = np.asarray(clusters[a])
+        for b in range(a + 1, m):
+            Kb = np.asarray(clusters[b])
+            sub = C[np.ix_(Ka, Kb)].ravel()
+            q = min(per_pair, len(sub))
+            for f in np.argpartition(sub, q - 1)[:q]:
+                u, w = int(Ka[f // len(Kb)]), int(Kb[f % len(Kb)])
+                pairs.add((min(u, w), max(u, w)))
+    if hint_tour is not None:
+        t = [int(v) for v in hint_tour]
+        for a, b in zip(t, t[1:] + t[:1]):
+            pairs.add((min(a, b), max(a, b)))
+    arr = np.array(sorted(pairs), dtype=np.int64)
+    return arr[:, 0], arr[:, 1]
+
+
+def _price(C, node_cl, row_dual, m, n, vk_row, nbase, cut_keys, have, thresh, cap, block=512):
+    """Reduced costs of the absent edges (symmetric model): c_uw - pi_u - pi_w - (duals of the
+    x(u : K_w) and x(w : K_u) rows) - (duals of the cut rows whose node set holds u and w).
+    Returns (u, w, rc) of the at most ``cap`` cheapest with rc <= thresh, and the sum of the
+    negative reduced costs over all absent edges."""
+    pi = row_dual[m:m + n]
+    Dvk = np.where(vk_row >= 0, row_dual[np.maximum(vk_row, 0)], 0.0)
+    mu = row_dual[nbase:]              # the cut rows in the solved LP (the first of cut_keys)
+    nz = np.flatnonzero(np.abs(mu) > 1e-12)
+    A = (np.array([cut_keys[i][2] for i in nz], dtype=float) if len(nz)
+         else np.zeros((0, n)))
+    w = mu[nz]
+    Us, Ws, Rs = [], [], []
+    negsum = 0.0
+    for r0 in range(0, n, block):
+        r1 = min(n, r0 + block)
+        rc = C[r0:r1] - pi[r0:r1, None] - pi[None, :]
+        rc -= Dvk[r0:r1][:, node_cl]
+        rc -= Dvk[:, node_cl[r0:r1]].T
+        if len(w):
+            rc -= (A[:, r0:r1].T * w) @ A
+        bad = have[r0:r1].copy()
+        bad |= np.arange(n)[None, :] <= np.arange(r0, r1)[:, None]
+        rc[bad] = np.inf
+        negsum += float(np.minimum(rc, 0.0).sum())
+        uu, ww = np.nonzero(rc <= thresh)
+        Us.append(uu + r0)
+        Ws.append(ww)
+        Rs.append(rc[uu, ww])
+    U, W, R = np.concatenate(Us), np.concatenate(Ws), np.concatenate(Rs)
+    if len(U) > cap:
+        o = np.argpartition(R, cap - 1)[:cap]
+        U, W, R = U[o], W[o], R[o]
+    return U, W, R, negsum
+
+
+def _add_edges(h, C, node_cl, iu, ju, xcol, U, W, m, vk_row, nbase, cut_keys, have):
+    """Append edges (U[i] < W[i]) as LP columns with their coefficients in the degree, x(v : K)
+    and current cut rows. Returns the extended (iu, ju, xcol)."""
+    k = len(U)
+    n = len(C)
+    first = h.getNumCol()
+    masks = (np.array([ck[2] for ck in cut_keys], dtype=bool) if cut_keys
+             else np.zeros((0, n), dtype=bool))
+    rows_e, cols_e = [m + U, m + W], [np.arange(k), np.arange(k)]
+    for a, b in ((U, W), (W, U)):
+        r = vk_row[a, node_cl[b]]
+        ok = np.flatnonzero(r >= 0)
+        rows_e.append(r[ok])
+        cols_e.append(ok)
+    if len(masks):
+        ci, ei = np.nonzero(masks[:, U] & masks[:, W])
+        rows_e.append(nbase + ci)
+        cols_e.append(ei)
+    rows_a, cols_a = np.concatenate(rows_e), np.concatenate(cols_e)
+    o = np.lexsort((rows_a, cols_a))
+    rows_a, cols_a = rows_a[o], cols_a[o]
+    starts = np.searchsorted(cols_a, np.arange(k)).astype(np.int32)
+    h.addCols(k, C[U, W].astype(float), np.zeros(k), np.ones(k), len(rows_a), starts,
+              rows_a.astype(np.int32), np.ones(len(rows_a)))
+    have[U, W] = True
+    have[W, U] = True
+    return (np.concatenate([iu, U]), np.concatenate([ju, W]),
+            np.concatenate([xcol, first + np.arange(k)]))
 
 
 def _rounded_bound(problem, bound):
@@ -329,7 +521,7 @@ class _RowBuffer:
         self.__init__()
 
 
-def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
+def _add_cut(h, problem, ks, iu, ju, sym, n, inf, xcol):
     """Cluster-union subtour cut for W = union of the clusters ks: x(delta(W)) >= 2 (symmetric) or
     x(out(W)) >= 1, added in the sparse equivalent form x(E(T)) <= |clusters in T| - 1 with T the
     smaller of W and its complement (equal by the degree equations and one node per cluster)."""
@@ -341,20 +533,20 @@ def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
     W = np.zeros(n, dtype=bool)
     for k in ks:
         W[problem.clusters[k]] = True
-    inside = np.flatnonzero(W[iu] & W[ju])
+    inside = xcol[np.flatnonzero(W[iu] & W[ju])]
     h.addRow(-inf, float(len(ks) - 1), len(inside), inside.astype(np.int32),
              np.ones(len(inside)))
-    return float(len(ks) - 1)
+    return float(len(ks) - 1), W
 
 
-def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, ne, inf):
+def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol):
     """x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (sym; x(out(S)) >= y(S & K_a) + y(K_b - S)
     - 1 asym), in the sparse equivalent form (degree equations) for T = the smaller of S and its
     complement:  x(E(T)) - y(T) + y(S & K_a) + y(K_b - S) <= 1."""
     inS = np.zeros(n, dtype=bool)
     inS[list(S)] = True
     T = inS if inS.sum() <= n // 2 else ~inS
-    inside = np.flatnonzero(T[iu] & T[ju])
+    inside = xcol[np.flatnonzero(T[iu] & T[ju])]
     coef = {}
     for v in np.flatnonzero(T):
         coef[int(v)] = -1.0
@@ -365,10 +557,10 @@ def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, ne, inf):
         if not inS[v]:
             coef[v] = coef.get(v, 0.0) + 1.0
     yv = [v for v, c in coef.items() if c != 0.0]
-    idx = np.concatenate([inside, ne + np.array(yv, dtype=np.int64)]).astype(np.int32)
+    idx = np.concatenate([inside, yoff + np.array(yv, dtype=np.int64)]).astype(np.int32)
     val = np.concatenate([np.ones(len(inside)), np.array([coef[v] for v in yv], dtype=float)])
     h.addRow(-inf, 1.0, len(idx), idx, val)
-    return 1.0
+    return 1.0, T
 
 
 def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline):
