@@ -245,3 +245,35 @@ def test_milp_sparse_pricing_exact(monkeypatch):
         assert proven and check_tour(p, tour) == []
         assert obj == pytest.approx(opt, abs=1e-6)
     assert npriced > 0
+
+
+def test_blossom_separation_prism_and_validity():
+    """The odd-component blossom heuristic finds the classic violated 2-matching inequality
+    (two triangles at 1/2 joined by three edges at 1), and on random clustered instances every
+    root LP with blossoms stays <= the Held-Karp optimum."""
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.milp import _blossom_cuts, solve_milp
+    iu = np.array([0, 1, 0, 3, 4, 3, 0, 1, 2])
+    ju = np.array([1, 2, 2, 4, 5, 5, 3, 4, 5])
+    xs = np.array([.5, .5, .5, .5, .5, .5, 1, 1, 1])
+    cuts = _blossom_cuts(iu, ju, xs, 6)
+    assert len(cuts) == 2 and {frozenset({0, 1, 2}), frozenset({3, 4, 5})} == {H for H, _ in cuts}
+    assert all(T == frozenset({6, 7, 8}) for _, T in cuts)
+    rng = np.random.default_rng(21)
+    nb = 0
+    for trial in range(10):
+        m = int(rng.integers(10, 14))
+        sizes = rng.integers(1, 3, size=m)
+        n = int(sizes.sum())
+        pts = rng.uniform(0, 100, (n, 2))
+        cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        if trial % 2 == 0:
+            cost = np.round(cost)
+        p = GTSPProblem(cost, random_clusters(rng, sizes))
+        _, opt = held_karp(p)
+        _, _, lp, _, st = solve_milp(p, time_limit=10, lp_only=True)
+        nb += st["blossoms"]
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        tour, obj, bound, proven, _ = solve_milp(p, time_limit=10)
+        assert proven and obj == pytest.approx(opt, abs=1e-6)
+    assert nb > 0

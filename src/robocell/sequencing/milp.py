@@ -12,12 +12,21 @@ Root LP: repeatedly solve and add violated
     x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (asym: x(out(S)) >= y(S & K_a) + y(K_b - S) - 1),
     valid because a tour through a node of K_a in S and a node of K_b outside S leaves S; separated
     exactly by one max-flow per cluster pair (see ``_pair_cuts``).
+  * blossoms (2-matching inequalities, symmetric) x(T) - x(delta(H) - T) <= |T| - 1 by the
+    odd-component heuristic (``_blossom_cuts``).
 Cuts go in the sparse equivalent form x(E(T)) <= ... (T the smaller side, by the degree
 equations); cuts with slack are dropped between rounds. When the (integer-rounded) LP bound reaches
 the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
-binding cuts, the heuristic tour as incumbent, and lazy cluster-union cuts at integer solutions
-with several cycles, until one cycle remains (then optimal) or time runs out (the last dual bound
-is still a valid lower bound).
+binding cuts, the heuristic tour as incumbent (edges and nodes whose LP reduced cost exceeds
+UB - LB fixed at 0), and cuts at integer solutions with several cycles: HiGHS is interrupted at
+such an improving solution (its callbacks cannot reject it), which is cut off by cluster-union and
+cluster-pair cuts, and the MILP is solved again with the incumbent, until one cycle remains (then
+optimal) or time runs out (the last dual bound is still a valid lower bound).
+
+Sparse mode (symmetric, > SPARSE_MIN_NODES nodes): the model starts with candidate edges (each
+node's SPARSE_K cheapest, the cheapest of every cluster pair, the hint tour) and prices the
+others with the LP duals; LP value + negative reduced costs is the valid bound; the MILP gets the
+edges whose reduced cost is within UB - LB (its bound is a proof only if all of them fit).
 
 Handles closed tours without precedences (start_cluster is free by rotation); other problems go to
 the CP-SAT model.
@@ -39,6 +48,7 @@ SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint
 PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
 PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
 SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
+MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
 def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
@@ -157,7 +167,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     vk_row = np.full((n, m), -1, dtype=np.int64)
     vk_row[vk_v, vk_k] = m + n + np.arange(len(vk_v))
     best_tour, best_obj, bound, proven = None, None, None, False
-    rounds, cuts = 0, 0
+    rounds, cuts, blossoms = 0, 0, 0
     # root: LP relaxation with cluster-union subtour cuts separated exactly (Stoer-Wagner on the
     # cluster-contracted support graph; asymmetric x(out W) >= 1 <=> symmetrized x(delta W) >= 2)
     allv = np.arange(nv, dtype=np.int32)
@@ -174,13 +184,15 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         have[node_cl[:, None] == node_cl[None, :]] = True
     priced_ok = not sparse      # True once the LP is optimal over all edges (bound valid)
     priced, last_price = 0, -1
-    lp_obj = None
+    lp_obj, last_lp = None, None
     while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
         h.setOptionValue("time_limit",
                          float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             priced_ok = not sparse
+            if verbose:
+                print("LP status", h.modelStatusToString(h.getModelStatus()))
             break
         lp_rounds += 1
         lp_obj = float(h.getInfo().objective_function_value)
@@ -197,8 +209,9 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         sol = h.getSolution()
         cols = np.asarray(sol.col_value)
         xs = cols[xcol]
+        last_lp = ((iu, ju, xs), cols[yoff:yoff + n])
         rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
-        cd = np.asarray(sol.col_dual) if sparse else None
+        cd = np.asarray(sol.col_dual)
         if len(cut_keys) > 200:
             # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
             rv = np.asarray(sol.row_value)[nbase:]
@@ -239,6 +252,16 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                                                      yoff, inf, xcol)))
                 cuts += 1
                 new += 1
+        if sym and m >= 3:
+            for H, teeth in _blossom_cuts(iu, ju, xs, n):
+                key = ("blossom", H, teeth)
+                if key in added:
+                    continue
+                added.add(key)
+                cut_keys.append((key, *_add_blossom(buf, H, teeth, iu, ju, n, yoff, xcol)))
+                cuts += 1
+                blossoms += 1
+                new += 1
         if sparse and (new == 0 or lp_rounds - last_price >= PRICE_EVERY):
             # price every absent edge with the LP duals (degree, x(v:K) and cut rows); the LP
             # value plus the negative reduced costs (each x <= 1) is a valid lower bound
@@ -264,30 +287,39 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             break
     root_bound = bound
     complete = True         # the MILP's edge set holds every edge of a tour cheaper than hint
-    if sparse and priced_ok and hint_objective is not None:
-        # reduced-cost fixing: a tour using edge e costs >= LB + rc_e; only edges with
-        # rc_e <= UB - LB can be in a tour at least as cheap as the incumbent
+    nfixed = 0
+    if priced_ok and hint_objective is not None and lp_obj is not None:
+        # reduced-cost fixing with the duals of the last LP: a tour using edge e (node v) costs
+        # >= LB + rc_e; only edges with rc_e <= UB - LB can be in a tour at least as cheap as
+        # the incumbent (the hint's own edges and nodes stay free so that it stays feasible)
         gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
-        pu, pw, prc, _ = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have, gap,
-                                SPARSE_MAX_EDGES)
-        complete = len(pu) < SPARSE_MAX_EDGES
-        if len(pu):
-            iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
-                                      cut_keys, have)
-        if len(cd) == h.getNumCol() - len(pu):
-            hint_edges = set()
-            if hint_tour is not None:
-                t = [int(v) for v in hint_tour]
-                hint_edges = {(min(a, b), max(a, b)) for a, b in zip(t, t[1:] + t[:1])}
-            old = len(iu) - len(pu)
-            fix = [xcol[k] for k in range(old) if cd[xcol[k]] > gap
-                   and (int(iu[k]), int(ju[k])) not in hint_edges]
-            if fix:
-                fix = np.array(fix, dtype=np.int32)
-                h.changeColsBounds(len(fix), fix, np.zeros(len(fix)), np.zeros(len(fix)))
+        npriced = 0
+        if sparse:
+            pu, pw, prc, _ = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have, gap,
+                                    SPARSE_MAX_EDGES)
+            complete = len(pu) < SPARSE_MAX_EDGES
+            npriced = len(pu)
+            if len(pu):
+                iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
+                                          cut_keys, have)
+        old = len(iu) - npriced
+        hint_edges, hint_nodes = set(), set()
+        if hint_tour is not None:
+            t = [int(v) for v in hint_tour]
+            hint_nodes = set(t)
+            for a, b in zip(t, t[1:] + t[:1]):
+                hint_edges |= {(a, b), (b, a)} if sym else {(a, b)}
+        fix = [int(xcol[k]) for k in np.flatnonzero(cd[xcol[:old]] > gap)
+               if (int(iu[k]), int(ju[k])) not in hint_edges]
+        fix += [yoff + v for v in np.flatnonzero(cd[yoff:yoff + n] > gap).tolist()
+                if v not in hint_nodes]
+        if fix:
+            fix = np.array(fix, dtype=np.int32)
+            h.changeColsBounds(len(fix), fix, np.zeros(len(fix)), np.zeros(len(fix)))
+        nfixed = len(fix)
         if verbose:
-            print(f"  reduced-cost fixing (gap {gap:.1f}): {len(pu)} edges added, "
-                  f"{len(iu)} in the MILP, complete={complete}")
+            print(f"  reduced-cost fixing (gap {gap:.1f}): {npriced} edges priced in, "
+                  f"{nfixed} of {len(iu)} edges/nodes fixed at 0, complete={complete}")
     elif sparse:
         complete = False
     ne = len(iu)
@@ -295,7 +327,9 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     allv = np.arange(nv, dtype=np.int32)
     if lp_only:
         stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": ne,
-                 "priced": priced, "seconds": time.perf_counter() - t0}
+                 "priced": priced, "blossoms": blossoms, "seconds": time.perf_counter() - t0}
+        if last_lp is not None:
+            stats["lp_x"], stats["lp_y"] = last_lp    # ((iu, ju, x), y) of the last LP solved
         return None, None, bound, False, stats
     if len(cut_keys) > 0 and h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
         rv = np.asarray(h.getSolution().row_value)[nbase:]
@@ -304,6 +338,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if len(slack) > 0:
             h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kInteger))
+    hs = None
     if hint_tour is not None and len(hint_tour) == m:
         # the heuristic tour as the MILP incumbent (prunes the branch and bound)
         pos = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iu, ju))}
@@ -321,14 +356,33 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             hs = highspy.HighsSolution()
             hs.col_value = x0.tolist()
             hs.value_valid = True
-            h.setSolution(hs)
+    # an improving integer solution with several cycles (the MILP has only some subtour cuts):
+    # stop HiGHS there (it would prune with that too-low incumbent), cut it off, solve again
+    found = []
+
+    def on_solution(e):
+        x = np.asarray(e.data_out.mip_solution)
+        if len(x) == nv and len(_components(iu, ju, x[xcol] > 0.5)) > 1:
+            found.append(x.copy())
+
+    def on_interrupt(e):
+        e.interrupt(bool(found))      # (the flag persists in HiGHS from one run to the next)
+
+    h.cbMipImprovingSolution.subscribe(on_solution)
+    h.cbMipInterrupt.subscribe(on_interrupt)
+    h.setOptionValue("mip_heuristic_effort", MIP_HEURISTIC_EFFORT if hs is not None else 0.05)
     h.setOptionValue("mip_rel_gap", 0.0)      # default 1e-4 would stop short of a proof
+    if verbose:
+        h.setOptionValue("output_flag", True)
     h.setOptionValue("mip_abs_gap", 1e-9)
     while True:
         left = time_limit - (time.perf_counter() - t0)
         if left <= 0.05:
             break
         h.setOptionValue("time_limit", float(left))
+        if hs is not None:
+            h.setSolution(hs)
+        found.clear()
         h.run()
         st = h.getModelStatus()
         info = h.getInfo()
@@ -338,6 +392,12 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             # kept every edge that can be in a tour at least as cheap as the incumbent)
             bound = float(info.mip_dual_bound) if bound is None else max(bound,
                                                                          float(info.mip_dual_bound))
+        if found:
+            for x in found:
+                _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf,
+                                   t0 + time_limit)
+                cuts += 1
+            continue
         if st == highspy.HighsModelStatus.kInfeasible:
             break
         if info.primal_solution_status != 2:       # no feasible integer point
@@ -388,11 +448,48 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if st != highspy.HighsModelStatus.kOptimal:
             break
     stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts, "edges": ne,
-             "seconds": time.perf_counter() - t0}
+             "fixed": nfixed, "blossoms": blossoms, "seconds": time.perf_counter() - t0}
     if sparse:
         stats.update(priced=priced, priced_ok=priced_ok, complete=complete,
                      root_bound=root_bound)
     return best_tour, best_obj, bound, proven, stats
+
+
+def _components(iu, ju, sel):
+    """Connected components (node lists) of the edges iu[sel]-ju[sel]."""
+    adj = {}
+    for a, b in zip(iu[sel].tolist(), ju[sel].tolist()):
+        adj.setdefault(a, []).append(b)
+        adj.setdefault(b, []).append(a)
+    seen, comps = set(), []
+    for v in adj:
+        if v in seen:
+            continue
+        comp, stack = [], [v]
+        seen.add(v)
+        while stack:
+            u = stack.pop()
+            comp.append(u)
+            for w in adj[u]:
+                if w not in seen:
+                    seen.add(w)
+                    stack.append(w)
+        comps.append(comp)
+    return comps
+
+
+def _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf, deadline):
+    """Cut off an integer point with several cycles: the cluster-union cut of every cycle and
+    the violated cluster-pair cuts (exact separation on the point)."""
+    xs = x[xcol]
+    for comp in _components(iu, ju, xs > 0.5):
+        _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf, xcol)
+    if m >= 3:
+        buf = _RowBuffer()
+        for S, ka, kb in _pair_cuts(xs, x[yoff:yoff + n], iu, ju, node_cl, problem.clusters, m,
+                                    n, sym, deadline):
+            _add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol)
+        buf.flush(h)
 
 
 def _candidate_edges(C, node_cl, clusters, hint_tour):
@@ -561,6 +658,66 @@ def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol):
     val = np.concatenate([np.ones(len(inside)), np.array([coef[v] for v in yv], dtype=float)])
     h.addRow(-inf, 1.0, len(idx), idx, val)
     return 1.0, T
+
+
+def _blossom_cuts(iu, ju, xs, n, eps=1e-6):
+    """Violated 2-matching (blossom) inequalities by the odd-component heuristic (Padberg-Hong):
+    handle H = a connected component of the fractional edges, teeth T = the edges of delta(H) at
+    1, |T| odd >= 3, pairwise node-disjoint. Valid for the GTSP since a set of cycles crosses
+    every cut an even number of times: x(T) - x(delta(H) - T) <= |T| - 1 (each x <= 1).
+    Returns [(H as a frozenset of nodes, teeth as a frozenset of edge indices)]."""
+    frac = np.flatnonzero((xs > eps) & (xs < 1.0 - eps))
+    if len(frac) == 0:
+        return []
+    parent = np.arange(n)
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for k in frac:
+        ra, rb = find(int(iu[k])), find(int(ju[k]))
+        if ra != rb:
+            parent[ra] = rb
+    comp = {}
+    for k in frac:
+        for v in (int(iu[k]), int(ju[k])):
+            comp.setdefault(find(v), set()).add(v)
+    out = []
+    sup = np.flatnonzero(xs > eps)
+    for H in comp.values():
+        if len(H) < 3:
+            continue
+        inH = np.zeros(n, dtype=bool)
+        inH[list(H)] = True
+        cross = sup[inH[iu[sup]] != inH[ju[sup]]]
+        teeth = cross[xs[cross] >= 1.0 - eps]
+        if len(teeth) < 3 or len(teeth) % 2 == 0:
+            continue
+        ends = np.concatenate([iu[teeth], ju[teeth]])
+        if len(np.unique(ends)) < 2 * len(teeth):
+            continue
+        lhs = xs[teeth].sum() - (xs[cross].sum() - xs[teeth].sum())
+        if lhs > len(teeth) - 1 + 1e-6:
+            out.append((frozenset(H), frozenset(int(t) for t in teeth)))
+    return out
+
+
+def _add_blossom(h, H, teeth, iu, ju, n, yoff, xcol):
+    """Blossom x(T) - x(delta(H) - T) <= |T| - 1 in the sparse equivalent form (degree
+    equations) x(E(H)) + x(T) - y(H) <= (|T| - 1) / 2."""
+    inH = np.zeros(n, dtype=bool)
+    inH[list(H)] = True
+    inside = np.flatnonzero(inH[iu] & inH[ju])
+    tk = np.array(sorted(teeth), dtype=np.int64)
+    hv = np.array(sorted(H), dtype=np.int64)
+    idx = np.concatenate([xcol[inside], xcol[tk], yoff + hv]).astype(np.int32)
+    val = np.concatenate([np.ones(len(inside) + len(tk)), -np.ones(len(hv))])
+    rhs = (len(tk) - 1) / 2.0
+    h.addRow(-np.inf, rhs, len(idx), idx, val)
+    return rhs, inH
 
 
 def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline):
