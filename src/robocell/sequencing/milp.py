@@ -48,6 +48,7 @@ SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint
 PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
 PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
 SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
+STALL_ROUNDS = 5          # root loop stops when the LP bound rose < 1e-5 in that many rounds
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
@@ -184,7 +185,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         have[node_cl[:, None] == node_cl[None, :]] = True
     priced_ok = not sparse      # True once the LP is optimal over all edges (bound valid)
     priced, last_price = 0, -1
-    lp_obj, last_lp = None, None
+    lp_obj, last_lp, hist = None, None, []
     while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
         h.setOptionValue("time_limit",
                          float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
@@ -206,6 +207,11 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": len(iu),
                      "seconds": time.perf_counter() - t0}
             return None, None, _rounded_bound(problem, bound), False, stats
+        hist.append(lp_obj)
+        stalled = (len(hist) > STALL_ROUNDS
+                   and lp_obj <= hist[-1 - STALL_ROUNDS] + 1e-5 * max(1.0, abs(lp_obj)))
+        if stalled and not sparse:
+            break           # tailing off (cuts keep coming without raising the bound)
         sol = h.getSolution()
         cols = np.asarray(sol.col_value)
         xs = cols[xcol]
@@ -230,7 +236,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         Wc = Wc + Wc.T
         new = 0
         buf = _RowBuffer()
-        for val, side in _phase_cuts(Wc):
+        # (sparse and stalled: no separation; price, and stop if nothing is priced in)
+        for val, side in (_phase_cuts(Wc) if not stalled else []):
             if val >= 2.0 - 1e-6:
                 continue
             key = frozenset(side) if len(side) <= m // 2 else frozenset(set(range(m)) - set(side))
@@ -240,7 +247,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             cut_keys.append((key, *_add_cut(buf, problem, key, iu, ju, sym, n, inf, xcol)))
             cuts += 1
             new += 1
-        if m >= 3:      # (the cluster-pair cuts dominate the cluster-union ones; both are cheap)
+        if m >= 3 and not stalled:  # (the cluster-pair cuts dominate the cluster-union ones)
             ys = cols[yoff:yoff + n]
             for S, ka, kb in _pair_cuts(xs, ys, iu, ju, node_cl, problem.clusters, m, n, sym,
                                         t0 + LP_SHARE * time_limit):
@@ -252,7 +259,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                                                      yoff, inf, xcol)))
                 cuts += 1
                 new += 1
-        if sym and m >= 3:
+        if sym and m >= 3 and not stalled:
             for H, teeth in _blossom_cuts(iu, ju, xs, n):
                 key = ("blossom", H, teeth)
                 if key in added:
@@ -277,6 +284,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 priced_ok = True
                 break
             if len(pu):
+                hist = []
                 buf.flush(h)
                 iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
                                           cut_keys, have)
