@@ -186,6 +186,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     priced_ok = not sparse      # True once the LP is optimal over all edges (bound valid)
     priced, last_price = 0, -1
     lp_obj, last_lp, hist = None, None, []
+    rd = cd = None
     while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
         h.setOptionValue("time_limit",
                          float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
@@ -294,6 +295,18 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if new == 0:
             break
     root_bound = bound
+    if (not lp_only and len(cut_keys) > 0
+            and h.getModelStatus() == highspy.HighsModelStatus.kOptimal):
+        # the MILP keeps the binding cuts only
+        rv = np.asarray(h.getSolution().row_value)[nbase:]
+        ru = np.array([k[1] for k in cut_keys])
+        slack = np.flatnonzero(ru - rv > 1e-3)
+        if len(slack) > 0:
+            h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
+            drop = set(slack.tolist())
+            cut_keys = [k for i, k in enumerate(cut_keys) if i not in drop]
+            if rd is not None:
+                rd = np.delete(rd, nbase + slack)
     complete = True         # the MILP's edge set holds every edge of a tour cheaper than hint
     nfixed = 0
     if priced_ok and hint_objective is not None and lp_obj is not None:
@@ -317,17 +330,27 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             hint_nodes = set(t)
             for a, b in zip(t, t[1:] + t[:1]):
                 hint_edges |= {(a, b), (b, a)} if sym else {(a, b)}
-        fix = [int(xcol[k]) for k in np.flatnonzero(cd[xcol[:old]] > gap)
-               if (int(iu[k]), int(ju[k])) not in hint_edges]
-        fix += [yoff + v for v in np.flatnonzero(cd[yoff:yoff + n] > gap).tolist()
-                if v not in hint_nodes]
-        if fix:
-            fix = np.array(fix, dtype=np.int32)
+        drop_e = np.array([k for k in np.flatnonzero(cd[xcol[:old]] > gap)
+                           if (int(iu[k]), int(ju[k])) not in hint_edges], dtype=np.int64)
+        fix = np.array([yoff + v for v in np.flatnonzero(cd[yoff:yoff + n] > gap).tolist()
+                        if v not in hint_nodes], dtype=np.int32)
+        if len(fix):
             h.changeColsBounds(len(fix), fix, np.zeros(len(fix)), np.zeros(len(fix)))
-        nfixed = len(fix)
+        if len(drop_e) and not lp_only:
+            # the edges go (HiGHS renumbers the remaining columns in order)
+            keep = np.ones(h.getNumCol(), dtype=bool)
+            keep[xcol[drop_e]] = False
+            h.deleteCols(len(drop_e), xcol[drop_e].astype(np.int32))
+            newidx = np.cumsum(keep) - 1
+            ke = np.ones(len(iu), dtype=bool)
+            ke[drop_e] = False
+            iu, ju, xcol = iu[ke], ju[ke], newidx[xcol[ke]]
+            yoff = int(newidx[yoff])
+        nfixed = len(fix) + len(drop_e)
         if verbose:
             print(f"  reduced-cost fixing (gap {gap:.1f}): {npriced} edges priced in, "
-                  f"{nfixed} of {len(iu)} edges/nodes fixed at 0, complete={complete}")
+                  f"{len(drop_e)} edges removed, {len(fix)} nodes fixed at 0, {len(iu)} edges "
+                  f"left, complete={complete}")
     elif sparse:
         complete = False
     ne = len(iu)
@@ -339,12 +362,6 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if last_lp is not None:
             stats["lp_x"], stats["lp_y"] = last_lp    # ((iu, ju, x), y) of the last LP solved
         return None, None, bound, False, stats
-    if len(cut_keys) > 0 and h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
-        rv = np.asarray(h.getSolution().row_value)[nbase:]
-        ru = np.array([k[1] for k in cut_keys])
-        slack = np.flatnonzero(ru - rv > 1e-3)
-        if len(slack) > 0:
-            h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kInteger))
     hs = None
     if hint_tour is not None and len(hint_tour) == m:
