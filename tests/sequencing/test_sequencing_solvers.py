@@ -277,3 +277,25 @@ def test_blossom_separation_prism_and_validity():
         tour, obj, bound, proven, _ = solve_milp(p, time_limit=10)
         assert proven and obj == pytest.approx(opt, abs=1e-6)
     assert nb > 0
+
+
+@pytest.mark.parametrize("sym", [True, False])
+def test_milp_with_flow_exact(monkeypatch, sym):
+    """The single-commodity flow added to the MILP (from the start here; in use after the first
+    subtour restart) keeps the proven optimum equal to Held-Karp, with and without a hint."""
+    from robocell.sequencing import milp
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.lns import lns
+    monkeypatch.setattr(milp, "FLOW_FROM_START", True)
+    rng = np.random.default_rng(9)
+    for trial in range(6):
+        p = _clustered(rng, int(rng.integers(6, 10)), sym=sym, integral=trial % 2 == 0)
+        _, opt = held_karp(p)
+        hint, hobj, _ = lns(p, time_limit=1.0, max_iterations=2, seed=trial)
+        for kw in ({}, {"hint_objective": hobj + 1e-3, "hint_tour": hint}):
+            tour, obj, bound, proven, _ = milp.solve_milp(p, time_limit=10, **kw)
+            assert bound <= opt + 1e-6 * max(1.0, opt)
+            if tour is None:
+                continue
+            assert proven and check_tour(p, tour) == []
+            assert obj == pytest.approx(opt, abs=1e-6)

@@ -48,7 +48,9 @@ SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint
 PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
 PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
 SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
-STALL_ROUNDS = 5          # root loop stops when the LP bound rose < 1e-5 in that many rounds
+STALL_ROUNDS = 8          # root loop stops when the LP bound rose < 1e-5 in that many rounds
+STALL_CUTS = 100          # ... with fewer new cuts than this per round on average
+FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run (else after a restart)
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
@@ -185,7 +187,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         have[node_cl[:, None] == node_cl[None, :]] = True
     priced_ok = not sparse      # True once the LP is optimal over all edges (bound valid)
     priced, last_price = 0, -1
-    lp_obj, last_lp, hist = None, None, []
+    lp_obj, last_lp, hist, new_hist = None, None, [], []
     rd = cd = None
     while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
         h.setOptionValue("time_limit",
@@ -209,8 +211,11 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                      "seconds": time.perf_counter() - t0}
             return None, None, _rounded_bound(problem, bound), False, stats
         hist.append(lp_obj)
+        # tailing off: flat bound over STALL_ROUNDS rounds with few cuts per round (a flat
+        # bound with many cuts, e.g. 36brg180's plateaus, can still jump)
         stalled = (len(hist) > STALL_ROUNDS
-                   and lp_obj <= hist[-1 - STALL_ROUNDS] + 1e-5 * max(1.0, abs(lp_obj)))
+                   and lp_obj <= hist[-1 - STALL_ROUNDS] + 1e-5 * max(1.0, abs(lp_obj))
+                   and np.mean(new_hist[-STALL_ROUNDS:]) < STALL_CUTS)
         if stalled and not sparse:
             break           # tailing off (cuts keep coming without raising the bound)
         sol = h.getSolution()
@@ -285,13 +290,14 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 priced_ok = True
                 break
             if len(pu):
-                hist = []
+                hist, new_hist = [], []
                 buf.flush(h)
                 iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
                                           cut_keys, have)
                 priced += len(pu)
                 new += len(pu)
         buf.flush(h)
+        new_hist.append(new)
         if new == 0:
             break
     root_bound = bound
@@ -387,12 +393,17 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
 
     def on_solution(e):
         x = np.asarray(e.data_out.mip_solution)
-        if len(x) == nv and len(_components(iu, ju, x[xcol] > 0.5)) > 1:
+        if len(x) >= yoff + n and len(_components(iu, ju, x[xcol] > 0.5)) > 1:
             found.append(x.copy())
 
     def on_interrupt(e):
         e.interrupt(bool(found))      # (the flag persists in HiGHS from one run to the next)
 
+    flow = None
+    if FLOW_FROM_START:
+        flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
+        if hs is not None:
+            hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
     h.cbMipImprovingSolution.subscribe(on_solution)
     h.cbMipInterrupt.subscribe(on_interrupt)
     h.setOptionValue("mip_heuristic_effort", MIP_HEURISTIC_EFFORT if hs is not None else 0.05)
@@ -422,6 +433,12 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf,
                                    t0 + time_limit)
                 cuts += 1
+            if not flow:
+                # from the second run on, a single-commodity flow makes every integer point a
+                # single cycle (no more restarts); the incumbent gets its flow values
+                flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
+                if hs is not None:
+                    hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
             continue
         if st == highspy.HighsModelStatus.kInfeasible:
             break
@@ -478,6 +495,61 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         stats.update(priced=priced, priced_ok=priced_ok, complete=complete,
                      root_bound=root_bound)
     return best_tour, best_obj, bound, proven, stats
+
+
+def _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, clusters):
+    """Single-commodity flow: the nodes of the smallest cluster K0 send (m - 1) y_v, every other
+    node v consumes y_v, arc flow <= (m - 1) x. A cycle that misses K0 gets no supply, so every
+    integer point is one cycle. Returns (first flow column, {(tail, head): arc index}, K0)."""
+    k0 = int(np.argmin([len(c) for c in clusters]))
+    tails = np.concatenate([iu, ju]) if sym else iu
+    heads = np.concatenate([ju, iu]) if sym else ju
+    xc = np.concatenate([xcol, xcol]) if sym else xcol
+    na = len(tails)
+    first = h.getNumCol()
+    big = float(m - 1)
+    h.addCols(na, np.zeros(na), np.zeros(na), np.full(na, big), 0, np.zeros(na, dtype=np.int32),
+              np.zeros(0, dtype=np.int32), np.zeros(0))
+    fc = first + np.arange(na)
+    h.changeColsIntegrality(na, fc.astype(np.int32),
+                            np.full(na, highspy.HighsVarType.kContinuous))
+    # f_a - (m - 1) x_a <= 0
+    idx = np.stack([fc, xc], axis=1).ravel().astype(np.int32)
+    val = np.tile([1.0, -big], na)
+    h.addRows(na, np.full(na, -np.inf), np.zeros(na), 2 * na,
+              (2 * np.arange(na)).astype(np.int32), idx, val)
+    # out - in - (m - 1) y_v = 0 (v in K0); out - in + y_v = 0 (others)
+    in0 = np.zeros(n, dtype=bool)
+    in0[clusters[k0]] = True
+    rows_i, rows_v, rows_r = [fc, fc, yoff + np.arange(n)], [np.ones(na), -np.ones(na),
+                                                             np.where(in0, -big, 1.0)], \
+        [tails, heads, np.arange(n)]
+    r = np.concatenate(rows_r)
+    o = np.argsort(r, kind="stable")
+    ci, cv, r = np.concatenate(rows_i)[o], np.concatenate(rows_v)[o], r[o]
+    starts = np.searchsorted(r, np.arange(n)).astype(np.int32)
+    h.addRows(n, np.zeros(n), np.zeros(n), len(ci), starts, ci.astype(np.int32), cv)
+    arc = {(int(a), int(b)): i for i, (a, b) in enumerate(zip(tails, heads))}
+    return first, arc, k0
+
+
+def _flow_solution(hs, tour, flow, m, node_cl):
+    """The incumbent with the flow values of its tour (m - 1 units leave its K0 node)."""
+    import highspy
+    first, arc, k0 = flow
+    t = [int(v) for v in tour]
+    r = next(i for i, v in enumerate(t) if node_cl[v] == k0)
+    t = t[r:] + t[:r]
+    col = list(hs.col_value) + [0.0] * len(arc)
+    for i in range(m):
+        a = arc.get((t[i], t[(i + 1) % m]))
+        if a is None:
+            return hs
+        col[first + a] = float(m - 1 - i)
+    out = highspy.HighsSolution()
+    out.col_value = col
+    out.value_valid = True
+    return out
 
 
 def _components(iu, ju, sel):
