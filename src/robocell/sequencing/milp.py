@@ -50,7 +50,9 @@ PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
 SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
 STALL_ROUNDS = 8          # root loop stops when the LP bound rose < 1e-5 in that many rounds
 STALL_CUTS = 100          # ... with fewer new cuts than this per round on average
-FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run (else after a restart)
+FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run
+FLOW_AFTER_RESTART = False  # ... or from the first restart on (off: HiGHS got slower with it,
+                            # 31pr152 and 30ch150 lost their proofs at 60 s)
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
@@ -433,9 +435,9 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf,
                                    t0 + time_limit)
                 cuts += 1
-            if not flow:
-                # from the second run on, a single-commodity flow makes every integer point a
-                # single cycle (no more restarts); the incumbent gets its flow values
+            if not flow and FLOW_AFTER_RESTART:
+                # from the second run on, a single-commodity flow would make every integer
+                # point a single cycle (no more restarts); the incumbent gets its flow values
                 flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
                 if hs is not None:
                     hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
