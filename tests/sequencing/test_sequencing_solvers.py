@@ -181,3 +181,121 @@ def test_milp_cuts_valid_and_exact_vs_held_karp():
         assert bound == pytest.approx(opt, abs=1e-6)
     assert ncuts > 0
 
+
+
+def test_held_karp_bounded_matches_held_karp():
+    """The pruned per-start-node Held-Karp (relaxation completion bounds) gives the plain DP's
+    optimum, with and without an incumbent tour, symmetric and asymmetric, integral or not."""
+    from robocell.sequencing.held_karp import held_karp, held_karp_bounded
+    from robocell.sequencing.lns import lns
+    rng = np.random.default_rng(5)
+    for trial in range(16):
+        m = int(rng.integers(3, 8))
+        sizes = rng.integers(2, 6, size=m)
+        clusters = random_clusters(rng, sizes)
+        n = int(sizes.sum())
+        if trial % 2 == 0:
+            pts = rng.uniform(0, 100, (n, 2))
+            cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        else:
+            cost = rng.uniform(0, 100, (n, n))
+        if trial % 3 == 0:
+            cost = np.round(cost)
+        p = GTSPProblem(cost, clusters)
+        _, opt = held_karp(p)
+        tour, obj, _ = held_karp_bounded(p)
+        assert check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+        assert recompute(cost, tour, True) == pytest.approx(opt, abs=1e-6)
+        hint, _, _ = lns(p, time_limit=1.0, max_iterations=3, seed=trial)
+        tour, obj, _ = held_karp_bounded(p, hint)
+        assert check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+    r = solve_gtsp(GTSPProblem(cost, clusters), method="milp", time_limit=5)
+    assert r.status == Status.OPTIMAL and r.objective == pytest.approx(opt, abs=1e-6)
+
+
+def test_milp_sparse_pricing_exact(monkeypatch):
+    """The sparse MILP (1 candidate edge per node and per cluster pair plus the hint tour, the rest
+    priced with the LP duals, then reduced-cost fixing against the hint) gives a bound <= the
+    Held-Karp optimum, the same root LP bound as the full model, and proves the same optimum."""
+    from robocell.sequencing import milp
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.lns import lns
+    monkeypatch.setattr(milp, "SPARSE_K", 1)
+    monkeypatch.setattr(milp, "SPARSE_PER_PAIR", 1)
+    rng = np.random.default_rng(3)
+    npriced = 0
+    for trial in range(8):
+        p = _clustered(rng, int(rng.integers(6, 10)), sym=True, integral=trial % 2 == 0)
+        _, opt = held_karp(p)
+        hint, hobj, _ = lns(p, time_limit=1.0, max_iterations=2, seed=trial)
+        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, sparse=True,
+                                          hint_tour=hint)
+        _, _, lpd, _, _ = milp.solve_milp(p, time_limit=10, lp_only=True, sparse=False)
+        npriced += st["priced"]
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        assert lp == pytest.approx(lpd, rel=1e-6)
+        tour, obj, bound, proven, _ = milp.solve_milp(p, time_limit=10, sparse=True,
+                                                      hint_objective=hobj, hint_tour=hint)
+        assert bound <= opt + 1e-6 * max(1.0, opt)
+        if tour is None:            # root bound reached the hint: the hint is optimal
+            assert hobj == pytest.approx(opt, abs=1e-6)
+            continue
+        assert proven and check_tour(p, tour) == []
+        assert obj == pytest.approx(opt, abs=1e-6)
+    assert npriced > 0
+
+
+def test_blossom_separation_prism_and_validity():
+    """The odd-component blossom heuristic finds the classic violated 2-matching inequality
+    (two triangles at 1/2 joined by three edges at 1), and on random clustered instances every
+    root LP with blossoms stays <= the Held-Karp optimum."""
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.milp import _blossom_cuts, solve_milp
+    iu = np.array([0, 1, 0, 3, 4, 3, 0, 1, 2])
+    ju = np.array([1, 2, 2, 4, 5, 5, 3, 4, 5])
+    xs = np.array([.5, .5, .5, .5, .5, .5, 1, 1, 1])
+    cuts = _blossom_cuts(iu, ju, xs, 6)
+    assert len(cuts) == 2 and {frozenset({0, 1, 2}), frozenset({3, 4, 5})} == {H for H, _ in cuts}
+    assert all(T == frozenset({6, 7, 8}) for _, T in cuts)
+    rng = np.random.default_rng(21)
+    nb = 0
+    for trial in range(10):
+        m = int(rng.integers(10, 14))
+        sizes = rng.integers(1, 3, size=m)
+        n = int(sizes.sum())
+        pts = rng.uniform(0, 100, (n, 2))
+        cost = np.sqrt(((pts[:, None] - pts[None]) ** 2).sum(-1))
+        if trial % 2 == 0:
+            cost = np.round(cost)
+        p = GTSPProblem(cost, random_clusters(rng, sizes))
+        _, opt = held_karp(p)
+        _, _, lp, _, st = solve_milp(p, time_limit=10, lp_only=True)
+        nb += st["blossoms"]
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        tour, obj, bound, proven, _ = solve_milp(p, time_limit=10)
+        assert proven and obj == pytest.approx(opt, abs=1e-6)
+    assert nb > 0
+
+
+@pytest.mark.parametrize("sym", [True, False])
+def test_milp_with_flow_exact(monkeypatch, sym):
+    """The single-commodity flow added to the MILP (from the start here; in use after the first
+    subtour restart) keeps the proven optimum equal to Held-Karp, with and without a hint."""
+    from robocell.sequencing import milp
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.lns import lns
+    monkeypatch.setattr(milp, "FLOW_FROM_START", True)
+    rng = np.random.default_rng(9)
+    for trial in range(6):
+        p = _clustered(rng, int(rng.integers(6, 10)), sym=sym, integral=trial % 2 == 0)
+        _, opt = held_karp(p)
+        hint, hobj, _ = lns(p, time_limit=1.0, max_iterations=2, seed=trial)
+        for kw in ({}, {"hint_objective": hobj + 1e-3, "hint_tour": hint}):
+            tour, obj, bound, proven, _ = milp.solve_milp(p, time_limit=10, **kw)
+            assert bound <= opt + 1e-6 * max(1.0, opt)
+            if tour is None:
+                continue
+            assert proven and check_tour(p, tour) == []
+            assert obj == pytest.approx(opt, abs=1e-6)

@@ -12,12 +12,21 @@ Root LP: repeatedly solve and add violated
     x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (asym: x(out(S)) >= y(S & K_a) + y(K_b - S) - 1),
     valid because a tour through a node of K_a in S and a node of K_b outside S leaves S; separated
     exactly by one max-flow per cluster pair (see ``_pair_cuts``).
+  * blossoms (2-matching inequalities, symmetric) x(T) - x(delta(H) - T) <= |T| - 1 by the
+    odd-component heuristic (``_blossom_cuts``).
 Cuts go in the sparse equivalent form x(E(T)) <= ... (T the smaller side, by the degree
 equations); cuts with slack are dropped between rounds. When the (integer-rounded) LP bound reaches
 the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
-binding cuts, the heuristic tour as incumbent, and lazy cluster-union cuts at integer solutions
-with several cycles, until one cycle remains (then optimal) or time runs out (the last dual bound
-is still a valid lower bound).
+binding cuts, the heuristic tour as incumbent (edges and nodes whose LP reduced cost exceeds
+UB - LB fixed at 0), and cuts at integer solutions with several cycles: HiGHS is interrupted at
+such an improving solution (its callbacks cannot reject it), which is cut off by cluster-union and
+cluster-pair cuts, and the MILP is solved again with the incumbent, until one cycle remains (then
+optimal) or time runs out (the last dual bound is still a valid lower bound).
+
+Sparse mode (symmetric, > SPARSE_MIN_NODES nodes): the model starts with candidate edges (each
+node's SPARSE_K cheapest, the cheapest of every cluster pair, the hint tour) and prices the
+others with the LP duals; LP value + negative reduced costs is the valid bound; the MILP gets the
+edges whose reduced cost is within UB - LB (its bound is a proof only if all of them fit).
 
 Handles closed tours without precedences (start_cluster is free by rotation); other problems go to
 the CP-SAT model.
@@ -33,14 +42,28 @@ from robocell.highs import new_highs
 from robocell.sequencing.problem import GTSPProblem
 
 LP_SHARE = 0.75     # share of the time limit for the root cutting-plane loop (the rest: MILP)
+SPARSE_MIN_NODES = 1500   # symmetric instances above this: candidate edges + pricing
+SPARSE_K = 8              # candidate edges: each node's k cheapest to other clusters,
+SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint tour
+PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
+PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
+SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
+STALL_ROUNDS = 8          # root loop stops when the LP bound rose < 1e-5 in that many rounds
+STALL_CUTS = 100          # ... with fewer new cuts than this per round on average
+FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run
+FLOW_AFTER_RESTART = False  # ... or from the first restart on (off: HiGHS got slower with it,
+                            # 31pr152 and 30ch150 lost their proofs at 60 s)
+MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
 def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                hint_objective: float | None = None, hint_tour=None, lp_only: bool = False,
-               verbose: bool = False):
+               verbose: bool = False, sparse: bool | None = None):
     """Returns (tour | None, objective | None, bound | None, proven: bool, stats).
 
-    ``lp_only``: stop after the root LP cutting-plane loop (bound only; used by the tests)."""
+    ``lp_only``: stop after the root LP cutting-plane loop (bound only; used by the tests).
+    ``sparse``: start from a candidate edge set (with the hint tour's edges) and price the others
+    (default: symmetric with more than SPARSE_MIN_NODES nodes; needs hint_tour)."""
     import highspy
 
     t0 = time.perf_counter()
@@ -50,18 +73,28 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     node_cl = problem.node_cluster()
     C = problem.cost
     sym = problem.is_symmetric()
-    if sym:
-        iu, ju = np.triu_indices(n, 1)
+    if sparse is None:
+        sparse = sym and n > SPARSE_MIN_NODES
+    # (the hint tour keeps the restricted LP feasible)
+    sparse = bool(sparse and sym and m >= 3 and hint_tour is not None and len(hint_tour) == m)
+    if sparse:
+        iu, ju = _candidate_edges(C, node_cl, problem.clusters, hint_tour)
     else:
-        iu, ju = np.nonzero(~np.eye(n, dtype=bool))
-    keep = node_cl[iu] != node_cl[ju]
-    iu, ju = iu[keep], ju[keep]
+        if sym:
+            iu, ju = np.triu_indices(n, 1)
+        else:
+            iu, ju = np.nonzero(~np.eye(n, dtype=bool))
+        keep = node_cl[iu] != node_cl[ju]
+        iu, ju = iu[keep], ju[keep]
     ne = len(iu)
+    # column layout: x of the initial edges, then y (yoff + v), then x of priced edges (xcol)
+    yoff = ne
+    xcol = np.arange(ne, dtype=np.int64)
     h = new_highs()
     h.setOptionValue("random_seed", int(seed))
     h.setOptionValue("threads", 1)
     inf = highspy.kHighsInf
-    nv = ne + n                     # x first, then y
+    nv = ne + n
     cost = np.concatenate([C[iu, ju], np.zeros(n)])
     h.addVars(nv, np.zeros(nv), np.ones(nv))
     h.changeColsCost(nv, np.arange(nv, dtype=np.int32), cost)
@@ -72,7 +105,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     nnz = 0
     for c in problem.clusters:
         starts.append(nnz)
-        idx.extend(ne + v for v in c)
+        idx.extend(yoff + v for v in c)
         val.extend([1.0] * len(c))
         nnz += len(c)
         lo.append(1.0)
@@ -85,7 +118,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             inc[ju[k]].append(k)
         for v in range(n):
             starts.append(nnz)
-            idx.extend(inc[v] + [ne + v])
+            idx.extend(inc[v] + [yoff + v])
             val.extend([1.0] * len(inc[v]) + [-2.0])
             nnz += len(inc[v]) + 1
             lo.append(0.0)
@@ -99,13 +132,14 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             for arcs in (e[order_out[out_ptr[v]:out_ptr[v + 1]]],
                          e[order_in[in_ptr[v]:in_ptr[v + 1]]]):
                 starts.append(nnz)
-                idx.extend(arcs.tolist() + [ne + v])
+                idx.extend(arcs.tolist() + [yoff + v])
                 val.extend([1.0] * len(arcs) + [-1.0])
                 nnz += len(arcs) + 1
                 lo.append(0.0)
                 up.append(0.0)
     h.addRows(len(lo), np.array(lo), np.array(up), nnz, np.array(starts, dtype=np.int32),
               np.array(idx, dtype=np.int32), np.array(val))
+    vk_v, vk_k = [], []             # the (v, K) of each x(v : K) <= y_v row, in row order
     if sym and m >= 3:
         # x(v : K) <= y_v: a visited node has its two neighbours in two different clusters
         rows_s, rows_i, nnz2 = [], [], 0
@@ -124,46 +158,78 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 if len(ks) < 2:
                     continue          # a single edge is already bounded by y_v via the degree row
                 st2.append(nnz2)
-                id2.extend(ks + [ne + v])
+                id2.extend(ks + [yoff + v])
                 va2.extend([1.0] * len(ks) + [-1.0])
                 nnz2 += len(ks) + 1
                 lo2.append(-inf)
                 up2.append(0.0)
+                vk_v.append(v)
+                vk_k.append(K)
         if lo2:
             h.addRows(len(lo2), np.array(lo2), np.array(up2), nnz2, np.array(st2, dtype=np.int32),
                       np.array(id2, dtype=np.int32), np.array(va2))
+    vk_v, vk_k = np.array(vk_v, dtype=np.int64), np.array(vk_k, dtype=np.int64)
+    vk_row = np.full((n, m), -1, dtype=np.int64)
+    vk_row[vk_v, vk_k] = m + n + np.arange(len(vk_v))
     best_tour, best_obj, bound, proven = None, None, None, False
-    rounds, cuts = 0, 0
+    rounds, cuts, blossoms = 0, 0, 0
     # root: LP relaxation with cluster-union subtour cuts separated exactly (Stoer-Wagner on the
     # cluster-contracted support graph; asymmetric x(out W) >= 1 <=> symmetrized x(delta W) >= 2)
     allv = np.arange(nv, dtype=np.int32)
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
     added = set()
-    cut_keys = []                   # key of each cut row, in row order after the nbase model rows
+    cut_keys = []       # (key, upper, node mask T) of each cut row, in row order after nbase
     nbase = h.getNumRow()
     lp_rounds = 0
+    have = None
+    if sparse:
+        have = np.zeros((n, n), dtype=bool)
+        have[iu, ju] = True
+        have[ju, iu] = True
+        have[node_cl[:, None] == node_cl[None, :]] = True
+    priced_ok = not sparse      # True once the LP is optimal over all edges (bound valid)
+    priced, last_price = 0, -1
+    lp_obj, last_lp, hist, new_hist = None, None, [], []
+    rd = cd = None
     while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
         h.setOptionValue("time_limit",
                          float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+            priced_ok = not sparse
+            if verbose:
+                print("LP status", h.modelStatusToString(h.getModelStatus()))
             break
         lp_rounds += 1
         lp_obj = float(h.getInfo().objective_function_value)
-        bound = lp_obj if bound is None else max(bound, lp_obj)
+        if not sparse:
+            bound = lp_obj if bound is None else max(bound, lp_obj)
         if verbose:
-            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, "
+            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, {len(iu)} edges, "
                   f"{time.perf_counter() - t0:.1f} s")
-        if hint_objective is not None and _rounded_bound(problem, lp_obj) >= hint_objective - 1e-6:
-            stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
+        if (hint_objective is not None and bound is not None
+                and _rounded_bound(problem, bound) >= hint_objective - 1e-6):
+            stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": len(iu),
                      "seconds": time.perf_counter() - t0}
-            return None, None, _rounded_bound(problem, lp_obj), False, stats
+            return None, None, _rounded_bound(problem, bound), False, stats
+        hist.append(lp_obj)
+        # tailing off: flat bound over STALL_ROUNDS rounds with few cuts per round (a flat
+        # bound with many cuts, e.g. 36brg180's plateaus, can still jump)
+        stalled = (len(hist) > STALL_ROUNDS
+                   and lp_obj <= hist[-1 - STALL_ROUNDS] + 1e-5 * max(1.0, abs(lp_obj))
+                   and np.mean(new_hist[-STALL_ROUNDS:]) < STALL_CUTS)
+        if stalled and not sparse:
+            break           # tailing off (cuts keep coming without raising the bound)
         sol = h.getSolution()
-        xs = np.asarray(sol.col_value)[:ne]
+        cols = np.asarray(sol.col_value)
+        xs = cols[xcol]
+        last_lp = ((iu, ju, xs), cols[yoff:yoff + n])
+        rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
+        cd = np.asarray(sol.col_dual)
         if len(cut_keys) > 200:
             # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
             rv = np.asarray(sol.row_value)[nbase:]
-            ru = np.array([up for _, up in cut_keys])
+            ru = np.array([k[1] for k in cut_keys])
             slack = np.flatnonzero(ru - rv > 1e-3)
             if len(slack) > 0:
                 h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
@@ -171,47 +237,141 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 for i in slack:
                     added.discard(cut_keys[i][0])
                 cut_keys = [k for i, k in enumerate(cut_keys) if i not in drop]
+                if sparse:
+                    rd = np.delete(rd, nbase + slack)
         Wc = np.zeros((m, m))
         np.add.at(Wc, (node_cl[iu], node_cl[ju]), xs)
         Wc = Wc + Wc.T
         new = 0
         buf = _RowBuffer()
-        for val, side in _phase_cuts(Wc):
+        # (sparse and stalled: no separation; price, and stop if nothing is priced in)
+        for val, side in (_phase_cuts(Wc) if not stalled else []):
             if val >= 2.0 - 1e-6:
                 continue
             key = frozenset(side) if len(side) <= m // 2 else frozenset(set(range(m)) - set(side))
             if key in added:
                 continue
             added.add(key)
-            cut_keys.append((key, _add_cut(buf, problem, key, iu, ju, sym, n, inf)))
+            cut_keys.append((key, *_add_cut(buf, problem, key, iu, ju, sym, n, inf, xcol)))
             cuts += 1
             new += 1
-        if m >= 3:      # (the cluster-pair cuts dominate the cluster-union ones; both are cheap)
-            ys = np.asarray(sol.col_value)[ne:]
+        if m >= 3 and not stalled:  # (the cluster-pair cuts dominate the cluster-union ones)
+            ys = cols[yoff:yoff + n]
             for S, ka, kb in _pair_cuts(xs, ys, iu, ju, node_cl, problem.clusters, m, n, sym,
                                         t0 + LP_SHARE * time_limit):
                 key = (S, ka, kb)
                 if key in added:
                     continue
                 added.add(key)
-                cut_keys.append((key, _add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n, ne,
-                                                    inf)))
+                cut_keys.append((key, *_add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n,
+                                                     yoff, inf, xcol)))
                 cuts += 1
                 new += 1
+        if sym and m >= 3 and not stalled:
+            for H, teeth in _blossom_cuts(iu, ju, xs, n):
+                key = ("blossom", H, teeth)
+                if key in added:
+                    continue
+                added.add(key)
+                cut_keys.append((key, *_add_blossom(buf, H, teeth, iu, ju, n, yoff, xcol)))
+                cuts += 1
+                blossoms += 1
+                new += 1
+        if sparse and (new == 0 or lp_rounds - last_price >= PRICE_EVERY):
+            # price every absent edge with the LP duals (degree, x(v:K) and cut rows); the LP
+            # value plus the negative reduced costs (each x <= 1) is a valid lower bound
+            last_price = lp_rounds
+            pu, pw, prc, negsum = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have,
+                                         -1e-7, PRICE_ADD)
+            lag = lp_obj + negsum
+            bound = lag if bound is None else max(bound, lag)
+            if verbose:
+                print(f"  pricing: {len(pu)} edges with negative reduced cost (sum {negsum:.1f}),"
+                      f" bound {bound:.1f}")
+            if len(pu) == 0 and new == 0:
+                priced_ok = True
+                break
+            if len(pu):
+                hist, new_hist = [], []
+                buf.flush(h)
+                iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
+                                          cut_keys, have)
+                priced += len(pu)
+                new += len(pu)
         buf.flush(h)
+        new_hist.append(new)
         if new == 0:
             break
-    if lp_only:
-        stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts,
-                 "seconds": time.perf_counter() - t0}
-        return None, None, bound, False, stats
-    if len(cut_keys) > 0 and h.getModelStatus() == highspy.HighsModelStatus.kOptimal:
+    root_bound = bound
+    if (not lp_only and len(cut_keys) > 0
+            and h.getModelStatus() == highspy.HighsModelStatus.kOptimal):
+        # the MILP keeps the binding cuts only
         rv = np.asarray(h.getSolution().row_value)[nbase:]
-        ru = np.array([up for _, up in cut_keys])
+        ru = np.array([k[1] for k in cut_keys])
         slack = np.flatnonzero(ru - rv > 1e-3)
         if len(slack) > 0:
             h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
+            drop = set(slack.tolist())
+            cut_keys = [k for i, k in enumerate(cut_keys) if i not in drop]
+            if rd is not None:
+                rd = np.delete(rd, nbase + slack)
+    complete = True         # the MILP's edge set holds every edge of a tour cheaper than hint
+    nfixed = 0
+    if priced_ok and hint_objective is not None and lp_obj is not None:
+        # reduced-cost fixing with the duals of the last LP: a tour using edge e (node v) costs
+        # >= LB + rc_e; only edges with rc_e <= UB - LB can be in a tour at least as cheap as
+        # the incumbent (the hint's own edges and nodes stay free so that it stays feasible)
+        gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
+        npriced = 0
+        if sparse:
+            pu, pw, prc, _ = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have, gap,
+                                    SPARSE_MAX_EDGES)
+            complete = len(pu) < SPARSE_MAX_EDGES
+            npriced = len(pu)
+            if len(pu):
+                iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
+                                          cut_keys, have)
+        old = len(iu) - npriced
+        hint_edges, hint_nodes = set(), set()
+        if hint_tour is not None:
+            t = [int(v) for v in hint_tour]
+            hint_nodes = set(t)
+            for a, b in zip(t, t[1:] + t[:1]):
+                hint_edges |= {(a, b), (b, a)} if sym else {(a, b)}
+        drop_e = np.array([k for k in np.flatnonzero(cd[xcol[:old]] > gap)
+                           if (int(iu[k]), int(ju[k])) not in hint_edges], dtype=np.int64)
+        fix = np.array([yoff + v for v in np.flatnonzero(cd[yoff:yoff + n] > gap).tolist()
+                        if v not in hint_nodes], dtype=np.int32)
+        if len(fix):
+            h.changeColsBounds(len(fix), fix, np.zeros(len(fix)), np.zeros(len(fix)))
+        if len(drop_e) and not lp_only:
+            # the edges go (HiGHS renumbers the remaining columns in order)
+            keep = np.ones(h.getNumCol(), dtype=bool)
+            keep[xcol[drop_e]] = False
+            h.deleteCols(len(drop_e), xcol[drop_e].astype(np.int32))
+            newidx = np.cumsum(keep) - 1
+            ke = np.ones(len(iu), dtype=bool)
+            ke[drop_e] = False
+            iu, ju, xcol = iu[ke], ju[ke], newidx[xcol[ke]]
+            yoff = int(newidx[yoff])
+        nfixed = len(fix) + len(drop_e)
+        if verbose:
+            print(f"  reduced-cost fixing (gap {gap:.1f}): {npriced} edges priced in, "
+                  f"{len(drop_e)} edges removed, {len(fix)} nodes fixed at 0, {len(iu)} edges "
+                  f"left, complete={complete}")
+    elif sparse:
+        complete = False
+    ne = len(iu)
+    nv = h.getNumCol()
+    allv = np.arange(nv, dtype=np.int32)
+    if lp_only:
+        stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": ne,
+                 "priced": priced, "blossoms": blossoms, "seconds": time.perf_counter() - t0}
+        if last_lp is not None:
+            stats["lp_x"], stats["lp_y"] = last_lp    # ((iu, ju, x), y) of the last LP solved
+        return None, None, bound, False, stats
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kInteger))
+    hs = None
     if hint_tour is not None and len(hint_tour) == m:
         # the heuristic tour as the MILP incumbent (prunes the branch and bound)
         pos = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iu, ju))}
@@ -223,33 +383,71 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if k is None:
                 ok = False
                 break
-            x0[k] += 1.0
-        x0[ne + np.array(t)] = 1.0
-        if ok and x0[:ne].max() <= 1.0:
+            x0[xcol[k]] += 1.0
+        x0[yoff + np.array(t)] = 1.0
+        if ok and x0[xcol].max() <= 1.0:
             hs = highspy.HighsSolution()
             hs.col_value = x0.tolist()
             hs.value_valid = True
-            h.setSolution(hs)
+    # an improving integer solution with several cycles (the MILP has only some subtour cuts):
+    # stop HiGHS there (it would prune with that too-low incumbent), cut it off, solve again
+    found = []
+
+    def on_solution(e):
+        x = np.asarray(e.data_out.mip_solution)
+        if len(x) >= yoff + n and len(_components(iu, ju, x[xcol] > 0.5)) > 1:
+            found.append(x.copy())
+
+    def on_interrupt(e):
+        e.interrupt(bool(found))      # (the flag persists in HiGHS from one run to the next)
+
+    flow = None
+    if FLOW_FROM_START:
+        flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
+        if hs is not None:
+            hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
+    h.cbMipImprovingSolution.subscribe(on_solution)
+    h.cbMipInterrupt.subscribe(on_interrupt)
+    h.setOptionValue("mip_heuristic_effort", MIP_HEURISTIC_EFFORT if hs is not None else 0.05)
     h.setOptionValue("mip_rel_gap", 0.0)      # default 1e-4 would stop short of a proof
+    if verbose:
+        h.setOptionValue("output_flag", True)
     h.setOptionValue("mip_abs_gap", 1e-9)
     while True:
         left = time_limit - (time.perf_counter() - t0)
         if left <= 0.05:
             break
         h.setOptionValue("time_limit", float(left))
+        if hs is not None:
+            h.setSolution(hs)
+        found.clear()
         h.run()
         st = h.getModelStatus()
         info = h.getInfo()
         rounds += 1
-        if info.mip_dual_bound is not None and np.isfinite(info.mip_dual_bound):
+        if (complete and info.mip_dual_bound is not None and np.isfinite(info.mip_dual_bound)):
+            # (with a restricted edge set the MILP bound is valid only if reduced-cost fixing
+            # kept every edge that can be in a tour at least as cheap as the incumbent)
             bound = float(info.mip_dual_bound) if bound is None else max(bound,
                                                                          float(info.mip_dual_bound))
+        if found:
+            for x in found:
+                _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf,
+                                   t0 + time_limit)
+                cuts += 1
+            if not flow and FLOW_AFTER_RESTART:
+                # from the second run on, a single-commodity flow would make every integer
+                # point a single cycle (no more restarts); the incumbent gets its flow values
+                flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
+                if hs is not None:
+                    hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
+            continue
         if st == highspy.HighsModelStatus.kInfeasible:
             break
         if info.primal_solution_status != 2:       # no feasible integer point
             break
-        xs = np.asarray(h.getSolution().col_value)
-        sel = np.flatnonzero(xs[:ne] > 0.5)
+        xs = np.asarray(h.getSolution().col_value)[xcol]
+        sel = np.flatnonzero(xs > 0.5)
         # components of the chosen edges
         succ = {}
         adj = {}
@@ -282,20 +480,210 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 bound = best_obj
                 proven = True
             else:
-                bound = rb
+                bound = None if bound is None else rb
             break
         if len(comps) == 1:        # time limit inside the MILP with a single-cycle incumbent
             tour = _walk(comps[0], adj, succ, sym)
             best_tour, best_obj = tour, problem.tour_cost(tour)
             break
         for comp in comps:
-            _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf)
+            _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf, xcol)
             cuts += 1
         if st != highspy.HighsModelStatus.kOptimal:
             break
-    stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts,
-             "seconds": time.perf_counter() - t0}
+    stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts, "edges": ne,
+             "fixed": nfixed, "blossoms": blossoms, "seconds": time.perf_counter() - t0}
+    if sparse:
+        stats.update(priced=priced, priced_ok=priced_ok, complete=complete,
+                     root_bound=root_bound)
     return best_tour, best_obj, bound, proven, stats
+
+
+def _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, clusters):
+    """Single-commodity flow: the nodes of the smallest cluster K0 send (m - 1) y_v, every other
+    node v consumes y_v, arc flow <= (m - 1) x. A cycle that misses K0 gets no supply, so every
+    integer point is one cycle. Returns (first flow column, {(tail, head): arc index}, K0)."""
+    k0 = int(np.argmin([len(c) for c in clusters]))
+    tails = np.concatenate([iu, ju]) if sym else iu
+    heads = np.concatenate([ju, iu]) if sym else ju
+    xc = np.concatenate([xcol, xcol]) if sym else xcol
+    na = len(tails)
+    first = h.getNumCol()
+    big = float(m - 1)
+    h.addCols(na, np.zeros(na), np.zeros(na), np.full(na, big), 0, np.zeros(na, dtype=np.int32),
+              np.zeros(0, dtype=np.int32), np.zeros(0))
+    fc = first + np.arange(na)
+    h.changeColsIntegrality(na, fc.astype(np.int32),
+                            np.full(na, highspy.HighsVarType.kContinuous))
+    # f_a - (m - 1) x_a <= 0
+    idx = np.stack([fc, xc], axis=1).ravel().astype(np.int32)
+    val = np.tile([1.0, -big], na)
+    h.addRows(na, np.full(na, -np.inf), np.zeros(na), 2 * na,
+              (2 * np.arange(na)).astype(np.int32), idx, val)
+    # out - in - (m - 1) y_v = 0 (v in K0); out - in + y_v = 0 (others)
+    in0 = np.zeros(n, dtype=bool)
+    in0[clusters[k0]] = True
+    rows_i, rows_v, rows_r = [fc, fc, yoff + np.arange(n)], [np.ones(na), -np.ones(na),
+                                                             np.where(in0, -big, 1.0)], \
+        [tails, heads, np.arange(n)]
+    r = np.concatenate(rows_r)
+    o = np.argsort(r, kind="stable")
+    ci, cv, r = np.concatenate(rows_i)[o], np.concatenate(rows_v)[o], r[o]
+    starts = np.searchsorted(r, np.arange(n)).astype(np.int32)
+    h.addRows(n, np.zeros(n), np.zeros(n), len(ci), starts, ci.astype(np.int32), cv)
+    arc = {(int(a), int(b)): i for i, (a, b) in enumerate(zip(tails, heads))}
+    return first, arc, k0
+
+
+def _flow_solution(hs, tour, flow, m, node_cl):
+    """The incumbent with the flow values of its tour (m - 1 units leave its K0 node)."""
+    import highspy
+    first, arc, k0 = flow
+    t = [int(v) for v in tour]
+    r = next(i for i, v in enumerate(t) if node_cl[v] == k0)
+    t = t[r:] + t[:r]
+    col = list(hs.col_value) + [0.0] * len(arc)
+    for i in range(m):
+        a = arc.get((t[i], t[(i + 1) % m]))
+        if a is None:
+            return hs
+        col[first + a] = float(m - 1 - i)
+    out = highspy.HighsSolution()
+    out.col_value = col
+    out.value_valid = True
+    return out
+
+
+def _components(iu, ju, sel):
+    """Connected components (node lists) of the edges iu[sel]-ju[sel]."""
+    adj = {}
+    for a, b in zip(iu[sel].tolist(), ju[sel].tolist()):
+        adj.setdefault(a, []).append(b)
+        adj.setdefault(b, []).append(a)
+    seen, comps = set(), []
+    for v in adj:
+        if v in seen:
+            continue
+        comp, stack = [], [v]
+        seen.add(v)
+        while stack:
+            u = stack.pop()
+            comp.append(u)
+            for w in adj[u]:
+                if w not in seen:
+                    seen.add(w)
+                    stack.append(w)
+        comps.append(comp)
+    return comps
+
+
+def _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf, deadline):
+    """Cut off an integer point with several cycles: the cluster-union cut of every cycle and
+    the violated cluster-pair cuts (exact separation on the point)."""
+    xs = x[xcol]
+    for comp in _components(iu, ju, xs > 0.5):
+        _add_cut(h, problem, set(int(node_cl[v]) for v in comp), iu, ju, sym, n, inf, xcol)
+    if m >= 3:
+        buf = _RowBuffer()
+        for S, ka, kb in _pair_cuts(xs, x[yoff:yoff + n], iu, ju, node_cl, problem.clusters, m,
+                                    n, sym, deadline):
+            _add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol)
+        buf.flush(h)
+
+
+def _candidate_edges(C, node_cl, clusters, hint_tour):
+    """Initial edges of the sparse model (i < j): each node's k cheapest edges to other clusters,
+    the per_pair cheapest edges of every cluster pair, and the hint tour's edges."""
+    n, k, per_pair = len(C), min(SPARSE_K, len(C) - 1), SPARSE_PER_PAIR
+    pairs = set()
+    D = C + np.where(node_cl[:, None] == node_cl[None, :], np.inf, 0.0)
+    nn = np.argpartition(D, k, axis=1)[:, :k]
+    for v in range(n):
+        for w in nn[v]:
+            if np.isfinite(D[v, w]):
+                pairs.add((min(v, int(w)), max(v, int(w))))
+    m = len(clusters)
+    for a in range(m):
+        Ka = np.asarray(clusters[a])
+        for b in range(a + 1, m):
+            Kb = np.asarray(clusters[b])
+            sub = C[np.ix_(Ka, Kb)].ravel()
+            q = min(per_pair, len(sub))
+            for f in np.argpartition(sub, q - 1)[:q]:
+                u, w = int(Ka[f // len(Kb)]), int(Kb[f % len(Kb)])
+                pairs.add((min(u, w), max(u, w)))
+    if hint_tour is not None:
+        t = [int(v) for v in hint_tour]
+        for a, b in zip(t, t[1:] + t[:1]):
+            pairs.add((min(a, b), max(a, b)))
+    arr = np.array(sorted(pairs), dtype=np.int64)
+    return arr[:, 0], arr[:, 1]
+
+
+def _price(C, node_cl, row_dual, m, n, vk_row, nbase, cut_keys, have, thresh, cap, block=512):
+    """Reduced costs of the absent edges (symmetric model): c_uw - pi_u - pi_w - (duals of the
+    x(u : K_w) and x(w : K_u) rows) - (duals of the cut rows whose node set holds u and w).
+    Returns (u, w, rc) of the at most ``cap`` cheapest with rc <= thresh, and the sum of the
+    negative reduced costs over all absent edges."""
+    pi = row_dual[m:m + n]
+    Dvk = np.where(vk_row >= 0, row_dual[np.maximum(vk_row, 0)], 0.0)
+    mu = row_dual[nbase:]              # the cut rows in the solved LP (the first of cut_keys)
+    nz = np.flatnonzero(np.abs(mu) > 1e-12)
+    A = (np.array([cut_keys[i][2] for i in nz], dtype=float) if len(nz)
+         else np.zeros((0, n)))
+    w = mu[nz]
+    Us, Ws, Rs = [], [], []
+    negsum = 0.0
+    for r0 in range(0, n, block):
+        r1 = min(n, r0 + block)
+        rc = C[r0:r1] - pi[r0:r1, None] - pi[None, :]
+        rc -= Dvk[r0:r1][:, node_cl]
+        rc -= Dvk[:, node_cl[r0:r1]].T
+        if len(w):
+            rc -= (A[:, r0:r1].T * w) @ A
+        bad = have[r0:r1].copy()
+        bad |= np.arange(n)[None, :] <= np.arange(r0, r1)[:, None]
+        rc[bad] = np.inf
+        negsum += float(np.minimum(rc, 0.0).sum())
+        uu, ww = np.nonzero(rc <= thresh)
+        Us.append(uu + r0)
+        Ws.append(ww)
+        Rs.append(rc[uu, ww])
+    U, W, R = np.concatenate(Us), np.concatenate(Ws), np.concatenate(Rs)
+    if len(U) > cap:
+        o = np.argpartition(R, cap - 1)[:cap]
+        U, W, R = U[o], W[o], R[o]
+    return U, W, R, negsum
+
+
+def _add_edges(h, C, node_cl, iu, ju, xcol, U, W, m, vk_row, nbase, cut_keys, have):
+    """Append edges (U[i] < W[i]) as LP columns with their coefficients in the degree, x(v : K)
+    and current cut rows. Returns the extended (iu, ju, xcol)."""
+    k = len(U)
+    n = len(C)
+    first = h.getNumCol()
+    masks = (np.array([ck[2] for ck in cut_keys], dtype=bool) if cut_keys
+             else np.zeros((0, n), dtype=bool))
+    rows_e, cols_e = [m + U, m + W], [np.arange(k), np.arange(k)]
+    for a, b in ((U, W), (W, U)):
+        r = vk_row[a, node_cl[b]]
+        ok = np.flatnonzero(r >= 0)
+        rows_e.append(r[ok])
+        cols_e.append(ok)
+    if len(masks):
+        ci, ei = np.nonzero(masks[:, U] & masks[:, W])
+        rows_e.append(nbase + ci)
+        cols_e.append(ei)
+    rows_a, cols_a = np.concatenate(rows_e), np.concatenate(cols_e)
+    o = np.lexsort((rows_a, cols_a))
+    rows_a, cols_a = rows_a[o], cols_a[o]
+    starts = np.searchsorted(cols_a, np.arange(k)).astype(np.int32)
+    h.addCols(k, C[U, W].astype(float), np.zeros(k), np.ones(k), len(rows_a), starts,
+              rows_a.astype(np.int32), np.ones(len(rows_a)))
+    have[U, W] = True
+    have[W, U] = True
+    return (np.concatenate([iu, U]), np.concatenate([ju, W]),
+            np.concatenate([xcol, first + np.arange(k)]))
 
 
 def _rounded_bound(problem, bound):
@@ -329,7 +717,7 @@ class _RowBuffer:
         self.__init__()
 
 
-def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
+def _add_cut(h, problem, ks, iu, ju, sym, n, inf, xcol):
     """Cluster-union subtour cut for W = union of the clusters ks: x(delta(W)) >= 2 (symmetric) or
     x(out(W)) >= 1, added in the sparse equivalent form x(E(T)) <= |clusters in T| - 1 with T the
     smaller of W and its complement (equal by the degree equations and one node per cluster)."""
@@ -341,20 +729,20 @@ def _add_cut(h, problem, ks, iu, ju, sym, n, inf):
     W = np.zeros(n, dtype=bool)
     for k in ks:
         W[problem.clusters[k]] = True
-    inside = np.flatnonzero(W[iu] & W[ju])
+    inside = xcol[np.flatnonzero(W[iu] & W[ju])]
     h.addRow(-inf, float(len(ks) - 1), len(inside), inside.astype(np.int32),
              np.ones(len(inside)))
-    return float(len(ks) - 1)
+    return float(len(ks) - 1), W
 
 
-def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, ne, inf):
+def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol):
     """x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (sym; x(out(S)) >= y(S & K_a) + y(K_b - S)
     - 1 asym), in the sparse equivalent form (degree equations) for T = the smaller of S and its
     complement:  x(E(T)) - y(T) + y(S & K_a) + y(K_b - S) <= 1."""
     inS = np.zeros(n, dtype=bool)
     inS[list(S)] = True
     T = inS if inS.sum() <= n // 2 else ~inS
-    inside = np.flatnonzero(T[iu] & T[ju])
+    inside = xcol[np.flatnonzero(T[iu] & T[ju])]
     coef = {}
     for v in np.flatnonzero(T):
         coef[int(v)] = -1.0
@@ -365,10 +753,70 @@ def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, ne, inf):
         if not inS[v]:
             coef[v] = coef.get(v, 0.0) + 1.0
     yv = [v for v, c in coef.items() if c != 0.0]
-    idx = np.concatenate([inside, ne + np.array(yv, dtype=np.int64)]).astype(np.int32)
+    idx = np.concatenate([inside, yoff + np.array(yv, dtype=np.int64)]).astype(np.int32)
     val = np.concatenate([np.ones(len(inside)), np.array([coef[v] for v in yv], dtype=float)])
     h.addRow(-inf, 1.0, len(idx), idx, val)
-    return 1.0
+    return 1.0, T
+
+
+def _blossom_cuts(iu, ju, xs, n, eps=1e-6):
+    """Violated 2-matching (blossom) inequalities by the odd-component heuristic (Padberg-Hong):
+    handle H = a connected component of the fractional edges, teeth T = the edges of delta(H) at
+    1, |T| odd >= 3, pairwise node-disjoint. Valid for the GTSP since a set of cycles crosses
+    every cut an even number of times: x(T) - x(delta(H) - T) <= |T| - 1 (each x <= 1).
+    Returns [(H as a frozenset of nodes, teeth as a frozenset of edge indices)]."""
+    frac = np.flatnonzero((xs > eps) & (xs < 1.0 - eps))
+    if len(frac) == 0:
+        return []
+    parent = np.arange(n)
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+
+    for k in frac:
+        ra, rb = find(int(iu[k])), find(int(ju[k]))
+        if ra != rb:
+            parent[ra] = rb
+    comp = {}
+    for k in frac:
+        for v in (int(iu[k]), int(ju[k])):
+            comp.setdefault(find(v), set()).add(v)
+    out = []
+    sup = np.flatnonzero(xs > eps)
+    for H in comp.values():
+        if len(H) < 3:
+            continue
+        inH = np.zeros(n, dtype=bool)
+        inH[list(H)] = True
+        cross = sup[inH[iu[sup]] != inH[ju[sup]]]
+        teeth = cross[xs[cross] >= 1.0 - eps]
+        if len(teeth) < 3 or len(teeth) % 2 == 0:
+            continue
+        ends = np.concatenate([iu[teeth], ju[teeth]])
+        if len(np.unique(ends)) < 2 * len(teeth):
+            continue
+        lhs = xs[teeth].sum() - (xs[cross].sum() - xs[teeth].sum())
+        if lhs > len(teeth) - 1 + 1e-6:
+            out.append((frozenset(H), frozenset(int(t) for t in teeth)))
+    return out
+
+
+def _add_blossom(h, H, teeth, iu, ju, n, yoff, xcol):
+    """Blossom x(T) - x(delta(H) - T) <= |T| - 1 in the sparse equivalent form (degree
+    equations) x(E(H)) + x(T) - y(H) <= (|T| - 1) / 2."""
+    inH = np.zeros(n, dtype=bool)
+    inH[list(H)] = True
+    inside = np.flatnonzero(inH[iu] & inH[ju])
+    tk = np.array(sorted(teeth), dtype=np.int64)
+    hv = np.array(sorted(H), dtype=np.int64)
+    idx = np.concatenate([xcol[inside], xcol[tk], yoff + hv]).astype(np.int32)
+    val = np.concatenate([np.ones(len(inside) + len(tk)), -np.ones(len(hv))])
+    rhs = (len(tk) - 1) / 2.0
+    h.addRow(-np.inf, rhs, len(idx), idx, val)
+    return rhs, inH
 
 
 def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline):
