@@ -119,18 +119,23 @@ def bench_gtsp(data, tl, seeds, lines, ortools_tl=None):
         rows.append((name, bk, min(objs), float(np.mean(gaps)), float(np.mean(secs)),
                      any(o <= bk for o in objs), oobj, ogap, better, np.mean(objs) < oobj))
         r = rows[-1]
+        ocols = (f"{oobj:.0f} | {ogap:.3f} | "
+                 f"{'yes' if r[8] else ('tie' if min(objs) == oobj else 'no')}"
+                 if ortools_tl > 0 else "- | - | -")
         lines.append(f"| {name} | {bk:.0f} | {r[2]:.0f} | {r[3]:.3f} | {r[4]:.1f} | "
-                     f"{'yes' if r[5] else 'no'} | {oobj:.0f} | {ogap:.3f} | "
-                     f"{'yes' if r[8] else ('tie' if min(objs) == oobj else 'no')} |")
+                     f"{'yes' if r[5] else 'no'} | {ocols} |")
         print(lines[-1], flush=True)
     mg = np.mean([r[3] for r in rows])
     hits = sum(r[5] for r in rows)
     og = np.mean([r[7] for r in rows])
     better = sum(r[9] for r in rows)
+    ties = sum(r[2] == r[6] for r in rows)
+    vs = (f"OR-Tools mean gap {og:.3f} %; lns (mean over seeds) strictly better than OR-Tools "
+          f"on {better}/{len(rows)} (target >= 90 %), best of lns equal to OR-Tools on {ties}"
+          if ortools_tl > 0 else "OR-Tools not run")
     lines += ["", f"**Summary:** lns mean gap {mg:.3f} % (target <= 0.05 %), best-known hit on "
               f"{hits}/{len(rows)} (target >= 40), mean time {np.mean([r[4] for r in rows]):.1f} s; "
-              f"OR-Tools mean gap {og:.3f} %; lns (mean over seeds) strictly better than OR-Tools "
-              f"on {better}/{len(rows)} (target >= 90 %).", ""]
+              f"{vs}.", ""]
 
 
 def bench_exact(data, tl, lines):
