@@ -21,8 +21,9 @@ def parser(desc, time_limit):
 
 def header(title, args):
     return (f"## {title}\n\nRun {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC on "
-            f"{platform.node() or 'host'}: 2 cores, shared with up to 7 other developers while it ran "
-            f"(times are noisy); time limit {args.time_limit:g} s per run and method; seed {args.seed}; "
+            f"{platform.node() or 'host'}: {os.cpu_count()} cores, 1-minute load average "
+            f"{os.getloadavg()[0]:.1f} at the start (other jobs share the machine: times are noisy); "
+            f"time limit {args.time_limit:g} s per run and method; seed {args.seed}; "
             f"all solvers single-threaded.\n\n")
 
 
