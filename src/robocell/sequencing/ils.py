@@ -36,6 +36,7 @@ import time
 import numpy as np
 from numba import njit
 
+from robocell.sequencing._tour_ops import move_segment, qpush, reverse
 from robocell.sequencing.problem import GTSPProblem
 
 K_NEIGHBOURS = 10
@@ -105,64 +106,6 @@ def neighbours(C, K):
     return out
 
 
-@njit(cache=True)
-def _reverse(t, pos, i, j):
-    """Reverse the tour path from position i forward to position j (circular); the shorter of
-    the path and its complement is reversed (the same cycle for a symmetric cost)."""
-    n = t.shape[0]
-    ln = (j - i) % n + 1
-    if 2 * ln > n:
-        i, j = (j + 1) % n, (i - 1) % n
-        ln = n - ln
-    for _ in range(ln // 2):
-        a = t[i]
-        b = t[j]
-        t[i] = b
-        pos[b] = i
-        t[j] = a
-        pos[a] = j
-        i = (i + 1) % n
-        j = (j - 1) % n
-
-
-@njit(cache=True)
-def _move_segment(t, pos, i, L, pc, rev, tmp):
-    """Move the segment at positions i..i+L-1 between positions pc and pc+1 (circular), reversed
-    when rev. pc is outside the segment and pc + 1 != i."""
-    n = t.shape[0]
-    for k in range(L):
-        tmp[k] = t[(i + k) % n]
-    nf = (pc - (i + L - 1)) % n            # nodes between the segment end and pc (forward)
-    nb = n - L - nf                        # nodes from pc+1 back to the segment start
-    if nf <= nb:
-        for k in range(nf):
-            dst = (i + k) % n
-            t[dst] = t[(i + L + k) % n]
-            pos[t[dst]] = dst
-        base = (i + nf) % n
-    else:
-        for k in range(nb):
-            dst = (i + L - 1 - k) % n
-            t[dst] = t[(i - 1 - k) % n]
-            pos[t[dst]] = dst
-        base = (i - nb) % n
-    for k in range(L):
-        c = tmp[L - 1 - k] if rev else tmp[k]
-        q = (base + k) % n
-        t[q] = c
-        pos[c] = q
-
-
-@njit(cache=True)
-def _push(c, queue, inq, qs):
-    """qs = [head, count]; circular FIFO of nodes, each at most once."""
-    if not inq[c]:
-        n = queue.shape[0]
-        queue[(qs[0] + qs[1]) % n] = c
-        qs[1] += 1
-        inq[c] = True
-
-
 # ----------------------------------------------------------------------------- local search
 
 @njit(cache=True)
@@ -189,13 +132,13 @@ def _two_opt_node(a, t, pos, C, nbr, queue, inq, qs):
             delta = dac + C[b, d] - dab - C[c, d]
             if delta < -EPS:
                 if dr == 0:
-                    _reverse(t, pos, pos[b], pos[c])
+                    reverse(t, pos, pos[b], pos[c])
                 else:
-                    _reverse(t, pos, pos[c], pos[b])
-                _push(a, queue, inq, qs)
-                _push(b, queue, inq, qs)
-                _push(c, queue, inq, qs)
-                _push(d, queue, inq, qs)
+                    reverse(t, pos, pos[c], pos[b])
+                qpush(a, queue, inq, qs)
+                qpush(b, queue, inq, qs)
+                qpush(c, queue, inq, qs)
+                qpush(d, queue, inq, qs)
                 return delta
     return 0.0
 
@@ -252,9 +195,9 @@ def _or_opt_node(a, t, pos, C, nbr, queue, inq, qs, tmp):
             if bpc >= 0:
                 u = t[bpc]
                 w = t[(bpc + 1) % n]
-                _move_segment(t, pos, i, L, bpc, brev, tmp)
+                move_segment(t, pos, i, L, bpc, brev, tmp)
                 for c in (p, nx, s1, s2, u, w):
-                    _push(c, queue, inq, qs)
+                    qpush(c, queue, inq, qs)
                 return bestd
     return 0.0
 
@@ -269,9 +212,9 @@ def _succ(t, pos, x, dr):
 def _rev_path(t, pos, u, v, dr):
     """Reverse the path from u forward (direction dr) to v."""
     if dr == 1:
-        _reverse(t, pos, pos[u], pos[v])
+        reverse(t, pos, pos[u], pos[v])
     else:
-        _reverse(t, pos, pos[v], pos[u])
+        reverse(t, pos, pos[v], pos[u])
 
 
 @njit(cache=True)
@@ -354,11 +297,11 @@ def _lk_node(t1, t, pos, C, nbr, queue, inq, qs, breadth, c3, c4, nc, ci, dirs, 
             ndr = dr if _succ(t, pos, t1, dr) == x4 else -dr
             dtot = D[L] + delta
             if dtot < -EPS:                  # shorter tour: keep the chain
-                _push(t1, queue, inq, qs)
+                qpush(t1, queue, inq, qs)
                 for q in range(L + 1):
-                    _push(T2[q], queue, inq, qs)
-                    _push(c3[q, ci[q] - 1], queue, inq, qs)
-                    _push(c4[q, ci[q] - 1], queue, inq, qs)
+                    qpush(T2[q], queue, inq, qs)
+                    qpush(c3[q, ci[q] - 1], queue, inq, qs)
+                    qpush(c4[q, ci[q] - 1], queue, inq, qs)
                 return dtot
             if L + 1 < maxd:
                 L += 1
@@ -412,15 +355,11 @@ def _lk_work(breadth):
 
 
 @njit(cache=True)
-def _kick(t, pos, C, queue, inq, qs, maxw, rs, tmp):
-    """Random double bridge on a window: ... a | B | C | d ... -> ... a | C | B | d ...
-    (segments of 1..maxw nodes). Returns the cost change."""
+def _double_bridge(t, pos, C, queue, inq, qs, i, lb, lc, tmp):
+    """... a | B | C | d ... -> ... a | C | B | d ... with B the lb nodes from position i and C
+    the lc nodes after it (circular); the six end nodes go to the queue. Returns the cost
+    change."""
     n = t.shape[0]
-    lb = 1 + _rand(rs, maxw)
-    lc = 1 + _rand(rs, maxw)
-    i = _rand(rs, n)                             # B starts at position i
-    if lb + lc + 2 > n:
-        return 0.0
     a = t[(i - 1) % n]
     b1 = t[i]
     b2 = t[(i + lb - 1) % n]
@@ -437,8 +376,21 @@ def _kick(t, pos, C, queue, inq, qs, maxw, rs, tmp):
         t[q] = tmp[k]
         pos[tmp[k]] = q
     for c in (a, b1, b2, c1, c2, d):
-        _push(c, queue, inq, qs)
+        qpush(c, queue, inq, qs)
     return delta
+
+
+@njit(cache=True)
+def _kick(t, pos, C, queue, inq, qs, maxw, rs, tmp):
+    """Random double bridge on a window: ... a | B | C | d ... -> ... a | C | B | d ...
+    (segments of 1..maxw nodes). Returns the cost change."""
+    n = t.shape[0]
+    lb = 1 + _rand(rs, maxw)
+    lc = 1 + _rand(rs, maxw)
+    i = _rand(rs, n)                             # B starts at position i
+    if lb + lc + 2 > n:
+        return 0.0
+    return _double_bridge(t, pos, C, queue, inq, qs, i, lb, lc, tmp)
 
 
 @njit(cache=True)
@@ -465,28 +417,9 @@ def _geo_kick(t, pos, C, nbr, queue, inq, qs, rs, tmp):
         p1, p2 = p2, p1
     if p3 - p1 < 2 or p2 == p1 or p3 == p2:
         return 0.0
-    a = t[p1]
-    b1 = t[p1 + 1]
-    b2 = t[p2]
-    c1 = t[p2 + 1]
-    c2 = t[p3]
-    d = t[(p3 + 1) % n]
-    if d == a:
+    if t[(p3 + 1) % n] == t[p1]:
         return 0.0
-    delta = C[a, c1] + C[c2, b1] + C[b2, d] - C[a, b1] - C[b2, c1] - C[c2, d]
-    lb = p2 - p1
-    lc = p3 - p2
-    for k in range(lc):
-        tmp[k] = t[p2 + 1 + k]
-    for k in range(lb):
-        tmp[lc + k] = t[p1 + 1 + k]
-    for k in range(lb + lc):
-        q = p1 + 1 + k
-        t[q] = tmp[k]
-        pos[tmp[k]] = q
-    for c in (a, b1, b2, c1, c2, d):
-        _push(c, queue, inq, qs)
-    return delta
+    return _double_bridge(t, pos, C, queue, inq, qs, p1 + 1, p2 - p1, p3 - p2, tmp)
 
 
 @njit(cache=True)

@@ -42,6 +42,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from robocell.sequencing._tour_ops import move_segment, qpush, reverse
+
 AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clusters here,
 # and those where lns's non-interruptible first construction + local search is expected to take
 # more than the time limit: about max(0.5e-6 n^2, 1.5e-6 m^2) s (fitted on the CLI sweep)
@@ -227,68 +229,6 @@ def _dc(a, b, node, mode, X, M):
 
 
 @njit(cache=True)
-def _reverse(order, pos, i, j):
-    """Reverse the tour path from position i forward to position j (circular); the shorter of
-    the path and its complement is reversed (same cycle for symmetric costs)."""
-    m = order.shape[0]
-    ln = (j - i) % m + 1
-    if 2 * ln > m:
-        i, j = (j + 1) % m, (i - 1) % m
-        ln = m - ln
-    for _ in range(ln // 2):
-        a = order[i]
-        b = order[j]
-        order[i] = b
-        pos[b] = i
-        order[j] = a
-        pos[a] = j
-        i = (i + 1) % m
-        j = (j - 1) % m
-
-
-@njit(cache=True)
-def _move_segment(order, pos, i, L, pc, rev, tmp):
-    """Move the segment at positions i..i+L-1 between positions pc and pc+1 (circular), reversed
-    when rev. pc is outside the segment and pc + 1 != i."""
-    m = order.shape[0]
-    for k in range(L):
-        tmp[k] = order[(i + k) % m]
-    nf = (pc - (i + L - 1)) % m            # clusters between the segment end and pc (forward)
-    nb = m - L - nf                        # clusters from pc+1 back to the segment start
-    if nf <= nb:
-        # shift the nf clusters after the segment back by L, segment after them
-        for k in range(nf):
-            src = (i + L + k) % m
-            dst = (i + k) % m
-            order[dst] = order[src]
-            pos[order[dst]] = dst
-        base = (i + nf) % m
-    else:
-        # shift the nb clusters before the segment forward by L, segment before them
-        for k in range(nb):
-            src = (i - 1 - k) % m
-            dst = (i + L - 1 - k) % m
-            order[dst] = order[src]
-            pos[order[dst]] = dst
-        base = (i - nb) % m
-    for k in range(L):
-        c = tmp[L - 1 - k] if rev else tmp[k]
-        q = (base + k) % m
-        order[q] = c
-        pos[c] = q
-
-
-@njit(cache=True)
-def _qpush(c, queue, inq, qs):
-    """qs = [head, count]; circular FIFO of clusters."""
-    if not inq[c]:
-        m = queue.shape[0]
-        queue[(qs[0] + qs[1]) % m] = c
-        qs[1] += 1
-        inq[c] = True
-
-
-@njit(cache=True)
 def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp, cptr, cnodes):
     """2-opt + or-opt with neighbour lists, driven by the queue; a single cluster moved by or-opt
     (or left in place) takes its best node for the new neighbours. Returns the gain (<= 0)."""
@@ -322,14 +262,14 @@ def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp, cptr,
                 delta = dac + _dc(b, d, node, mode, X, M) - dab - _dc(c, d, node, mode, X, M)
                 if delta < -1e-9:
                     if dr == 0:
-                        _reverse(order, pos, pos[b], pos[c])
+                        reverse(order, pos, pos[b], pos[c])
                     else:
-                        _reverse(order, pos, pos[c], pos[b])
+                        reverse(order, pos, pos[c], pos[b])
                     total += delta
-                    _qpush(a, queue, inq, qs)
-                    _qpush(b, queue, inq, qs)
-                    _qpush(c, queue, inq, qs)
-                    _qpush(d, queue, inq, qs)
+                    qpush(a, queue, inq, qs)
+                    qpush(b, queue, inq, qs)
+                    qpush(c, queue, inq, qs)
+                    qpush(d, queue, inq, qs)
                     improved = True
                     break
             if improved:
@@ -380,12 +320,12 @@ def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp, cptr,
                 if bq >= 0:
                     u = order[bq]
                     w = order[(bq + 1) % m]
-                    _move_segment(order, pos, i, 1, bq, False, tmp)
-                    _qpush(u, queue, inq, qs)
-                    _qpush(w, queue, inq, qs)
+                    move_segment(order, pos, i, 1, bq, False, tmp)
+                    qpush(u, queue, inq, qs)
+                    qpush(w, queue, inq, qs)
                 total += bestd
                 for c in (p, nx, a):
-                    _qpush(c, queue, inq, qs)
+                    qpush(c, queue, inq, qs)
                 continue
         # ---- or-opt: segment starting at a, 1..3 clusters forward
         for L in range(1, 4):
@@ -431,10 +371,10 @@ def _ls(order, pos, node, nbr, mode, X, M, queue, inq, qs, max_steps, tmp, cptr,
             if bpc >= 0:
                 u = order[bpc]
                 w = order[(bpc + 1) % m]
-                _move_segment(order, pos, i, L, bpc, brev, tmp)
+                move_segment(order, pos, i, L, bpc, brev, tmp)
                 total += bestd
                 for c in (p, nx, s1, s2, u, w):
-                    _qpush(c, queue, inq, qs)
+                    qpush(c, queue, inq, qs)
                 improved = True
                 break
     return total
@@ -468,7 +408,7 @@ def _kick(order, pos, node, mode, X, M, queue, inq, qs, maxw, tmp):
         order[q] = tmp[k]
         pos[tmp[k]] = q
     for c in (a, b1, b2, c1, c2, d):
-        _qpush(c, queue, inq, qs)
+        qpush(c, queue, inq, qs)
     return delta
 
 
