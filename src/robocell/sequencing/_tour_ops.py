@@ -64,3 +64,18 @@ def qpush(c, queue, inq, qs):
         queue[(qs[0] + qs[1]) % m] = c
         qs[1] += 1
         inq[c] = True
+
+
+@njit(cache=True)
+def swap_adjacent(order, pos, i, lb, lc, tmp):
+    """The segment of lb items from position i and the lc items after it swap places (circular):
+    ... a | B | C | d ... -> ... a | C | B | d ... (the double-bridge move)."""
+    m = order.shape[0]
+    for k in range(lc):
+        tmp[k] = order[(i + lb + k) % m]
+    for k in range(lb):
+        tmp[lc + k] = order[(i + k) % m]
+    for k in range(lb + lc):
+        q = (i + k) % m
+        order[q] = tmp[k]
+        pos[tmp[k]] = q

@@ -36,7 +36,7 @@ import time
 import numpy as np
 from numba import njit
 
-from robocell.sequencing._tour_ops import move_segment, qpush, reverse
+from robocell.sequencing._tour_ops import move_segment, qpush, reverse, swap_adjacent
 from robocell.sequencing.problem import GTSPProblem
 
 K_NEIGHBOURS = 10
@@ -367,14 +367,7 @@ def _double_bridge(t, pos, C, queue, inq, qs, i, lb, lc, tmp):
     c2 = t[(i + lb + lc - 1) % n]
     d = t[(i + lb + lc) % n]
     delta = C[a, c1] + C[c2, b1] + C[b2, d] - C[a, b1] - C[b2, c1] - C[c2, d]
-    for k in range(lc):
-        tmp[k] = t[(i + lb + k) % n]
-    for k in range(lb):
-        tmp[lc + k] = t[(i + k) % n]
-    for k in range(lb + lc):
-        q = (i + k) % n
-        t[q] = tmp[k]
-        pos[tmp[k]] = q
+    swap_adjacent(t, pos, i, lb, lc, tmp)
     for c in (a, b1, b2, c1, c2, d):
         qpush(c, queue, inq, qs)
     return delta

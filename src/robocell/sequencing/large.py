@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from robocell.sequencing._tour_ops import move_segment, qpush, reverse
+from robocell.sequencing._tour_ops import move_segment, qpush, reverse, swap_adjacent
 
 AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clusters here,
 # and those where lns's non-interruptible first construction + local search is expected to take
@@ -399,14 +399,7 @@ def _kick(order, pos, node, mode, X, M, queue, inq, qs, maxw, tmp):
     delta = (_dc(a, c1, node, mode, X, M) + _dc(c2, b1, node, mode, X, M)
              + _dc(b2, d, node, mode, X, M) - _dc(a, b1, node, mode, X, M)
              - _dc(b2, c1, node, mode, X, M) - _dc(c2, d, node, mode, X, M))
-    for k in range(lc):
-        tmp[k] = order[(i + lb + k) % m]
-    for k in range(lb):
-        tmp[lc + k] = order[(i + k) % m]
-    for k in range(lb + lc):
-        q = (i + k) % m
-        order[q] = tmp[k]
-        pos[tmp[k]] = q
+    swap_adjacent(order, pos, i, lb, lc, tmp)
     for c in (a, b1, b2, c1, c2, d):
         qpush(c, queue, inq, qs)
     return delta
