@@ -456,20 +456,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             succ.setdefault(a, []).append(b)
             adj.setdefault(a, []).append(b)
             adj.setdefault(b, []).append(a)
-        seen, comps = set(), []
-        for v in adj:
-            if v in seen:
-                continue
-            comp, stack = [], [v]
-            seen.add(v)
-            while stack:
-                u = stack.pop()
-                comp.append(u)
-                for w in adj[u]:
-                    if w not in seen:
-                        seen.add(w)
-                        stack.append(w)
-            comps.append(comp)
+        comps = _components(iu, ju, sel)
         if len(comps) == 1 and st == highspy.HighsModelStatus.kOptimal:
             tour = _walk(comps[0], adj, succ, sym)
             best_tour, best_obj = tour, problem.tour_cost(tour)
