@@ -8,6 +8,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 OUT = HERE / "out"
+# when the benchmark process started (it imports this module first) and the load then
+START = (datetime.datetime.now(datetime.UTC), os.getloadavg()[0])
 
 
 def parser(desc, time_limit):
@@ -20,11 +22,12 @@ def parser(desc, time_limit):
 
 
 def header(title, args):
-    return (f"## {title}\n\nRun {datetime.datetime.now(datetime.UTC):%Y-%m-%d %H:%M} UTC on "
+    now = datetime.datetime.now(datetime.UTC)
+    return (f"## {title}\n\nRun {START[0]:%Y-%m-%d %H:%M}-{now:%H:%M} UTC on "
             f"{platform.node() or 'host'}: {os.cpu_count()} cores, 1-minute load average "
-            f"{os.getloadavg()[0]:.1f} at the start (other jobs share the machine: times are noisy); "
-            f"time limit {args.time_limit:g} s per run and method; seed {args.seed}; "
-            f"all solvers single-threaded.\n\n")
+            f"{START[1]:.1f} at the start and {os.getloadavg()[0]:.1f} at the end (other jobs share "
+            f"the machine: times are noisy); time limit {args.time_limit:g} s per run and method; "
+            f"seed {args.seed}; all solvers single-threaded.\n\n")
 
 
 def write(name, text):
