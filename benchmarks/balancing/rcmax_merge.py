@@ -48,8 +48,8 @@ def main():
     methods = [("lagrangian", a), ("HiGHS", b), ("CP-SAT", b)]
     out = [f"## {title}\n", f"Dedicated method (all instances): {' '.join(ahead)}\n",
            f"HiGHS and CP-SAT (subset, same code and settings): {' '.join(bhead)}\n",
-           "(The 'Run' lines are the benchmark scripts' fixed header, stamped when each table was "
-           "written, i.e. at the end of the run; see the summary for who shared the machine.)\n",
+           "(The 'Run' lines are the benchmark scripts' headers; see the summary for who shared the "
+           "machine.)\n",
            "`bk` = best known (`*` = proven optimal by LR 300 s, Gurobi 300 s or CPLEX 2 h); `P` = "
            "proven optimal in the limit; s = seconds; empty = not run on this instance.\n",
            "| instance | n | m | bk | LR 300 s proved | dedicated | s | HiGHS | s | CP-SAT | s |",
