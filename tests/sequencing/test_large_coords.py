@@ -115,18 +115,21 @@ def test_bound_and_tour_vs_brute_force_on_tiny_coordinate_instances():
         assert obj >= best and bound is not None and bound <= best
 
 
-def test_auto_uses_large_on_many_clusters_and_keeps_the_time_limit():
+def test_auto_on_a_1500_node_tsp_keeps_the_time_limit_and_large_gives_a_bound():
+    """auto sends a 1500-node TSP at 1 s to ils (see large.ILS_MAX_NODES); method large on the
+    same matrix gives a tour and a valid bound; both keep the time limit."""
     rng = np.random.default_rng(2)
     n = 1500
     pts = rng.uniform(0, 1000, (n, 2))
     cost = np.rint(np.sqrt(((pts[:, None, :] - pts[None, :, :]) ** 2).sum(-1)))
-    r = solve_tsp(cost, time_limit=1.0, seed=0)
-    assert r.method == "large" and r.status.value == "feasible"
-    t = r.solution["tour"]
-    assert sorted(t) == list(range(n))
-    assert r.objective == sum(cost[t[i], t[(i + 1) % n]] for i in range(n))
+    for method, expect in (("auto", "ils"), ("large", "large")):
+        r = solve_tsp(cost, method=method, time_limit=1.0, seed=0)
+        assert r.method == expect and r.status.value == "feasible"
+        t = r.solution["tour"]
+        assert sorted(t) == list(range(n))
+        assert r.objective == sum(cost[t[i], t[(i + 1) % n]] for i in range(n))
+        assert r.seconds < 3.0
     assert r.bound is not None and r.bound <= r.objective
-    assert r.seconds < 3.0
     # GTSP on a matrix through the registered method
     clusters = [list(range(k, k + 3)) for k in range(0, 300, 3)]
     sub = cost[:300, :300]
@@ -147,29 +150,52 @@ def test_huge_explicit_file_is_a_clear_error(tmp_path):
     assert out.returncode == 2 and "Traceback" not in out.stderr
 
 
-def test_cli_keeps_coordinates_when_large_would_run_anyway(tmp_path):
-    """A 2000-node EUC_2D TSP under the node limit: with auto and a 1 s limit the CLI solves it on
-    coordinates (no matrix); the tour is checked on the matrix read by the library."""
-    rng = np.random.default_rng(6)
-    n = 2000
+def _write_tsp(path, n, seed):
+    rng = np.random.default_rng(seed)
     xy = np.round(rng.uniform(0, 10000, (n, 2)))
-    f = tmp_path / "gen2000.tsp"
-    f.write_text("NAME : gen2000\nTYPE : TSP\nDIMENSION : 2000\nEDGE_WEIGHT_TYPE : EUC_2D\n"
-                 "NODE_COORD_SECTION\n" + "".join(f"{k + 1} {x:.0f} {y:.0f}\n"
-                                                  for k, (x, y) in enumerate(xy)) + "EOF\n")
-    from robocell.sequencing.large import compile_kernels, prefer_large
-    compile_kernels()
-    assert prefer_large(n, n, 1.0)
-    pf = read_problem(f, allow_large=True, prefer_coords=lambda n, m: prefer_large(n, m, 1.0))
-    assert isinstance(pf.problem, CoordProblem)
+    path.write_text(f"NAME : {path.stem}\nTYPE : TSP\nDIMENSION : {n}\nEDGE_WEIGHT_TYPE : EUC_2D\n"
+                    "NODE_COORD_SECTION\n" + "".join(f"{k + 1} {x:.0f} {y:.0f}\n"
+                                                    for k, (x, y) in enumerate(xy)) + "EOF\n")
+    return path
+
+
+def _cli_tsp(f, limit="1"):
     out = subprocess.run([sys.executable, "-m", "robocell.cli", "solve", "tsp", str(f),
-                          "--time-limit", "1", "--json"], capture_output=True, text=True)
+                          "--time-limit", limit, "--json"], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
-    assert res["method"] == "large"
     dense = read_problem(f)                       # matrix path, independent distances
     assert hasattr(dense.problem, "cost")
     tour = [v - 1 for v in res["solution"]["tour"]]
     assert check_tour(dense.problem, tour) == []
     assert dense.problem.tour_cost(tour) == res["objective"]
+    return res
+
+
+def test_cli_keeps_coordinates_when_large_would_run_anyway(tmp_path):
+    """A 3500-node EUC_2D TSP under the node limit but above large.ILS_MAX_NODES: with auto and a
+    1 s limit the CLI solves it on coordinates (no matrix); the tour is checked on the matrix read
+    by the library."""
+    from robocell.sequencing.large import ILS_MAX_NODES, compile_kernels, prefer_large
+    n = 3500
+    assert n > ILS_MAX_NODES
+    f = _write_tsp(tmp_path / "gen3500.tsp", n, 6)
+    compile_kernels()
+    assert prefer_large(n, n, 1.0)
+    pf = read_problem(f, allow_large=True, prefer_coords=lambda n, m: prefer_large(n, m, 1.0))
+    assert isinstance(pf.problem, CoordProblem)
+    res = _cli_tsp(f)
+    assert res["method"] == "large"
     assert res["bound"] <= res["objective"]
+
+
+def test_cli_sends_a_mid_size_tsp_to_ils(tmp_path):
+    """A 2000-node TSP at 1 s: ils's start fits in half the limit, so auto reads the matrix and
+    runs ils (better tours than large on TSPLIB pr1002-pcb3038); a GTSP of the same size with
+    1000 clusters still goes to large."""
+    from robocell.sequencing.large import prefer_large
+    n = 2000
+    assert not prefer_large(n, n, 1.0)
+    assert prefer_large(n, 1001, 1.0)
+    res = _cli_tsp(_write_tsp(tmp_path / "gen2000.tsp", n, 6))
+    assert res["method"] == "ils"

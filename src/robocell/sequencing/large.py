@@ -49,6 +49,12 @@ AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clu
 # more than the time limit: about max(0.5e-6 n^2, 1.5e-6 m^2) s (fitted on the CLI sweep)
 LNS_START_S_PER_N2 = 0.5e-6
 LNS_START_S_PER_M2 = 1.5e-6
+# a TSP (one node per cluster) of up to ILS_MAX_NODES nodes goes to `ils` instead (better tours on
+# TSPLIB pr1002-pcb3038 at 1 and 10 s, a dense matrix of <= 80 MB) when ils's non-interruptible
+# start (nearest neighbour + first local search, about ILS_START_S_PER_N2 n^2 s: 0.45 s on 3038
+# nodes) takes at most half the time limit
+ILS_MAX_NODES = 3200
+ILS_START_S_PER_N2 = 0.05e-6
 K_NEIGHBOURS = 8
 BOUND_NODES_PER_S = 10_000   # the coordinate bound is computed when n <= this x time limit
 COPT_RATE = 1e7          # distance evaluations per second assumed for the cluster optimization
@@ -524,7 +530,11 @@ def _cluster_opt(order, node, cptr, cnodes, mode, X, M, max_work):
 
 
 def prefer_large(num_nodes: int, num_clusters: int, time_limit: float) -> bool:
-    """auto's rule (for closed symmetric instances without precedences), see AUTO_CLUSTERS."""
+    """auto's rule (for closed symmetric instances without precedences), see AUTO_CLUSTERS and
+    ILS_MAX_NODES."""
+    if (num_nodes == num_clusters and num_nodes <= ILS_MAX_NODES
+            and ILS_START_S_PER_N2 * num_nodes ** 2 <= 0.5 * time_limit):
+        return False
     if num_clusters > AUTO_CLUSTERS:
         return True
     est = max(LNS_START_S_PER_N2 * num_nodes ** 2, LNS_START_S_PER_M2 * num_clusters ** 2)
