@@ -34,3 +34,26 @@ def write(name, text):
     OUT.mkdir(exist_ok=True)
     (OUT / f"{name}.md").write_text(text)
     print(text)
+
+
+def read_table(name):
+    """An rcmax_bench.py table from out/NAME.md: (rows {instance: cells}, column names, the 'Run'
+    header lines)."""
+    rows, cols, head = {}, None, []
+    for ln in (OUT / f"{name}.md").read_text().splitlines():
+        if not ln.startswith("| "):
+            if cols is None and ln.startswith("Run "):
+                head.append(ln)
+            continue
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        if cells[0] == "instance":
+            cols = cells
+            continue
+        if cols and cells[0].endswith(".txt"):
+            rows[cells[0]] = cells
+    return rows, cols, head
+
+
+def parse_cell(v):
+    """A method's cell ("505" or "504 P"): (makespan, proven); (None, False) when not run."""
+    return (float(v.split()[0]), v.endswith("P")) if v not in ("-", "") else (None, False)

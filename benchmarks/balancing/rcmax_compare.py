@@ -4,26 +4,13 @@ import csv
 import statistics
 import sys
 
-from common import OUT, REPO
+from common import OUT, REPO, read_table
+from common import parse_cell as parse
 
 
 def table(name):
-    rows = {}
-    cols = None
-    for ln in (OUT / f"{name}.md").read_text().splitlines():
-        if not ln.startswith("| "):
-            continue
-        cells = [c.strip() for c in ln.strip("|").split("|")]
-        if cells[0] == "instance":
-            cols = cells
-            continue
-        if cols and cells[0].endswith(".txt"):
-            rows[cells[0]] = cells
+    rows, cols, _ = read_table(name)
     return rows, cols
-
-
-def parse(v):
-    return (float(v.split()[0]), v.endswith("P")) if v != "-" else (None, False)
 
 
 def main():

@@ -6,7 +6,8 @@ import csv
 import statistics
 import sys
 
-from common import OUT, REPO
+from common import OUT, REPO, read_table
+from common import parse_cell as parse
 
 FAM = {"JobsCorre": "JobsCorre", "MaqCorre": "MaqCorre", "Instanciasde1000a1100": "U(1000,1100)",
        "instancias100a120": "U(100,120)", "instancias100a200": "U(100,200)",
@@ -14,23 +15,9 @@ FAM = {"JobsCorre": "JobsCorre", "MaqCorre": "MaqCorre", "Instanciasde1000a1100"
 
 
 def table(name):
-    rows, cols, head = {}, None, []
-    for ln in (OUT / f"{name}.md").read_text().splitlines():
-        if not ln.startswith("| "):
-            if cols is None and ln.startswith("Run "):
-                head.append(ln)
-            continue
-        cells = [c.strip() for c in ln.strip("|").split("|")]
-        if cells[0] == "instance":
-            cols = cells
-            continue
-        if cols and cells[0].endswith(".txt"):
-            rows[cells[0]] = {cols[i]: (cells[i], float(cells[i + 1])) for i in range(4, len(cols), 2)}
-    return rows, head
-
-
-def parse(v):
-    return (float(v.split()[0]), v.endswith("P")) if v not in ("-", "") else (None, False)
+    rows, cols, head = read_table(name)
+    return {f: {cols[i]: (cells[i], float(cells[i + 1])) for i in range(4, len(cols), 2)}
+            for f, cells in rows.items()}, head
 
 
 def main():
