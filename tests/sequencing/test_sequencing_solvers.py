@@ -1,31 +1,11 @@
 """Solvers vs brute force on small random instances; tours checked independently."""
-import itertools
-
 import numpy as np
 import pytest
 
 from robocell.errors import StationError
 from robocell.result import Status
 from robocell.sequencing import GTSPProblem, check_tour, solve_gtsp, solve_sop, solve_tsp
-from _seq_helpers import random_clusters
-
-
-def brute_force(cost, clusters, precs, start, closed):
-    """Enumerate every cluster order and node choice (independent of the solvers' code)."""
-    m = len(clusters)
-    best = np.inf
-    for perm in itertools.permutations(range(m)):
-        if start is not None and perm[0] != start:
-            continue
-        pos = {c: i for i, c in enumerate(perm)}
-        if any(pos[a] >= pos[b] for a, b in precs):
-            continue
-        for nodes in itertools.product(*[clusters[c] for c in perm]):
-            c = sum(cost[nodes[i], nodes[i + 1]] for i in range(m - 1))
-            if closed:
-                c += cost[nodes[-1], nodes[0]]
-            best = min(best, c)
-    return best
+from _seq_helpers import brute_force, random_clusters
 
 
 def recompute(cost, tour, closed):

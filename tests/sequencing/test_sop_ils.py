@@ -1,7 +1,6 @@
 """SOP iterated local search (sequencing/sop.py): vs brute force and Held-Karp on small random
 instances, determinism, and a SOP file solved through the CLI with the tour checked against the raw
 file (precedences and objective parsed here, independently of the reader)."""
-import itertools
 import json
 import os
 import subprocess
@@ -16,23 +15,9 @@ from robocell.sequencing import GTSPProblem, check_tour, solve_gtsp
 from robocell.sequencing.held_karp import held_karp
 from robocell.sequencing.sop import sop_ils
 
+from _seq_helpers import brute_force
+
 DATA = Path(os.environ.get("ROBOCELL_DATA", Path(__file__).parents[2] / "../shared/data"))
-
-
-def brute(cost, precs, start, closed):
-    n = len(cost)
-    best = np.inf
-    for perm in itertools.permutations(range(n)):
-        if start is not None and perm[0] != start:
-            continue
-        pos = {v: i for i, v in enumerate(perm)}
-        if any(pos[a] >= pos[b] for a, b in precs):
-            continue
-        c = sum(cost[perm[i], perm[i + 1]] for i in range(n - 1))
-        if closed:
-            c += cost[perm[-1], perm[0]]
-        best = min(best, c)
-    return best
 
 
 def random_sop(rng, n):
@@ -61,7 +46,7 @@ def test_sop_ils_matches_brute_force_on_random_instances():
         c = sum(cost[tour[i], tour[i + 1]] for i in range(n - 1)) + (
             cost[tour[-1], tour[0]] if closed else 0.0)
         assert c == pytest.approx(obj)
-        assert obj == pytest.approx(brute(cost, precs, start, closed))
+        assert obj == pytest.approx(brute_force(cost, [[v] for v in range(len(cost))], precs, start, closed))
 
 
 def test_sop_ils_vs_held_karp_medium():
