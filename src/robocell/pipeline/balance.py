@@ -99,9 +99,17 @@ def task_conflicts(ctx: Context, graphs, *, margin: float = 0.05):
     """Pairs (task i by robot r, task j by robot s), r != s, whose robots come closer than the
     robot-robot clearance + `margin` for some choice of their configurations: the partitioning
     conflicts of thesis model 3.3, which keep two robots out of each other's working area."""
+    return task_conflict_sets(ctx, graphs, (margin,))[0]
+
+
+def task_conflict_sets(ctx: Context, graphs, margins) -> list[list]:
+    """`task_conflicts` for several margins at once (one list per margin, in order): each pair of
+    task configurations is measured once, and a pair closer than the smallest threshold is a
+    conflict at every margin."""
     from robocell.geometry import capsule_distance_matrix
     st = ctx.station
-    thr = st.requirements.clearance_robot_robot + margin
+    thrs = np.asarray([st.requirements.clearance_robot_robot + m for m in margins], dtype=float)
+    lo_thr, thr = float(thrs.min()), float(thrs.max())
     caps = {}
     for r, g in graphs.items():
         for n in range(1, len(g.configs)):
@@ -120,7 +128,7 @@ def task_conflicts(ctx: Context, graphs, *, margin: float = 0.05):
             box[(r, t)] = (np.min([caps[(r, n)][3] for n in ns], axis=0),
                            np.max([caps[(r, n)][4] for n in ns], axis=0))
     tasks = list(st.task_names)
-    out = []
+    out = [[] for _ in margins]
     robots = list(st.robot_names)
     for ri, r in enumerate(robots):
         for s in robots[ri + 1:]:
@@ -131,20 +139,21 @@ def task_conflicts(ctx: Context, graphs, *, margin: float = 0.05):
                     (alo, ahi), (blo, bhi) = box[(r, ti)], box[(s, tj)]
                     if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
                         continue
-                    hit = False
+                    dmin = np.inf
                     for n in nodes_of[r][ti]:
                         a0, a1, ra, alo, ahi = caps[(r, n)]
                         for m in nodes_of[s][tj]:
                             b0, b1, rb, blo, bhi = caps[(s, m)]
                             if np.any(alo - thr > bhi) or np.any(blo - thr > ahi):
                                 continue
-                            if capsule_distance_matrix(a0, a1, ra, b0, b1, rb).min() < thr:
-                                hit = True
+                            dmin = min(dmin, float(capsule_distance_matrix(a0, a1, ra, b0, b1, rb).min()))
+                            if dmin < lo_thr:
                                 break
-                        if hit:
+                        if dmin < lo_thr:
                             break
-                    if hit:
-                        out.append((i, r, j, s))
+                    for k, t in enumerate(thrs):
+                        if dmin < t:
+                            out[k].append((i, r, j, s))
     return out
 
 

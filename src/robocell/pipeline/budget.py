@@ -28,6 +28,7 @@ def direction_trials(num_segments: int) -> int:
 
 
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
+PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance: one partitioned candidate each
 BALANCING_NODES = 2000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
 TIME_UNIT = 1e-3             # s: R||Cmax data in integer milliseconds (exact and fast proofs)
 

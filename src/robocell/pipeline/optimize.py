@@ -21,9 +21,10 @@ from robocell.station.model import Station
 from robocell.pipeline.balance import (balance_with_conflicts, conflicts_from_waits,
                                       repair_same_robot, same_robot_rules_hold,
                                       routes_from_solution, routing_lower_bound, routing_problem,
-                                      task_conflicts)
+                                      task_conflict_sets)
 from robocell.pipeline.baseline import run_baseline
-from robocell.pipeline.budget import DIRECTIONS_WITHIN, direction_trials, routing_rounds
+from robocell.pipeline.budget import (DIRECTIONS_WITHIN, PARTITION_MARGINS, direction_trials,
+                                      routing_rounds)
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -97,11 +98,19 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         routing_bound = max(bounds) if bounds else 0.0
         # the feedback of coordination into balancing: a partitioned assignment (robots kept out
         # of each other's working areas) is coordinated too, and the better cycle time wins
-        conflicts = task_conflicts(ctx, graphs)
-        part, _ = balance_with_conflicts(ctx, graphs, problem, conflicts,
-                                         time_limit=max(1.0, budget / 2))
-        if part is not None:
-            candidates.append(_Candidate("partitioned", part, tuple(conflicts)))
+        # (one candidate per partition margin: a wider one keeps robots further apart, at the
+        # price of a less even balance; which wins depends on the cell)
+        tried_sets = []
+        for margin, conflicts in zip(PARTITION_MARGINS,
+                                     task_conflict_sets(ctx, graphs, PARTITION_MARGINS)):
+            if conflicts in tried_sets:
+                continue
+            tried_sets.append(conflicts)
+            part, _ = balance_with_conflicts(ctx, graphs, problem, conflicts,
+                                             time_limit=max(1.0, budget / 2))
+            if part is not None:
+                name = "partitioned" if margin == PARTITION_MARGINS[0] else f"partitioned+{margin:g}m"
+                candidates.append(_Candidate(name, part, tuple(conflicts)))
         log.add("routing", time.perf_counter() - t0, status=first.status.value,
                 objective=first.objective, bound=routing_bound, method=first.method,
                 bound_status=rc_res.status.value)
