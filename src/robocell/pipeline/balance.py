@@ -258,6 +258,103 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
                                time_limit=time_limit), res
 
 
+def balance_soft_conflicts(ctx: Context, graphs, problem, conflicts, *, slack: float,
+                           time_limit: float):
+    """Load balancing that keeps as many partitioning conflicts as a makespan budget allows
+    (thesis model 3.3 with the conflicts made soft, `soft_partition`), on the motion-time lower
+    bounds of `balance_with_conflicts` in integer ms, with loads <= (1 + slack) x the R||Cmax
+    optimum without conflicts; precedences across robots stay hard. Useful when the conflicts
+    cannot all hold: `balance_with_conflicts` then keeps only those that one robot resolves by
+    doing both tasks, and the robots may still work in each other's areas.
+    Returns (routing solution or None, number of conflicts kept or None)."""
+    from robocell.balancing import RcmaxProblem
+    from robocell.balancing.rcmax import solve_milp
+    from robocell.pipeline.budget import BALANCING_NODES, to_units
+    robots = list(problem.robots)
+    alts = _min_in_times(problem)
+    times = to_units(np.array([[min(a) if a else np.inf for a in row] for row in alts]))
+    free = solve_milp(RcmaxProblem(times), time_limit=max(time_limit, 30.0), seed=ctx.seed,
+                      max_nodes=BALANCING_NODES)
+    if free.objective is None:
+        return None, None
+    ix = lambda c: (c[0], robots.index(c[1]), c[2], robots.index(c[3]))  # noqa: E731
+    machine, kept = soft_partition(times, [ix(c) for c in conflicts],
+                                   [ix(c) for c in precedence_conflicts(ctx, problem)],
+                                   float(np.floor((1.0 + slack) * free.objective)),
+                                   seed=ctx.seed, max_nodes=BALANCING_NODES,
+                                   time_limit=max(time_limit, 30.0))
+    if machine is None:
+        return None, None
+    return sequence_assignment(ctx, graphs, problem, machine, time_limit=time_limit), kept
+
+
+def soft_partition(times, soft, hard, cap: float, *, seed: int = 0, max_nodes: int | None = None,
+                   time_limit: float = 30.0):
+    """Assignment of tasks to robots (times[task, robot], inf = not allowed) with every load
+    <= cap that breaks the fewest `soft` conflicts (i, r, j, s) (task i on robot r together with
+    task j on robot s), never a `hard` one, and among those has the smallest makespan; one MILP on
+    HiGHS: min cap * sum(v) + c, v_ij >= x_ir + x_js - 1. Returns (robot index per task, number
+    of soft conflicts kept) or (None, None) when no assignment fits under cap (or HiGHS found
+    none within its node / time limit)."""
+    import highspy
+    from robocell.highs import new_highs
+    times = np.asarray(times, dtype=float)
+    n, R = times.shape
+    col = {(i, r): None for i in range(n) for r in range(R)
+           if np.isfinite(times[i, r]) and times[i, r] <= cap}
+    for k, key in enumerate(col):
+        col[key] = k
+    k = len(col)
+    pairs = lambda cs: [(col[(i, r)], col[(j, s)]) for i, r, j, s in cs  # noqa: E731
+                        if (i, r) in col and (j, s) in col]
+    sp, hp = pairs(soft), pairs(hard)
+    h = new_highs()
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("random_seed", int(seed))
+    h.setOptionValue("time_limit", float(time_limit))
+    h.setOptionValue("mip_rel_gap", 0.0)
+    h.setOptionValue("mip_abs_gap", 0.999)
+    if max_nodes is not None:
+        h.setOptionValue("mip_max_nodes", int(max_nodes))
+    inf = highspy.kHighsInf
+    ncol = k + len(sp) + 1          # x per (task, robot), v per soft conflict, the makespan c
+    upper = np.ones(ncol)
+    upper[-1] = cap
+    h.addVars(ncol, np.zeros(ncol), upper)
+    h.changeColsCost(ncol, np.arange(ncol, dtype=np.int32),
+                     np.concatenate([np.zeros(k), np.full(len(sp), cap), [1.0]]))
+    h.changeColsIntegrality(k, np.arange(k, dtype=np.int32),
+                            np.full(k, highspy.HighsVarType.kInteger))
+
+    def row(lo, hi, idx, val):
+        h.addRow(lo, hi, len(idx), np.asarray(idx, dtype=np.int32), np.asarray(val, dtype=float))
+
+    for i in range(n):
+        idx = [col[(i, r)] for r in range(R) if (i, r) in col]
+        if not idx:
+            return None, None
+        row(1.0, 1.0, idx, [1.0] * len(idx))
+    for r in range(R):
+        mine = [i for i in range(n) if (i, r) in col]
+        if mine:
+            row(-inf, 0.0, [col[(i, r)] for i in mine] + [ncol - 1],
+                [float(times[i, r]) for i in mine] + [-1.0])
+    for c, (a, b) in enumerate(sp):
+        row(-inf, 1.0, [a, b, k + c], [1.0, 1.0, -1.0])
+    for a, b in hp:
+        row(-inf, 1.0, [a, b], [1.0, 1.0])
+    h.run()
+    if h.getInfo().primal_solution_status != 2:      # no feasible point
+        return None, None
+    x = np.asarray(h.getSolution().col_value)
+    machine = [0] * n
+    for (i, r), c in col.items():
+        if x[c] > 0.5:
+            machine[i] = r
+    broken = sum(1 for a, b in sp if x[a] > 0.5 and x[b] > 0.5)
+    return machine, len(soft) - broken
+
+
 def sequence_assignment(ctx: Context, graphs, problem, machine, *, time_limit: float) -> dict:
     """One GTSP per robot (home fixed, closed tour, precedences among its tasks) for a given
     assignment `machine[task] = robot index`: a routing solution in the layout of solve_routing."""

@@ -28,7 +28,9 @@ def direction_trials(num_segments: int) -> int:
 
 
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
-PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance: one partitioned candidate each
+PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partitioning conflicts)
+MAX_FEEDBACK = 4             # candidates from coordination waits fed back into balancing
+SOFT_SLACK = 0.1             # soft-partitioned candidates: loads <= 1.1 x the R||Cmax optimum
 BALANCING_NODES = 2000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
 TIME_UNIT = 1e-3             # s: R||Cmax data in integer milliseconds (exact and fast proofs)
 

@@ -125,6 +125,7 @@ class _Candidate:
     name: str
     solution: dict
     conflicts: tuple = ()      # the balancing conflicts it was computed with
+    soft: bool = False         # ... as soft conflicts (balance_soft_conflicts)
 
 
 @dataclass

@@ -18,12 +18,14 @@ from dataclasses import dataclass
 from robocell.errors import RobocellError
 from robocell.progress import stage
 from robocell.station.model import Station
-from robocell.pipeline.balance import (balance_with_conflicts, conflicts_from_waits,
+from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conflicts,
+                                      conflicts_from_waits,
                                       repair_same_robot, same_robot_rules_hold,
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflict_sets)
 from robocell.pipeline.baseline import run_baseline
-from robocell.pipeline.budget import (DIRECTIONS_WITHIN, PARTITION_MARGINS, direction_trials,
+from robocell.pipeline.budget import (DIRECTIONS_WITHIN, MAX_FEEDBACK, PARTITION_MARGINS, SOFT_SLACK,
+                                      direction_trials,
                                       routing_rounds)
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
@@ -96,21 +98,26 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         bounds = [b for b in (rc_bound, first.bound if small and first.limit is None else None)
                   if b is not None]
         routing_bound = max(bounds) if bounds else 0.0
-        # the feedback of coordination into balancing: a partitioned assignment (robots kept out
-        # of each other's working areas) is coordinated too, and the better cycle time wins
-        # (one candidate per partition margin: a wider one keeps robots further apart, at the
-        # price of a less even balance; which wins depends on the cell)
-        tried_sets = []
-        for margin, conflicts in zip(PARTITION_MARGINS,
-                                     task_conflict_sets(ctx, graphs, PARTITION_MARGINS)):
-            if conflicts in tried_sets:
-                continue
-            tried_sets.append(conflicts)
-            part, _ = balance_with_conflicts(ctx, graphs, problem, conflicts,
+        # the feedback of coordination into balancing (thesis 3.4, model 3.3): assignments that
+        # keep robots out of each other's working areas are coordinated too, and the best cycle
+        # time wins. "partitioned": only the conflicts one robot resolves by doing both tasks when
+        # not all can hold (balance_with_conflicts); "soft-partitioned": as many conflicts as a
+        # load budget allows, at each partition margin (a wider margin keeps robots further apart
+        # at the price of a less even balance; which wins depends on the cell)
+        conflict_sets = task_conflict_sets(ctx, graphs, PARTITION_MARGINS)
+        part, _ = balance_with_conflicts(ctx, graphs, problem, conflict_sets[0],
+                                         time_limit=max(1.0, budget / 2))
+        if part is not None:
+            candidates.append(_Candidate("partitioned", part, tuple(conflict_sets[0])))
+        for margin, conflicts in zip(PARTITION_MARGINS, conflict_sets):
+            soft, _ = balance_soft_conflicts(ctx, graphs, problem, conflicts, slack=SOFT_SLACK,
                                              time_limit=max(1.0, budget / 2))
-            if part is not None:
-                name = "partitioned" if margin == PARTITION_MARGINS[0] else f"partitioned+{margin:g}m"
-                candidates.append(_Candidate(name, part, tuple(conflicts)))
+            if soft is not None:
+                candidates.append(_Candidate(f"soft-partitioned+{margin:g}m", soft,
+                                             tuple(conflicts), True))
+        # soft-partitioned first: they usually coordinate best, and candidates far behind the
+        # best so far skip the route-direction search (work saved)
+        candidates.sort(key=lambda c: not c.soft)
         log.add("routing", time.perf_counter() - t0, status=first.status.value,
                 objective=first.objective, bound=routing_bound, method=first.method,
                 bound_status=rc_res.status.value)
@@ -122,7 +129,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     tried = []
     learned: set = set()          # balancing conflicts learned from coordination waits
     tried_conflicts: set = set()
-    max_feedback = 8
+    max_feedback = MAX_FEEDBACK
     deadline_all = t_all + time_limit
     with stage("motions and coordination", total=len(candidates) + max_feedback) as advance:
         k = -1
@@ -182,10 +189,16 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                 extra = tuple(sorted(set(base.conflicts) | learned))
                 if extra not in tried_conflicts:
                     tried_conflicts.add(extra)
-                    sol, _ = balance_with_conflicts(ctx, graphs, problem, list(extra),
-                                                    time_limit=max(1.0, budget / 2))
+                    if base.soft:     # as many of them as the load budget allows
+                        sol, _ = balance_soft_conflicts(ctx, graphs, problem, list(extra),
+                                                        slack=SOFT_SLACK,
+                                                        time_limit=max(1.0, budget / 2))
+                    else:
+                        sol, _ = balance_with_conflicts(ctx, graphs, problem, list(extra),
+                                                        time_limit=max(1.0, budget / 2))
                     if sol is not None:
-                        candidates.append(_Candidate(f"feedback{feedback + 1}", sol, extra))
+                        candidates.append(_Candidate(f"feedback{feedback + 1}", sol, extra,
+                                                     base.soft))
     if best is None:
         raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
             t.get("error", "") for t in tried))
