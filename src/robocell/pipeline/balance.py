@@ -234,10 +234,9 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
     milliseconds: exact, and deterministic when it finishes within `time_limit`."""
     from robocell.balancing import RcmaxProblem
     from robocell.balancing.rcmax import solve_milp
-    from robocell.pipeline.budget import BALANCING_NODES, to_units
+    from robocell.pipeline.budget import BALANCING_NODES
     robots = list(problem.robots)
-    alts = _min_in_times(problem)
-    times = to_units(np.array([[min(a) if a else np.inf for a in row] for row in alts]))
+    times = balancing_times(problem)
     ok = lambda i, r: bool(problem.alternatives[i][robots.index(r)])  # noqa: E731
     others = lambda i, r: any(ok(i, q) for q in robots if q != r)  # noqa: E731
     # a conflict must be avoidable: first keep those where either task has another robot, and if
@@ -258,29 +257,41 @@ def balance_with_conflicts(ctx: Context, graphs, problem, conflicts, *, time_lim
                                time_limit=time_limit), res
 
 
-def balance_soft_conflicts(ctx: Context, graphs, problem, conflicts, *, slack: float,
-                           time_limit: float):
-    """Load balancing that keeps as many partitioning conflicts as a makespan budget allows
-    (thesis model 3.3 with the conflicts made soft, `soft_partition`), on the motion-time lower
-    bounds of `balance_with_conflicts` in integer ms, with loads <= (1 + slack) x the R||Cmax
-    optimum without conflicts; precedences across robots stay hard. Useful when the conflicts
-    cannot all hold: `balance_with_conflicts` then keeps only those that one robot resolves by
-    doing both tasks, and the robots may still work in each other's areas.
-    Returns (routing solution or None, number of conflicts kept or None)."""
+def balancing_times(problem) -> np.ndarray:
+    """(tasks, robots) times of the balancing models in integer ms: process time + the cheapest
+    arc into the task's cheapest configuration (motion-time lower bounds; inf = not allowed)."""
+    from robocell.pipeline.budget import to_units
+    alts = _min_in_times(problem)
+    return to_units(np.array([[min(a) if a else np.inf for a in row] for row in alts]))
+
+
+def free_makespan(ctx: Context, problem, *, time_limit: float) -> float | None:
+    """The R||Cmax makespan without conflicts on `balancing_times` (HiGHS with a node limit:
+    deterministic): the reference of the soft partition's load budget."""
     from robocell.balancing import RcmaxProblem
     from robocell.balancing.rcmax import solve_milp
-    from robocell.pipeline.budget import BALANCING_NODES, to_units
+    from robocell.pipeline.budget import BALANCING_NODES
+    res = solve_milp(RcmaxProblem(balancing_times(problem)), time_limit=max(time_limit, 30.0),
+                     seed=ctx.seed, max_nodes=BALANCING_NODES)
+    ctx.budget.note(res, "balancing without conflicts (HiGHS cut by the time limit)")
+    return res.objective
+
+
+def balance_soft_conflicts(ctx: Context, graphs, problem, conflicts, *, reference: float,
+                           slack: float, time_limit: float):
+    """Load balancing that keeps as many partitioning conflicts as a makespan budget allows
+    (thesis model 3.3 with the conflicts made soft, `soft_partition`) on `balancing_times`, with
+    loads <= (1 + slack) x `reference` (the makespan without conflicts, `free_makespan`);
+    precedences across robots stay hard. Useful when the conflicts cannot all hold:
+    `balance_with_conflicts` then keeps only those that one robot resolves by doing both tasks,
+    and the robots may still work in each other's areas.
+    Returns (routing solution or None, number of conflicts kept or None)."""
+    from robocell.pipeline.budget import BALANCING_NODES
     robots = list(problem.robots)
-    alts = _min_in_times(problem)
-    times = to_units(np.array([[min(a) if a else np.inf for a in row] for row in alts]))
-    free = solve_milp(RcmaxProblem(times), time_limit=max(time_limit, 30.0), seed=ctx.seed,
-                      max_nodes=BALANCING_NODES)
-    if free.objective is None:
-        return None, None
     ix = lambda c: (c[0], robots.index(c[1]), c[2], robots.index(c[3]))  # noqa: E731
-    machine, kept = soft_partition(times, [ix(c) for c in conflicts],
+    machine, kept = soft_partition(balancing_times(problem), [ix(c) for c in conflicts],
                                    [ix(c) for c in precedence_conflicts(ctx, problem)],
-                                   float(np.floor((1.0 + slack) * free.objective)),
+                                   float(np.floor((1.0 + slack) * reference)),
                                    seed=ctx.seed, max_nodes=BALANCING_NODES,
                                    time_limit=max(time_limit, 30.0))
     if machine is None:

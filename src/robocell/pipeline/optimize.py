@@ -19,14 +19,13 @@ from robocell.errors import RobocellError
 from robocell.progress import stage
 from robocell.station.model import Station
 from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conflicts,
-                                      conflicts_from_waits,
+                                      conflicts_from_waits, free_makespan,
                                       repair_same_robot, same_robot_rules_hold,
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflict_sets)
 from robocell.pipeline.baseline import run_baseline
-from robocell.pipeline.budget import (DIRECTIONS_WITHIN, MAX_FEEDBACK, PARTITION_MARGINS, SOFT_SLACK,
-                                      direction_trials,
-                                      routing_rounds)
+from robocell.pipeline.budget import (DIRECTIONS_WITHIN, MAX_FEEDBACK, PARTITION_MARGINS,
+                                      SOFT_SLACK, direction_trials, routing_rounds)
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -109,9 +108,10 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                                          time_limit=max(1.0, budget / 2))
         if part is not None:
             candidates.append(_Candidate("partitioned", part, tuple(conflict_sets[0])))
-        for margin, conflicts in zip(PARTITION_MARGINS, conflict_sets):
-            soft, _ = balance_soft_conflicts(ctx, graphs, problem, conflicts, slack=SOFT_SLACK,
-                                             time_limit=max(1.0, budget / 2))
+        free = free_makespan(ctx, problem, time_limit=max(1.0, budget / 2))
+        for margin, conflicts in zip(PARTITION_MARGINS, conflict_sets if free else ()):
+            soft, _ = balance_soft_conflicts(ctx, graphs, problem, conflicts, reference=free,
+                                             slack=SOFT_SLACK, time_limit=max(1.0, budget / 2))
             if soft is not None:
                 candidates.append(_Candidate(f"soft-partitioned+{margin:g}m", soft,
                                              tuple(conflicts), True))
@@ -191,7 +191,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                     tried_conflicts.add(extra)
                     if base.soft:     # as many of them as the load budget allows
                         sol, _ = balance_soft_conflicts(ctx, graphs, problem, list(extra),
-                                                        slack=SOFT_SLACK,
+                                                        reference=free, slack=SOFT_SLACK,
                                                         time_limit=max(1.0, budget / 2))
                     else:
                         sol, _ = balance_with_conflicts(ctx, graphs, problem, list(extra),
