@@ -94,8 +94,9 @@ def main(argv=None) -> int:
     lines += ["", "Searches cut by a time cap (empty = the run is reproducible with its seed): " + "; ".join(
         f"{r['station']}: {', '.join(r['limits']) or 'none'}" for r in rows)]
     lines += ["", "The lower bound is the routing bound (R‖Cmax on process time plus the cheapest arc into "
-              "each configuration plus one return arc per robot, in integer ms); it ignores waiting, so "
-              "the gap measures mostly the coordination waits. The coordination of the chosen programs "
+              "each configuration plus one return arc per robot, in integer ms); it ignores waiting "
+              "between robots and the detours of planned motions, so the gap holds both and the "
+              "relaxation's own slack. The coordination of the chosen programs "
               "is solved to proven optimality. FIFO runs on the optimizer's zones (maximal rectangles, "
               "which overlap) and on one zone per block of colliding cells, as a cell programmer would "
               "set interlocks.", ""]
