@@ -279,3 +279,106 @@ def test_milp_with_flow_exact(monkeypatch, sym):
                 continue
             assert proven and check_tour(p, tour) == []
             assert obj == pytest.approx(opt, abs=1e-6)
+
+
+def _all_tours(p):
+    """Every closed tour of a small GTSP as (node list), first cluster fixed (rotation)."""
+    import itertools
+    m = p.num_clusters
+    for perm in itertools.permutations(range(1, m)):
+        order = (0,) + perm
+        for nodes in itertools.product(*[p.clusters[c] for c in order]):
+            yield list(nodes)
+
+
+def test_pair_rows_and_lazy_vk_rows_valid_on_every_tour():
+    """The compiled cluster-pair cut rows (_pair_rows) equal the one-by-one rows (_add_pair_cut)
+    and hold on every tour of small instances; the lazy x(v : K) <= y_v separation finds nothing
+    on any tour and finds a violated row on a point that uses two edges from v into K."""
+    from robocell.sequencing.milp import _add_pair_cut, _add_pair_cuts, _RowBuffer, _vk_cuts
+    rng = np.random.default_rng(3)
+    for trial in range(6):
+        p = _clustered(rng, int(rng.integers(4, 6)), sym=True, integral=True)
+        n, m = p.num_nodes, p.num_clusters
+        cl = p.node_cluster()
+        iu, ju = np.triu_indices(n, 1)
+        keep = cl[iu] != cl[ju]
+        iu, ju = iu[keep], ju[keep]
+        ne = len(iu)
+        xcol, yoff = np.arange(ne), ne
+        keys = []
+        for _ in range(30):
+            S = frozenset(np.flatnonzero(rng.random(n) < 0.5).tolist())
+            ka, kb = rng.choice(m, 2, replace=False)
+            if S:
+                keys.append((S, int(ka), int(kb)))
+        one, bulk = _RowBuffer(), _RowBuffer()
+        for S, ka, kb in keys:
+            _add_pair_cut(one, p, S, ka, kb, iu, ju, True, n, yoff, -np.inf, xcol)
+        _add_pair_cuts(bulk, p, keys, iu, ju, n, yoff, xcol)
+        rows = []
+        for b in (one, bulk):
+            st = b.starts + [b.nnz]
+            idx, val = np.concatenate(b.idx), np.concatenate(b.val)
+            rows.append([dict(zip(idx[st[i]:st[i + 1]].tolist(), val[st[i]:st[i + 1]].tolist()))
+                         for i in range(len(keys))])
+            assert b.up == [1.0] * len(keys)
+        assert rows[0] == rows[1]
+        pos = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(iu, ju))}
+        ntours = 0
+        for t in _all_tours(p):
+            col = np.zeros(ne + n)
+            for a, b in zip(t, t[1:] + t[:1]):
+                col[pos[(min(a, b), max(a, b))]] += 1.0
+            col[yoff + np.array(t)] = 1.0
+            for r in rows[1]:
+                assert sum(col[j] * v for j, v in r.items()) <= 1.0 + 1e-9
+            if m >= 3:
+                assert _vk_cuts(iu, ju, col[:ne], col[yoff:], cl, n, m) == []
+            ntours += 1
+        assert ntours > 0
+    # a node with both edges into one cluster (y_v = 1) violates x(v : K) <= y_v
+    cost = np.ones((5, 5))
+    p = GTSPProblem(cost, [[0], [1, 2], [3], [4]])
+    iu, ju = np.array([0, 0, 1, 3]), np.array([1, 2, 3, 4])
+    xs, ys = np.array([1.0, 1.0, 0.0, 0.0]), np.array([1.0, 0.5, 0.5, 0.0, 0.0])
+    assert (0, 1) in _vk_cuts(iu, ju, xs, ys, p.node_cluster(), 5, 4)
+
+
+@pytest.mark.parametrize("lazy", [True, False])
+def test_milp_root_fixing_with_hint_exact(monkeypatch, lazy):
+    """With a heuristic tour as hint (optimal or worse), reduced-cost fixing inside the root loop
+    (and the lazy x(v : K) <= y_v rows, or all of them from the start) keeps the proof exact: the
+    MILP proves the Held-Karp optimum, or the root bound reaches an optimal hint."""
+    from robocell.sequencing import milp
+    from robocell.sequencing.held_karp import held_karp
+    from robocell.sequencing.lns import lns
+    monkeypatch.setattr(milp, "VK_LAZY", lazy)
+    monkeypatch.setattr(milp, "ROOT_FIXING", True)
+    monkeypatch.setattr(milp, "ROOT_FIX_MIN_DROP", 1)
+    rng = np.random.default_rng(21)
+    nfixed = 0
+    for trial in range(10):
+        p = _clustered(rng, int(rng.integers(7, 11)), sym=trial % 3 != 2, integral=trial % 2 == 0)
+        topt, opt = held_karp(p)
+        if trial % 2 == 0:
+            hint = [int(v) for v in topt]
+        else:
+            hint, _, _ = lns(p, time_limit=1.0, max_iterations=1, seed=trial)
+            hint = [int(v) for v in hint]
+            # a worse hint: swap two clusters' positions
+            hint[1], hint[2] = hint[2], hint[1]
+        hobj = p.tour_cost(hint)
+        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, hint_objective=hobj,
+                                          hint_tour=hint)
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        tour, obj, bound, proven, st = milp.solve_milp(p, time_limit=10, hint_objective=hobj,
+                                                       hint_tour=hint)
+        nfixed += st["root_fixed"]
+        if tour is None:           # the root bound reached the hint
+            assert bound >= hobj - 1e-6 and hobj == pytest.approx(opt, abs=1e-6)
+        else:
+            assert proven and check_tour(p, tour) == []
+            assert obj == pytest.approx(opt, abs=1e-6)
+            assert bound == pytest.approx(opt, abs=1e-6)
+    assert nfixed > 0

@@ -42,17 +42,24 @@ from robocell.highs import new_highs
 from robocell.sequencing.problem import GTSPProblem
 
 LP_SHARE = 0.75     # share of the time limit for the root cutting-plane loop (the rest: MILP)
+ROOT_EXTEND = 0.95  # ... or up to that share while the bound's climb extrapolates to the hint
 SPARSE_MIN_NODES = 1500   # symmetric instances above this: candidate edges + pricing
 SPARSE_K = 8              # candidate edges: each node's k cheapest to other clusters,
 SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint tour
 PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
 PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
 SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
+MAX_PAIR_CUTS = 100000    # most violated cluster-pair cuts added per root round
+PAIR_BOTH_SIDES = False   # per violated pair, the smallest and the largest min-cut source side
+DROP_AGE = 1              # a cut row goes after that many root rounds in a row with slack
 STALL_ROUNDS = 8          # root loop stops when the LP bound rose < 1e-5 in that many rounds
 STALL_CUTS = 100          # ... with fewer new cuts than this per round on average
 FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run
 FLOW_AFTER_RESTART = False  # ... or from the first restart on (off: HiGHS got slower with it,
                             # 31pr152 and 30ch150 lost their proofs at 60 s)
+VK_LAZY = True            # dense symmetric: the x(v : K) <= y_v rows as cuts when violated
+ROOT_FIXING = True        # reduced-cost fixing against the hint in every root round (dense mode)
+ROOT_FIX_MIN_DROP = 200   # ... deleting edges when at least that many go
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
@@ -140,7 +147,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     h.addRows(len(lo), np.array(lo), np.array(up), nnz, np.array(starts, dtype=np.int32),
               np.array(idx, dtype=np.int32), np.array(val))
     vk_v, vk_k = [], []             # the (v, K) of each x(v : K) <= y_v row, in row order
-    if sym and m >= 3:
+    vk_lazy = VK_LAZY and sym and m >= 3 and not sparse   # (pricing needs every row's dual)
+    if sym and m >= 3 and not vk_lazy:
         # x(v : K) <= y_v: a visited node has its two neighbours in two different clusters
         rows_s, rows_i, nnz2 = [], [], 0
         ek = node_cl[ju]
@@ -173,12 +181,21 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     vk_row[vk_v, vk_k] = m + n + np.arange(len(vk_v))
     best_tour, best_obj, bound, proven = None, None, None, False
     rounds, cuts, blossoms = 0, 0, 0
+    hint_edges, hint_nodes = set(), set()     # (kept free by reduced-cost fixing)
+    if hint_tour is not None:
+        t = [int(v) for v in hint_tour]
+        hint_nodes = set(t)
+        for a, b in zip(t, t[1:] + t[:1]):
+            hint_edges |= {(a, b), (b, a)} if sym else {(a, b)}
+    yfixed = np.zeros(n, dtype=bool)          # nodes fixed at 0 by reduced-cost fixing
+    root_fixed = 0                            # edges removed and nodes fixed in the root loop
     # root: LP relaxation with cluster-union subtour cuts separated exactly (Stoer-Wagner on the
     # cluster-contracted support graph; asymmetric x(out W) >= 1 <=> symmetrized x(delta W) >= 2)
     allv = np.arange(nv, dtype=np.int32)
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
     added = set()
     cut_keys = []       # (key, upper, node mask T) of each cut row, in row order after nbase
+    cut_age = np.zeros(0, dtype=int)   # rounds in a row with slack, per cut row
     nbase = h.getNumRow()
     lp_rounds = 0
     have = None
@@ -191,9 +208,13 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     priced, last_price = 0, -1
     lp_obj, last_lp, hist, new_hist = None, None, [], []
     rd = cd = None
-    while time.perf_counter() - t0 < LP_SHARE * time_limit and lp_rounds < 500:
-        h.setOptionValue("time_limit",
-                         float(max(0.05, LP_SHARE * time_limit - (time.perf_counter() - t0))))
+    lp_end = LP_SHARE * time_limit      # root loop deadline (extended while the bound climbs)
+    trace = []                          # (seconds, LP value) per root round
+    while time.perf_counter() - t0 < lp_end and lp_rounds < 500:
+        # (for an LP, HiGHS's time_limit is on its run time summed over all run() calls of the
+        # object: measured with highspy 1.16; for a MIP it is per run)
+        h.setOptionValue("time_limit", h.getRunTime()
+                         + float(max(0.05, lp_end - (time.perf_counter() - t0))))
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             priced_ok = not sparse
@@ -205,14 +226,25 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if not sparse:
             bound = lp_obj if bound is None else max(bound, lp_obj)
         if verbose:
-            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, {len(iu)} edges, "
+            print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, {h.getNumRow()} rows, "
+                  f"{len(iu)} edges, HiGHS {h.getRunTime():.1f} s, "
                   f"{time.perf_counter() - t0:.1f} s")
         if (hint_objective is not None and bound is not None
                 and _rounded_bound(problem, bound) >= hint_objective - 1e-6):
             stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": len(iu),
-                     "seconds": time.perf_counter() - t0}
+                     "root_fixed": root_fixed, "seconds": time.perf_counter() - t0}
             return None, None, _rounded_bound(problem, bound), False, stats
         hist.append(lp_obj)
+        trace.append((time.perf_counter() - t0, lp_obj))
+        if ROOT_EXTEND and not sparse and hint_objective is not None and len(trace) > 10:
+            # a bound that climbs steadily (40d198: about 90 rounds, each a few units) reaches
+            # the hint sooner in the root than in HiGHS's branch and bound: keep cutting while
+            # the rate of the last 10 rounds extrapolates to the hint within ROOT_EXTEND
+            (ta, la), (tb, lb) = trace[-11], trace[-1]
+            rate = (lb - la) / max(tb - ta, 1e-9)
+            need = float(hint_objective) - lb
+            lp_end = (ROOT_EXTEND * time_limit if rate > 0 and tb + need / rate
+                      <= ROOT_EXTEND * time_limit else LP_SHARE * time_limit)
         # tailing off: flat bound over STALL_ROUNDS rounds with few cuts per round (a flat
         # bound with many cuts, e.g. 36brg180's plateaus, can still jump)
         stalled = (len(hist) > STALL_ROUNDS
@@ -223,20 +255,40 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         sol = h.getSolution()
         cols = np.asarray(sol.col_value)
         xs = cols[xcol]
-        last_lp = ((iu, ju, xs), cols[yoff:yoff + n])
+        ys = cols[yoff:yoff + n]
         rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
         cd = np.asarray(sol.col_dual)
+        if ROOT_FIXING and not sparse and hint_objective is not None:
+            # reduced-cost fixing inside the loop (smaller LP and cut rows); see _root_fixing
+            gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
+            iu, ju, xcol, yoff, cd, keep_e, nfix = _root_fixing(h, iu, ju, xcol, yoff, cd, n,
+                                                                gap, hint_edges, hint_nodes,
+                                                                yfixed, ROOT_FIX_MIN_DROP)
+            xs = xs[keep_e]
+            root_fixed += int((~keep_e).sum()) + nfix
+            if verbose and (nfix or not keep_e.all()):
+                print(f"  root fixing (gap {gap:.1f}): {int((~keep_e).sum())} edges removed, "
+                      f"{nfix} nodes fixed, {len(iu)} edges left")
+        last_lp = ((iu, ju, xs), ys)
         if len(cut_keys) > 200:
             # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
             rv = np.asarray(sol.row_value)[nbase:]
             ru = np.array([k[1] for k in cut_keys])
-            slack = np.flatnonzero(ru - rv > 1e-3)
+            loose = ru - rv > 1e-3
+            if len(cut_age) < len(cut_keys):
+                cut_age = np.concatenate([cut_age, np.zeros(len(cut_keys) - len(cut_age), int)])
+            cut_age = np.where(loose, cut_age + 1, 0)
+            if vk_lazy:         # (the lazy x(v : K) <= y_v rows stay: no cycling in and out)
+                cut_age[[i for i, k in enumerate(cut_keys)
+                         if isinstance(k[0], tuple) and k[0][0] == "vk"]] = 0
+            slack = np.flatnonzero(cut_age >= DROP_AGE)
             if len(slack) > 0:
                 h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
                 drop = set(slack.tolist())
                 for i in slack:
                     added.discard(cut_keys[i][0])
                 cut_keys = [k for i, k in enumerate(cut_keys) if i not in drop]
+                cut_age = np.delete(cut_age, slack)
                 if sparse:
                     rd = np.delete(rd, nbase + slack)
         Wc = np.zeros((m, m))
@@ -256,15 +308,26 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             cuts += 1
             new += 1
         if m >= 3 and not stalled:  # (the cluster-pair cuts dominate the cluster-union ones)
-            ys = cols[yoff:yoff + n]
+            pend = []
             for S, ka, kb in _pair_cuts(xs, ys, iu, ju, node_cl, problem.clusters, m, n, sym,
-                                        t0 + LP_SHARE * time_limit):
+                                        t0 + lp_end, MAX_PAIR_CUTS,
+                                        PAIR_BOTH_SIDES):
                 key = (S, ka, kb)
                 if key in added:
                     continue
                 added.add(key)
-                cut_keys.append((key, *_add_pair_cut(buf, problem, S, ka, kb, iu, ju, sym, n,
-                                                     yoff, inf, xcol)))
+                pend.append(key)
+            for key, T in zip(pend, _add_pair_cuts(buf, problem, pend, iu, ju, n, yoff, xcol)):
+                cut_keys.append((key, 1.0, T))
+                cuts += 1
+                new += 1
+        if vk_lazy and not stalled:
+            for v, K in _vk_cuts(iu, ju, xs, ys, node_cl, n, m):
+                key = ("vk", v, K)
+                if key in added:
+                    continue
+                added.add(key)
+                cut_keys.append((key, *_add_vk(buf, problem, v, K, iu, ju, n, yoff, xcol)))
                 cuts += 1
                 new += 1
         if sym and m >= 3 and not stalled:
@@ -332,12 +395,6 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
                                           cut_keys, have)
         old = len(iu) - npriced
-        hint_edges, hint_nodes = set(), set()
-        if hint_tour is not None:
-            t = [int(v) for v in hint_tour]
-            hint_nodes = set(t)
-            for a, b in zip(t, t[1:] + t[:1]):
-                hint_edges |= {(a, b), (b, a)} if sym else {(a, b)}
         drop_e = np.array([k for k in np.flatnonzero(cd[xcol[:old]] > gap)
                            if (int(iu[k]), int(ju[k])) not in hint_edges], dtype=np.int64)
         fix = np.array([yoff + v for v in np.flatnonzero(cd[yoff:yoff + n] > gap).tolist()
@@ -366,10 +423,20 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     allv = np.arange(nv, dtype=np.int32)
     if lp_only:
         stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": ne,
-                 "priced": priced, "blossoms": blossoms, "seconds": time.perf_counter() - t0}
+                 "priced": priced, "blossoms": blossoms, "root_fixed": root_fixed,
+                 "seconds": time.perf_counter() - t0}
         if last_lp is not None:
             stats["lp_x"], stats["lp_y"] = last_lp    # ((iu, ju, x), y) of the last LP solved
         return None, None, bound, False, stats
+    if vk_lazy:
+        # the MILP gets every x(v : K) <= y_v row with two or more edges (HiGHS's branch and
+        # bound has no separation of them; without them it was slower on 35si175)
+        have_vk = {k[0][1:] for k in cut_keys if isinstance(k[0], tuple) and k[0][0] == "vk"}
+        buf = _RowBuffer()
+        for v, K in _vk_pairs(iu, ju, node_cl):
+            if (v, K) not in have_vk:
+                _add_vk(buf, problem, v, K, iu, ju, n, yoff, xcol)
+        buf.flush(h)
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kInteger))
     hs = None
     if hint_tour is not None and len(hint_tour) == m:
@@ -417,7 +484,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         left = time_limit - (time.perf_counter() - t0)
         if left <= 0.05:
             break
-        h.setOptionValue("time_limit", float(left))
+        h.setOptionValue("time_limit", float(left))   # (per run for a MIP, unlike an LP)
         if hs is not None:
             h.setSolution(hs)
         found.clear()
@@ -479,7 +546,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if st != highspy.HighsModelStatus.kOptimal:
             break
     stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts, "edges": ne,
-             "fixed": nfixed, "blossoms": blossoms, "seconds": time.perf_counter() - t0}
+             "fixed": nfixed, "root_fixed": root_fixed, "blossoms": blossoms,
+             "seconds": time.perf_counter() - t0}
     if sparse:
         stats.update(priced=priced, priced_ok=priced_ok, complete=complete,
                      root_bound=root_bound)
@@ -673,6 +741,36 @@ def _add_edges(h, C, node_cl, iu, ju, xcol, U, W, m, vk_row, nbase, cut_keys, ha
             np.concatenate([xcol, first + np.arange(k)]))
 
 
+def _root_fixing(h, iu, ju, xcol, yoff, cd, n, gap, hint_edges, hint_nodes, yfixed,
+                 min_drop):
+    """Reduced-cost fixing in the root loop (dense model): with the duals of an optimal LP of
+    value LB, a tour using edge e (node v) costs >= LB + rc_e; only tours at most as costly as the
+    hint (UB) matter, so nodes with rc_v > UB - LB are fixed at 0 and edges with rc_e > UB - LB
+    or an end fixed at 0 are deleted (when at least min_drop go; the hint's edges and nodes stay,
+    so the LP keeps the hint and its value stays <= UB: min(UB, later LP values) is a valid bound
+    and the MILP on the rest proves optimality). Returns the updated (iu, ju, xcol, yoff, cd),
+    the kept-edge mask over the old edges and the number of newly fixed nodes."""
+    newfix = np.array([v for v in np.flatnonzero((cd[yoff:yoff + n] > gap) & ~yfixed).tolist()
+                       if v not in hint_nodes], dtype=np.int64)
+    if len(newfix):
+        yfixed[newfix] = True
+        fc = (yoff + newfix).astype(np.int32)
+        h.changeColsBounds(len(fc), fc, np.zeros(len(fc)), np.zeros(len(fc)))
+    bad = (cd[xcol] > gap) | yfixed[iu] | yfixed[ju]
+    drop = np.array([k for k in np.flatnonzero(bad)
+                     if (int(iu[k]), int(ju[k])) not in hint_edges], dtype=np.int64)
+    keep_e = np.ones(len(iu), dtype=bool)
+    if len(drop) < min_drop:
+        return iu, ju, xcol, yoff, cd, keep_e, len(newfix)
+    keep = np.ones(h.getNumCol(), dtype=bool)
+    keep[xcol[drop]] = False
+    h.deleteCols(len(drop), xcol[drop].astype(np.int32))    # (HiGHS renumbers in order)
+    newidx = np.cumsum(keep) - 1
+    keep_e[drop] = False
+    return (iu[keep_e], ju[keep_e], newidx[xcol[keep_e]], int(newidx[yoff]), cd[keep], keep_e,
+            len(newfix))
+
+
 def _rounded_bound(problem, bound):
     """With integral costs every tour cost is an integer: round the bound up (1e-6 tolerance)."""
     off = problem.cost[~np.eye(problem.num_nodes, dtype=bool)]
@@ -695,6 +793,15 @@ class _RowBuffer:
         self.idx.append(np.asarray(idx, dtype=np.int32))
         self.val.append(np.asarray(val, dtype=float))
         self.nnz += int(nnz)
+
+    def addRows(self, lo, up, starts, idx, val):
+        """Several rows in CSR form (starts relative to idx)."""
+        self.lo.extend(np.asarray(lo, dtype=float).tolist())
+        self.up.extend(np.asarray(up, dtype=float).tolist())
+        self.starts.extend((self.nnz + np.asarray(starts, dtype=np.int64)).tolist())
+        self.idx.append(np.asarray(idx, dtype=np.int32))
+        self.val.append(np.asarray(val, dtype=float))
+        self.nnz += len(idx)
 
     def flush(self, h):
         if self.lo:
@@ -722,6 +829,62 @@ def _add_cut(h, problem, ks, iu, ju, sym, n, inf, xcol):
     return float(len(ks) - 1), W
 
 
+def _add_pair_cuts(buf, problem, keys, iu, ju, n, yoff, xcol):
+    """The rows of _add_pair_cut for many (S, K_a, K_b) at once (compiled). Returns the node
+    mask T of each."""
+    if not keys:
+        return []
+    node_cl = problem.node_cluster().astype(np.int64)
+    k = len(keys)
+    inS = np.zeros((k, n), dtype=bool)
+    for i, (S, _, _) in enumerate(keys):
+        inS[i, list(S)] = True
+    flip = inS.sum(axis=1) > n // 2
+    T = inS ^ flip[:, None]
+    ka = np.array([c[1] for c in keys], dtype=np.int64)
+    kb = np.array([c[2] for c in keys], dtype=np.int64)
+    starts, idx, val = _pair_rows(inS, T, ka, kb, node_cl, iu.astype(np.int64),
+                                  ju.astype(np.int64), xcol.astype(np.int64), int(yoff))
+    buf.addRows(np.full(k, -np.inf), np.ones(k), starts, idx, val)
+    return list(T)
+
+
+@njit(cache=True)
+def _pair_rows(inS, T, ka, kb, node_cl, iu, ju, xcol, yoff):
+    """CSR rows x(E(T)) - y(T) + y(S & K_a) + y(K_b - S) (see _add_pair_cut)."""
+    k, n = inS.shape
+    ne = iu.shape[0]
+    cnt = np.zeros(k + 1, dtype=np.int64)
+    for r in range(k):
+        c = 0
+        for e in range(ne):
+            if T[r, iu[e]] and T[r, ju[e]]:
+                c += 1
+        for v in range(n):
+            cf = (-1 if T[r, v] else 0) + (1 if inS[r, v] and node_cl[v] == ka[r] else 0) \
+                + (1 if (not inS[r, v]) and node_cl[v] == kb[r] else 0)
+            if cf != 0:
+                c += 1
+        cnt[r + 1] = cnt[r] + c
+    idx = np.empty(cnt[k], dtype=np.int32)
+    val = np.empty(cnt[k])
+    for r in range(k):
+        q = cnt[r]
+        for e in range(ne):
+            if T[r, iu[e]] and T[r, ju[e]]:
+                idx[q] = xcol[e]
+                val[q] = 1.0
+                q += 1
+        for v in range(n):
+            cf = (-1 if T[r, v] else 0) + (1 if inS[r, v] and node_cl[v] == ka[r] else 0) \
+                + (1 if (not inS[r, v]) and node_cl[v] == kb[r] else 0)
+            if cf != 0:
+                idx[q] = yoff + v
+                val[q] = float(cf)
+                q += 1
+    return cnt[:k], idx, val
+
+
 def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol):
     """x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1) (sym; x(out(S)) >= y(S & K_a) + y(K_b - S)
     - 1 asym), in the sparse equivalent form (degree equations) for T = the smaller of S and its
@@ -744,6 +907,36 @@ def _add_pair_cut(h, problem, S, ka, kb, iu, ju, sym, n, yoff, inf, xcol):
     val = np.concatenate([np.ones(len(inside)), np.array([coef[v] for v in yv], dtype=float)])
     h.addRow(-inf, 1.0, len(idx), idx, val)
     return 1.0, T
+
+
+def _vk_cuts(iu, ju, xs, ys, node_cl, n, m, eps=1e-6):
+    """Violated x(v : K) <= y_v (v not in cluster K): [(v, K)]."""
+    A = np.zeros((n, m))
+    np.add.at(A, (iu, node_cl[ju]), xs)
+    np.add.at(A, (ju, node_cl[iu]), xs)
+    vv, kk = np.nonzero(A > ys[:, None] + eps)
+    return list(zip(vv.tolist(), kk.tolist()))
+
+
+def _vk_pairs(iu, ju, node_cl):
+    """The (v, K) with at least two edges between node v and cluster K."""
+    m1 = int(node_cl.max()) + 1
+    vs = np.concatenate([iu, ju])
+    ks = np.concatenate([node_cl[ju], node_cl[iu]])
+    pk, cnt = np.unique(vs * m1 + ks, return_counts=True)
+    pk = pk[cnt >= 2]
+    return list(zip((pk // m1).tolist(), (pk % m1).tolist()))
+
+
+def _add_vk(h, problem, v, K, iu, ju, n, yoff, xcol):
+    """x(v : K) - y_v <= 0 as a row (mask: no node set; dense mode only)."""
+    inK = np.zeros(n, dtype=bool)
+    inK[problem.clusters[K]] = True
+    ks = np.flatnonzero(((iu == v) & inK[ju]) | ((ju == v) & inK[iu]))
+    idx = np.concatenate([xcol[ks], [yoff + v]]).astype(np.int32)
+    val = np.concatenate([np.ones(len(ks)), [-1.0]])
+    h.addRow(-np.inf, 0.0, len(idx), idx, val)
+    return 0.0, None
 
 
 def _blossom_cuts(iu, ju, xs, n, eps=1e-6):
@@ -806,7 +999,8 @@ def _add_blossom(h, H, teeth, iu, ju, n, yoff, xcol):
     return rhs, inH
 
 
-def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline):
+def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline, max_cuts=None,
+               both_sides=False):
     """Violated generalized subtour cuts for a pair of clusters (K_a, K_b), S a node set:
 
         x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1)     (symmetric; x(out(S)) >= ... asym)
@@ -828,27 +1022,33 @@ def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline):
     cptr[1:] = np.cumsum([len(c) for c in clusters])
     cnodes = np.concatenate([np.asarray(c, dtype=np.int64) for c in clusters])
     pairs = [(ka, kb) for ka in range(m) for kb in range(ka + 1 if sym else 0, m) if ka != kb]
-    found, seen = [], set()
+    found, seen, viol = [], set(), []
     chunk = max(1, len(pairs) // 8)
     for c0 in range(0, len(pairs), chunk):
         if time.perf_counter() > deadline:
             break
         pa = np.array([p[0] for p in pairs[c0:c0 + chunk]], dtype=np.int64)
         pb = np.array([p[1] for p in pairs[c0:c0 + chunk]], dtype=np.int64)
-        flows, masks = _sep_pairs(n, a.astype(np.int64), b.astype(np.int64), w.astype(float),
-                                  cptr, cnodes, yw, pa, pb, f * (1.0 - 1e-6))
+        flows, masks, masks2 = _sep_pairs(n, a.astype(np.int64), b.astype(np.int64),
+                                          w.astype(float), cptr, cnodes, yw, pa, pb,
+                                          f * (1.0 - 1e-6), bool(both_sides))
         for i in np.flatnonzero(flows < f * (1.0 - 1e-6)):
-            S = frozenset(np.flatnonzero(masks[i]).tolist())
-            key = (S, int(pa[i]), int(pb[i]))
-            if not S or key in seen:
-                continue
-            seen.add(key)
-            found.append(key)
+            for mk in ((masks[i], masks2[i]) if both_sides else (masks[i],)):
+                S = frozenset(np.flatnonzero(mk).tolist())
+                key = (S, int(pa[i]), int(pb[i]))
+                if not S or key in seen:
+                    continue
+                seen.add(key)
+                found.append(key)
+                viol.append(float(flows[i]))
+    if max_cuts is not None and len(found) > max_cuts:
+        o = np.argsort(viol, kind="stable")[:max_cuts]     # the most violated (smallest flow)
+        found = [found[i] for i in sorted(o)]
     return found
 
 
 @njit(cache=True)
-def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh):
+def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh, both):
     """Max-flow (Edmonds-Karp, float capacities) from a source joined to the nodes of cluster
     pa[p] (capacity yw) to a sink joined from the nodes of pb[p], for every pair p; stops once the
     flow reaches ``thresh``. Returns the flows and, where below thresh, the source side (min cut)."""
@@ -860,6 +1060,7 @@ def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh):
     M = ea.shape[0] + 2 * maxc
     flows = np.zeros(npairs)
     masks = np.zeros((npairs, n), dtype=np.bool_)
+    masks2 = np.zeros((npairs, n), dtype=np.bool_) if both else np.zeros((0, n), dtype=np.bool_)
     tail = np.empty(2 * M, dtype=np.int64)
     head = np.empty(2 * M, dtype=np.int64)
     res = np.empty(2 * M)
@@ -937,7 +1138,25 @@ def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh):
         if total < thresh:
             for v in range(n):
                 masks[p, v] = vis[v]
-    return flows, masks
+            if both:
+                # the largest source side: the nodes that cannot reach the sink in the residual
+                vis[:] = False
+                vis[snk] = True
+                qh, qt = 0, 1
+                queue[0] = snk
+                while qh < qt:
+                    u = queue[qh]
+                    qh += 1
+                    for q in range(ptr[u], ptr[u + 1]):
+                        arc = adj[q]
+                        v = head[arc]
+                        if not vis[v] and res[arc ^ 1] > 1e-9:
+                            vis[v] = True
+                            queue[qt] = v
+                            qt += 1
+                for v in range(n):
+                    masks2[p, v] = not vis[v]
+    return flows, masks, masks2
 
 
 def _phase_cuts(W):
