@@ -356,6 +356,7 @@ def test_milp_root_fixing_with_hint_exact(monkeypatch, lazy):
     monkeypatch.setattr(milp, "VK_LAZY", lazy)
     monkeypatch.setattr(milp, "ROOT_FIXING", True)
     monkeypatch.setattr(milp, "ROOT_FIX_MIN_DROP", 1)
+    monkeypatch.setattr(milp, "ROOT_FIX_FROM", 1)
     rng = np.random.default_rng(21)
     nfixed = 0
     for trial in range(10):

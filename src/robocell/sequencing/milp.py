@@ -57,9 +57,14 @@ STALL_CUTS = 100          # ... with fewer new cuts than this per round on avera
 FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run
 FLOW_AFTER_RESTART = False  # ... or from the first restart on (off: HiGHS got slower with it,
                             # 31pr152 and 30ch150 lost their proofs at 60 s)
-VK_LAZY = True            # dense symmetric: the x(v : K) <= y_v rows as cuts when violated
+VK_LAZY = False           # dense symmetric: the x(v : K) <= y_v rows as cuts when violated (on:
+                          # 20 % less HiGHS time in 40d198's root, but 30ch150 lost its proof)
 ROOT_FIXING = True        # reduced-cost fixing against the hint in every root round (dense mode)
+ROOT_FIX_FROM = 40        # ... from that round on (roots that stall earlier, where HiGHS's
+                          # branch and bound does the work: 30ch150, 31pr152, 35si175, unchanged;
+                          # from round 1 those lost their proofs or slowed down)
 ROOT_FIX_MIN_DROP = 200   # ... deleting edges when at least that many go
+VK_LAZY_LATE = True       # from round ROOT_FIX_FROM on, the x(v : K) <= y_v rows lazily
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
@@ -148,6 +153,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
               np.array(idx, dtype=np.int32), np.array(val))
     vk_v, vk_k = [], []             # the (v, K) of each x(v : K) <= y_v row, in row order
     vk_lazy = VK_LAZY and sym and m >= 3 and not sparse   # (pricing needs every row's dual)
+    vk_base = set()                 # (v, K) of the x(v : K) <= y_v base rows still in the LP
     if sym and m >= 3 and not vk_lazy:
         # x(v : K) <= y_v: a visited node has its two neighbours in two different clusters
         rows_s, rows_i, nnz2 = [], [], 0
@@ -258,7 +264,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         ys = cols[yoff:yoff + n]
         rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
         cd = np.asarray(sol.col_dual)
-        if ROOT_FIXING and not sparse and hint_objective is not None:
+        if (ROOT_FIXING and not sparse and hint_objective is not None
+                and lp_rounds >= ROOT_FIX_FROM):
             # reduced-cost fixing inside the loop (smaller LP and cut rows); see _root_fixing
             gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
             iu, ju, xcol, yoff, cd, keep_e, nfix = _root_fixing(h, iu, ju, xcol, yoff, cd, n,
@@ -291,6 +298,20 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 cut_age = np.delete(cut_age, slack)
                 if sparse:
                     rd = np.delete(rd, nbase + slack)
+        if (VK_LAZY_LATE and not vk_lazy and not sparse and sym and m >= 3
+                and lp_rounds >= ROOT_FIX_FROM and len(vk_v)):
+            # a long root: the x(v : K) <= y_v rows with slack go, the others stay, violated
+            # ones come back as cuts (the MILP gets all of them again)
+            rvk = np.asarray(sol.row_value)[m + n:m + n + len(vk_v)]
+            gone = np.flatnonzero(rvk < -1e-3)
+            if len(gone):
+                h.deleteRows(len(gone), (m + n + gone).astype(np.int32))
+                nbase -= len(gone)
+            kept = np.ones(len(vk_v), dtype=bool)
+            kept[gone] = False
+            vk_base = set(zip(vk_v[kept].tolist(), vk_k[kept].tolist()))
+            vk_lazy = True
+            vk_row = None       # (the row layout changed; used by sparse pricing only)
         Wc = np.zeros((m, m))
         np.add.at(Wc, (node_cl[iu], node_cl[ju]), xs)
         Wc = Wc + Wc.T
@@ -432,6 +453,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         # the MILP gets every x(v : K) <= y_v row with two or more edges (HiGHS's branch and
         # bound has no separation of them; without them it was slower on 35si175)
         have_vk = {k[0][1:] for k in cut_keys if isinstance(k[0], tuple) and k[0][0] == "vk"}
+        have_vk |= vk_base
         buf = _RowBuffer()
         for v, K in _vk_pairs(iu, ju, node_cl):
             if (v, K) not in have_vk:
