@@ -15,7 +15,12 @@ Root LP: repeatedly solve and add violated
   * blossoms (2-matching inequalities, symmetric) x(T) - x(delta(H) - T) <= |T| - 1 by the
     odd-component heuristic (``_blossom_cuts``).
 Cuts go in the sparse equivalent form x(E(T)) <= ... (T the smaller side, by the degree
-equations); cuts with slack are dropped between rounds. When the (integer-rounded) LP bound reaches
+equations); cuts with slack are dropped between rounds. Long roots (dense model, from round
+ROOT_FIX_FROM on): reduced-cost fixing against the hint in every round (edges with reduced cost
+above UB - LB deleted, nodes fixed at 0; the hint's stay), and the x(v : K) <= y_v rows with slack
+dropped and separated lazily (all back for the MILP). The root runs for LP_SHARE of the time, or
+up to ROOT_EXTEND while the bound's recent climb extrapolates to the hint (40d198's root closes the
+gap by itself after about 90 rounds). When the (integer-rounded) LP bound reaches
 the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
 binding cuts, the heuristic tour as incumbent (edges and nodes whose LP reduced cost exceeds
 UB - LB fixed at 0), and cuts at integer solutions with several cycles: HiGHS is interrupted at
@@ -42,7 +47,7 @@ from robocell.highs import new_highs
 from robocell.sequencing.problem import GTSPProblem
 
 LP_SHARE = 0.75     # share of the time limit for the root cutting-plane loop (the rest: MILP)
-ROOT_EXTEND = 0.95  # ... or up to that share while the bound's climb extrapolates to the hint
+ROOT_EXTEND = 0.98  # ... or up to that share while the bound's climb extrapolates to the hint
 SPARSE_MIN_NODES = 1500   # symmetric instances above this: candidate edges + pricing
 SPARSE_K = 8              # candidate edges: each node's k cheapest to other clusters,
 SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint tour
