@@ -15,7 +15,8 @@ import numpy as np
 # with an iteration budget; the seconds are only a cap
 GTSP_ITERATIONS_PER_CLUSTER = 400
 GTSP_MIN_ITERATIONS = 4000
-GTSP_CAP = 20.0
+GTSP_CAP = 60.0    # (the first call on a fresh install includes compiling the LNS kernels:
+                   # 20 s was cut once on a fresh clone with the tests running beside it)
 def routing_rounds(num_tasks: int, num_robots: int) -> int:
     """Perturbation rounds of the routing local search: many on small stations (rounds are
     cheap there: milliseconds on 16 tasks x 3 robots), fewer on large ones (a round re-sequences
