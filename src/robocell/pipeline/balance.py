@@ -289,32 +289,34 @@ def balance_soft_conflicts(ctx: Context, graphs, problem, conflicts, *, referenc
     from robocell.pipeline.budget import BALANCING_NODES
     robots = list(problem.robots)
     ix = lambda c: (c[0], robots.index(c[1]), c[2], robots.index(c[3]))  # noqa: E731
+    stats = {}
     machine, kept = soft_partition(balancing_times(problem), [ix(c) for c in conflicts],
                                    [ix(c) for c in precedence_conflicts(ctx, problem)],
                                    float(np.floor((1.0 + slack) * reference)),
                                    seed=ctx.seed, max_nodes=BALANCING_NODES,
-                                   time_limit=max(time_limit, 30.0))
+                                   time_limit=max(time_limit, 30.0), stats=stats)
+    if stats["time_limit_hit"]:
+        ctx.budget.hit("soft-partitioned balancing (HiGHS cut by the time limit)")
     if machine is None:
         return None, None
     return sequence_assignment(ctx, graphs, problem, machine, time_limit=time_limit), kept
 
 
 def soft_partition(times, soft, hard, cap: float, *, seed: int = 0, max_nodes: int | None = None,
-                   time_limit: float = 30.0):
+                   time_limit: float = 30.0, stats: dict | None = None):
     """Assignment of tasks to robots (times[task, robot], inf = not allowed) with every load
     <= cap that breaks the fewest `soft` conflicts (i, r, j, s) (task i on robot r together with
     task j on robot s), never a `hard` one, and among those has the smallest makespan; one MILP on
     HiGHS: min cap * sum(v) + c, v_ij >= x_ir + x_js - 1. Returns (robot index per task, number
     of soft conflicts kept) or (None, None) when no assignment fits under cap (or HiGHS found
-    none within its node / time limit)."""
+    none within its node / time limit). `stats`, when given, gets "time_limit_hit" (HiGHS stopped
+    by `time_limit`: the result then depends on the machine's speed)."""
     import highspy
     from robocell.highs import new_highs
     times = np.asarray(times, dtype=float)
     n, R = times.shape
-    col = {(i, r): None for i in range(n) for r in range(R)
-           if np.isfinite(times[i, r]) and times[i, r] <= cap}
-    for k, key in enumerate(col):
-        col[key] = k
+    col = {key: c for c, key in enumerate((i, r) for i in range(n) for r in range(R)
+                                           if np.isfinite(times[i, r]) and times[i, r] <= cap)}
     k = len(col)
     pairs = lambda cs: [(col[(i, r)], col[(j, s)]) for i, r, j, s in cs  # noqa: E731
                         if (i, r) in col and (j, s) in col]
@@ -355,6 +357,8 @@ def soft_partition(times, soft, hard, cap: float, *, seed: int = 0, max_nodes: i
     for a, b in hp:
         row(-inf, 1.0, [a, b], [1.0, 1.0])
     h.run()
+    if stats is not None:
+        stats["time_limit_hit"] = h.getModelStatus() == highspy.HighsModelStatus.kTimeLimit
     if h.getInfo().primal_solution_status != 2:      # no feasible point
         return None, None
     x = np.asarray(h.getSolution().col_value)

@@ -129,9 +129,8 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     tried = []
     learned: set = set()          # balancing conflicts learned from coordination waits
     tried_conflicts: set = set()
-    max_feedback = MAX_FEEDBACK
     deadline_all = t_all + time_limit
-    with stage("motions and coordination", total=len(candidates) + max_feedback) as advance:
+    with stage("motions and coordination", total=len(candidates) + MAX_FEEDBACK) as advance:
         k = -1
         while k + 1 < len(candidates):
             k += 1
@@ -151,7 +150,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             programs = plan_programs(ctx, graphs, routes)
             t_mot += time.perf_counter() - t0
             t0 = time.perf_counter()
-            per = coord_budget / (2 + max_feedback)
+            per = coord_budget / (2 + MAX_FEEDBACK)
             try:
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
                                          complete=False)
@@ -182,9 +181,9 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             # learned goes back into balancing)
             learned |= set(conflicts_from_waits(ctx, co))
             feedback = sum(1 for c in candidates if c.name.startswith("feedback"))
-            if feedback < max_feedback and time.perf_counter() >= deadline_all - per:
+            if feedback < MAX_FEEDBACK and time.perf_counter() >= deadline_all - per:
                 ctx.budget.hit("candidate loop (stopped by --time-limit)")
-            elif feedback < max_feedback:
+            elif feedback < MAX_FEEDBACK:
                 base = next(c for c in candidates if c.name == best.candidate)
                 extra = tuple(sorted(set(base.conflicts) | learned))
                 if extra not in tried_conflicts:
