@@ -32,6 +32,7 @@ DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15
 PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partitioning conflicts)
 MAX_FEEDBACK = 4             # candidates from coordination waits fed back into balancing
 SOFT_SLACK = 0.1             # soft-partitioned candidates: loads <= 1.1 x the R||Cmax optimum
+LP_BOUND_CAP = 60.0          # s: cap of the routing LP bound (stud-welding-4r: about 10 s)
 BALANCING_NODES = 2000       # HiGHS branch-and-bound nodes for R||Cmax with conflicts
 TIME_UNIT = 1e-3             # s: R||Cmax data in integer milliseconds (exact and fast proofs)
 

@@ -24,8 +24,9 @@ from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conf
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflict_sets)
 from robocell.pipeline.baseline import run_baseline
-from robocell.pipeline.budget import (DIRECTIONS_WITHIN, MAX_FEEDBACK, PARTITION_MARGINS,
-                                      SOFT_SLACK, direction_trials, routing_rounds)
+from robocell.pipeline.budget import (DIRECTIONS_WITHIN, LP_BOUND_CAP, MAX_FEEDBACK,
+                                      PARTITION_MARGINS, SOFT_SLACK, direction_trials,
+                                      routing_rounds)
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -52,6 +53,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     planning run to completion. Deterministic for a given seed."""
     from robocell.balancing import solve_routing
     from robocell.balancing.routing import bnb_practical
+    from robocell.balancing.routing_lp import routing_lp_bound
     from robocell.geometry import CollisionWorld
     from robocell.kinematics import build_robot_model
     from robocell.sync import robustness
@@ -91,12 +93,18 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         if sol is not None:
             candidates.append(_Candidate("routing", sol))
         rc_bound, rc_res = routing_lower_bound(problem, time_limit=max(5.0, budget / 2), seed=seed)
-        # the R||Cmax bound (integer ms, proven fast: deterministic), and the exact routing
-        # optimum's when the branch and bound finished (the heuristic's own bound is weaker and
-        # depends on a time-limited HiGHS call)
-        bounds = [b for b in (rc_bound, first.bound if small and first.limit is None else None)
-                  if b is not None]
-        routing_bound = max(bounds) if bounds else 0.0
+        lp_stats: dict = {}
+        lp_bound = None if small else routing_lp_bound(
+            problem, time_limit=max(LP_BOUND_CAP, budget), stats=lp_stats)
+        if lp_stats.get("time_limit_hit"):
+            ctx.budget.hit("routing LP bound (cut by its time cap)")
+        # three proven bounds, the best is reported: R||Cmax on cheapest in-arcs (integer ms,
+        # proven fast), the LP with subtour cuts (robocell.balancing.routing_lp: the routes'
+        # structure, fractional assignment), and the exact routing optimum when the branch and
+        # bound finished (the heuristic's own bound is weaker and depends on a time-limited call)
+        bounds = {"rcmax": rc_bound, "lp": lp_bound,
+                  "exact": first.bound if small and first.limit is None else None}
+        routing_bound = max((b for b in bounds.values() if b is not None), default=0.0)
         # the feedback of coordination into balancing (thesis 3.4, model 3.3): assignments that
         # keep robots out of each other's working areas are coordinated too, and the best cycle
         # time wins. "partitioned": only the conflicts one robot resolves by doing both tasks when
@@ -120,7 +128,9 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         candidates.sort(key=lambda c: not c.soft)
         log.add("routing", time.perf_counter() - t0, status=first.status.value,
                 objective=first.objective, bound=routing_bound, method=first.method,
-                bound_status=rc_res.status.value)
+                bound_status=rc_res.status.value,
+                bounds={k: None if b is None else round(b, 4) for k, b in bounds.items()},
+                lp_bound=lp_stats or None)
 
     best = None
     t_mot = t_coord = 0.0
@@ -244,9 +254,9 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             log.add("baseline", time.perf_counter() - t0)
 
     # A proven lower bound on the cycle time over every assignment, sequence and configuration choice
-    # of the task plan: the routing bound (motion times there are lower bounds of the planned ones,
-    # and waiting only adds). The coordination bound holds for the chosen paths only.
+    # of the task plan: the best routing bound (motion times there are lower bounds of the planned
+    # ones, and waiting only adds). The coordination bound holds for the chosen paths only.
     lower_bound = routing_bound
-    plan = build_plan(ctx, best, baseline, rob, log, lower_bound=lower_bound,
+    plan = build_plan(ctx, best, baseline, rob, log, lower_bound=lower_bound, bounds=bounds,
                       routing=first, seconds=time.perf_counter() - t_all)
     return Optimized(plan, best, baseline, ctx)

@@ -55,7 +55,7 @@ def _station_ref(st) -> str:
 
 
 def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, lower_bound,
-               routing, seconds, dt: float = 0.05) -> dict:
+               routing, seconds, dt: float = 0.05, bounds: dict | None = None) -> dict:
     st = ctx.station
     sync = co.sync
     exec_starts = sync.starts        # the synchronized programs with the delay model
@@ -77,7 +77,9 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
         "cycle_time": _r(co.cycle_time),
         "schedule_makespan": _r(co.makespan),
         "lower_bound": _r(lower_bound),
-        "bounds": {"routing": _r(lower_bound), "routing_objective": _r(routing.objective),
+        "bounds": {"routing": _r(lower_bound),
+                   **{f"routing_{k}": _r(b) for k, b in (bounds or {}).items() if b is not None},
+                   "routing_objective": _r(routing.objective),
                    "routing_status": routing.status.value, "coordination": _r(co.bound),
                    "coordination_status": co.status},
         "baseline": None if baseline is None else {
