@@ -93,10 +93,11 @@ def main(argv=None) -> int:
         lines.append(f"- {name}: " + ", ".join(f"{s['name']} {s['seconds']:.1f}" for s in stages))
     lines += ["", "Searches cut by a time cap (empty = the run is reproducible with its seed): " + "; ".join(
         f"{r['station']}: {', '.join(r['limits']) or 'none'}" for r in rows)]
-    lines += ["", "The lower bound is the routing bound (R‖Cmax on process time plus the cheapest arc into "
-              "each configuration plus one return arc per robot, in integer ms); it ignores waiting "
-              "between robots and the detours of planned motions, so the gap holds both and the "
-              "relaxation's own slack. The coordination of the chosen programs "
+    lines += ["", "The lower bound is the best routing bound (R‖Cmax on process time plus the cheapest arc "
+              "into each configuration plus one return arc per robot, in integer ms; the LP over the "
+              "robots' routes with subtour cuts; the exact routing optimum on small stations); it "
+              "ignores waiting between robots and the detours of planned motions, so the gap holds "
+              "both and the relaxations' own slack. The coordination of the chosen programs "
               "is solved to proven optimality. FIFO runs on the optimizer's zones (maximal rectangles, "
               "which overlap) and on one zone per block of colliding cells, as a cell programmer would "
               "set interlocks.", ""]

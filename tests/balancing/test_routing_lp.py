@@ -9,7 +9,7 @@ from scipy.sparse import lil_matrix
 
 from robocell.balancing import solve_routing
 from robocell.balancing.routing import RoutingProblem, random_station_routing
-from robocell.balancing.routing_lp import routing_lp_bound
+from robocell.balancing.routing_lp import additive_rcmax_bound, routing_lp, routing_lp_bound
 from robocell.pipeline.balance import routing_lower_bound
 
 
@@ -123,3 +123,45 @@ def test_bound_valid_when_a_robot_stays_idle():
     exact = solve_routing(p, method="bnb", time_limit=10)
     assert exact.objective == pytest.approx(5.0)
     assert routing_lp_bound(p) <= exact.objective + 1e-9
+
+
+def _route_time(p, r, tasks):
+    """Brute force: the shortest route of robot r through `tasks` (one node each), any order."""
+    import itertools
+    c = np.asarray(p.cost[r])
+    s = p.start_node[r]
+    best = np.inf
+    for order in itertools.permutations(tasks):
+        for nodes in itertools.product(*[p.alternatives[t][r] for t in order]):
+            walk = [s, *nodes] + ([s] if p.closed else [])
+            best = min(best, sum(c[a, b] for a, b in zip(walk[:-1], walk[1:])))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_additive_route_bounds_hold_for_every_task_set(seed):
+    """route(S) >= K_r + sum alpha_r[t] for random task sets S of every robot (brute force)."""
+    p = random_station_routing(2 + seed % 2, 7, seed=seed, alt_max=2, closed=seed != 3)
+    lp = routing_lp(p)
+    rng = np.random.default_rng(seed)
+    checked = 0
+    for r, fn in enumerate(lp.additive):
+        if fn is None:
+            continue
+        alpha, K = fn
+        mine = sorted(alpha)
+        for _ in range(12):
+            k = int(rng.integers(1, min(4, len(mine)) + 1))
+            S = list(rng.choice(mine, size=k, replace=False))
+            assert K + sum(alpha[t] for t in S) <= _route_time(p, r, S) + 1e-9
+            checked += 1
+    assert checked >= 12
+
+
+@pytest.mark.parametrize("p", list(_instances()), ids=lambda p: p.name)
+def test_additive_rcmax_bound_below_exact_optimum(p):
+    exact = solve_routing(p, method="bnb", time_limit=60, seed=0)
+    lp = routing_lp(p)
+    bound, res = additive_rcmax_bound(p, lp, time_limit=20)
+    assert res.status.value == "optimal"
+    assert bound <= exact.objective + 1e-9

@@ -33,8 +33,6 @@ import numpy as np
 INIT_ARCS = 8          # cheapest out- and in-arcs per vertex in the first LP
 PRICE_PER_VERTEX = 6   # arcs taken in per vertex and pricing round (most negative first)
 RC_TOL = 1e-7
-import os
-_DEBUG = bool(os.environ.get("ROBOCELL_LP_DEBUG"))
 
 
 @dataclass
@@ -52,21 +50,37 @@ class _Robot:
     cuts: list = field(default_factory=list)      # [(row, member mask over vertices)]
 
 
-def routing_lp_bound(problem, *, time_limit: float = 30.0, max_rounds: int = 200,
-                     cuts: bool = True, init_arcs: int = INIT_ARCS,
-                     stats: dict | None = None) -> float | None:
-    """Lower bound (s) on the min-max makespan of `problem` (a RoutingProblem), see the module
-    docstring; None when there is nothing to bound. Deterministic (single-threaded simplex); the
-    time limit is a cap: when it stops the loop, the bound of the last complete round is returned
-    and stats["time_limit_hit"] is set. cuts=False: no subtour cuts (the assignment relaxation);
-    init_arcs: cheapest arcs per vertex in the first LP (the rest are priced in)."""
+@dataclass
+class RoutingLP:
+    """What the LP gives: `bound` (s, the Lagrangian value L(pi), None when nothing to bound),
+    `additive` (per robot, from the duals of its rows: (alpha, K) with route(S) >= K +
+    sum_{t in S} alpha[t] for every non-empty task set S of that robot, or None; see
+    additive_route_bounds), and the loop's `stats`."""
+    bound: float | None
+    additive: list
+    stats: dict
+
+
+def routing_lp_bound(problem, **options) -> float | None:
+    """The LP bound (s) of routing_lp(problem, **options)."""
+    return routing_lp(problem, **options).bound
+
+
+def routing_lp(problem, *, time_limit: float = 30.0, max_rounds: int = 200, cuts: bool = True,
+               init_arcs: int = INIT_ARCS, stats: dict | None = None) -> RoutingLP:
+    """Solve the LP of the module docstring for `problem` (a RoutingProblem). Deterministic
+    (single-threaded simplex); the time limit is a cap: when it stops the loop, the bound of the
+    last complete round is returned and stats["time_limit_hit"] is set. cuts=False: no subtour
+    cuts (the assignment relaxation); init_arcs: cheapest arcs per vertex in the first LP (the
+    rest are priced in). `stats` (optional) is filled in as well."""
     import highspy
     from robocell.highs import new_highs
     t0 = time.perf_counter()
     p = problem
     n, R = p.num_tasks, p.num_robots
+    stats = {} if stats is None else stats
     if n == 0:
-        return None
+        return RoutingLP(None, [None] * R, stats)
     inf = highspy.kHighsInf
     h = new_highs()
     h.setOptionValue("threads", 1)
@@ -163,6 +177,7 @@ def routing_lp_bound(problem, *, time_limit: float = 30.0, max_rounds: int = 200
 
     best = -np.inf
     lp_value = None
+    additive = [None] * R
     separate = cuts
     rounds = pricing = cuts = 0
     limit_hit = False
@@ -170,7 +185,6 @@ def routing_lp_bound(problem, *, time_limit: float = 30.0, max_rounds: int = 200
         rounds += 1
         # (HiGHS counts its time limit over all run() calls on one object)
         h.setOptionValue("time_limit", h.getRunTime() + max(0.1, time_limit - (time.perf_counter() - t0)))
-        _tr = time.perf_counter()
         h.run()
         if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
             limit_hit = h.getModelStatus() == highspy.HighsModelStatus.kTimeLimit
@@ -179,11 +193,10 @@ def routing_lp_bound(problem, *, time_limit: float = 30.0, max_rounds: int = 200
         pi = np.asarray(sol.row_dual)
         xval = np.asarray(sol.col_value)
         bound, rcs = _lagrangian(pi, robots, ycol, assign_row, use_row, cfg_row)
-        best = max(best, bound)
+        if bound > best:
+            best = bound
+            additive = _additive(pi, robots, cfg_row)
         lp_value = h.getInfo().objective_function_value
-        if _DEBUG:
-            print(f"round {rounds} lp {lp_value:.4f} L {bound:.4f} run {time.perf_counter()-_tr:.2f}s "
-                  f"iters {h.getInfo().simplex_iteration_count}", flush=True)
         # price arcs in
         added = 0
         for rob, rc in zip(robots, rcs):
@@ -209,12 +222,11 @@ def routing_lp_bound(problem, *, time_limit: float = 30.0, max_rounds: int = 200
         if time.perf_counter() - t0 > time_limit:
             limit_hit = True
             break
-    if stats is not None:
-        stats.update(lp_value=lp_value, rounds=rounds, pricing_rounds=pricing, cuts=cuts,
-                     arcs=int(sum(r.have.sum() for r in robots)),
-                     arcs_all=int(sum(np.isfinite(r.cost).sum() for r in robots)),
-                     seconds=round(time.perf_counter() - t0, 3), time_limit_hit=limit_hit)
-    return None if not np.isfinite(best) else float(best)
+    stats.update(lp_value=lp_value, rounds=rounds, pricing_rounds=pricing, cuts=cuts,
+                 arcs=int(sum(r.have.sum() for r in robots)),
+                 arcs_all=int(sum(np.isfinite(r.cost).sum() for r in robots)),
+                 seconds=round(time.perf_counter() - t0, 3), time_limit_hit=limit_hit)
+    return RoutingLP(float(best) if np.isfinite(best) else None, additive, stats)
 
 
 def _lagrangian(pi, robots, ycol, assign_row, use_row, cfg_row):
@@ -316,3 +328,114 @@ def _violated_cuts(rob, xval, ycol, tol=1e-4):
         mask = np.array([inS[tid.get(tt, 0)] if tt >= 0 else False for tt in tasks])
         out.append((mask, t))
     return out
+
+
+def _additive(pi, robots, cfg_row):
+    """Per robot r, from the LP's duals scaled by its makespan row's dual (sigma = pi / mu_r), a
+    lower bound on its route time that is additive in its task set S: for a fixed S the route's
+    0/1 point lies in r's part of the LP (flow rows, configuration rows, subtour cuts, with y the
+    indicator of S and w = 1), whose Lagrangian at sigma over the box [0, 1] is
+        K_r + sum_{t in S} alpha_r[t],   alpha_r[t] = sigma_cfg[t] + sum of sigma over t's cuts,
+        K_r = sigma_in[home] + sigma_out[home] + sum over arcs and z of min(0, reduced cost).
+    sigma need not be optimal for this to hold (only sign-feasible: cut rows >= 0). Robots whose
+    makespan row has dual 0 get None."""
+    out = []
+    for rob in robots:
+        mu = -min(pi[rob.mk_row], 0.0)
+        if mu <= 1e-9:
+            out.append(None)
+            continue
+        sg = pi / mu
+        for row, _, _ in rob.cuts:
+            sg[row] = max(sg[row], 0.0)
+        cost = np.where(np.isfinite(rob.cost), rob.cost, 0.0)
+        rc = cost - (sg[rob.out_row][:, None] + sg[rob.in_row][None, :])
+        alpha = {t: float(sg[cfg_row[t, rob.r]]) for t in rob.proc}
+        for row, mask, t in rob.cuts:
+            rc -= sg[row] * (mask[:, None] & ~mask[None, :])
+            alpha[t] += float(sg[row])
+        rc = np.where(np.isfinite(rob.cost), rc, 0.0)
+        K = float(np.minimum(rc, 0.0).sum()) + float(sg[rob.in_row[0]] + sg[rob.out_row[0]])
+        for k in range(1, len(rob.tasks)):
+            rc_z = sg[rob.in_row[k]] + sg[rob.out_row[k]] - sg[cfg_row[rob.tasks[k], rob.r]]
+            K += min(0.0, float(rc_z))
+        out.append((alpha, K))
+    return out
+
+
+def additive_rcmax_bound(problem, lp: RoutingLP, *, time_limit: float = 30.0, seed: int = 0,
+                         unit: float = 1e-3, beat: float | None = None):
+    """A lower bound (s) on the min-max routing makespan with whole tasks per robot: R||Cmax
+    whose time of task t on robot r is process + alpha_r[t] from the LP's additive route bounds
+    (robots without one: process + the cheapest arc into one of the task's nodes), plus one job
+    per robot, on that robot only, of K_r (capped by the shortest one-task route of any robot:
+    a robot the optimum leaves idle has load 0 <= that cap <= the optimum). Negative task times
+    are raised to 0 and their sum taken from K_r (the function stays below the route time for
+    every task set); a robot whose K_r would go negative falls back to the cheapest arcs.
+    Times are rounded down to integer `unit`s. Returns (bound in s or None, SolveResult).
+
+    beat: a bound already known (s). A short local search first looks for an assignment of
+    makespan <= beat in this R||Cmax; when there is one, the R||Cmax optimum cannot exceed it and
+    (None, None) is returned without the proof (the answer max(beat, bound) is the same either
+    way, only found faster)."""
+    from robocell.balancing.rcmax import RcmaxProblem, solve_rcmax
+    p = problem
+    n, R = p.num_tasks, p.num_robots
+    single = np.inf
+    for r in range(R):
+        c = np.asarray(p.cost[r])
+        s = p.start_node[r]
+        for t in range(n):
+            for v in p.alternatives[t][r]:
+                back = c[v, s] if p.closed else 0.0
+                single = min(single, c[s, v] + p.process_time[t, r] + back)
+    times = np.full((n + R, R), np.inf)
+    for r in range(R):
+        fn = lp.additive[r] if r < len(lp.additive) else None
+        row = _with_process(p, r, fn) if fn is not None else None
+        if row is None:
+            row = _with_process(p, r, _cheapest_arcs(p, r))
+        alpha, K = row
+        for t, v in alpha.items():
+            times[t, r] = v
+        times[n + r, r] = min(K, single)
+    units = np.where(np.isfinite(times), np.floor(times / unit + 1e-9), np.inf)
+    if beat is not None:
+        from robocell.balancing import _rcmax_fast as fast
+        P = np.where(np.isfinite(units), units, 1e18)
+        target = np.floor(beat / unit + 1e-9)
+        mach = fast.iterated_local_search(P, min(1.0, time_limit / 4), int(seed), target=target)
+        if max(P[mach == r, r].sum() for r in range(R)) <= target:
+            return None, None
+    res = solve_rcmax(RcmaxProblem(units), time_limit=time_limit, seed=seed)
+    return (None if res.bound is None else float(res.bound) * unit), res
+
+
+def _with_process(p, r, fn):
+    """(alpha, K) -> (task -> process + alpha >= 0, K minus the negative parts), or None when
+    that K is negative."""
+    alpha, K = fn
+    out = {}
+    for t, a in alpha.items():
+        v = float(p.process_time[t, r]) + a
+        if v < 0:
+            K += v
+            v = 0.0
+        out[t] = v
+    return (out, K) if K >= 0 else None
+
+
+def _cheapest_arcs(p, r):
+    """The simple additive route bound: each task's cheapest arc into one of its nodes (from home
+    or another task's node), K = the cheapest arc into home (0 for open routes)."""
+    c = np.asarray(p.cost[r], float)
+    s = p.start_node[r]
+    mine = {t: list(p.alternatives[t][r]) for t in range(p.num_tasks) if p.alternatives[t][r]}
+    nodes = sorted({s} | {v for vs in mine.values() for v in vs})
+    alpha = {}
+    for t, vs in mine.items():
+        src = [u for u in nodes if u not in vs]
+        alpha[t] = float(c[np.ix_(src, vs)].min())
+    task_nodes = [v for vs in mine.values() for v in vs]
+    K = float(c[task_nodes, s].min()) if (p.closed and task_nodes) else 0.0
+    return alpha, K

@@ -30,6 +30,7 @@ def direction_trials(num_segments: int) -> int:
 
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
 PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partitioning conflicts)
+REBALANCE_TRIALS = 8         # planned-and-coordinated task moves after the candidate loop
 MAX_FEEDBACK = 4             # candidates from coordination waits fed back into balancing
 SOFT_SLACK = 0.1             # soft-partitioned candidates: loads <= 1.1 x the R||Cmax optimum
 LP_BOUND_CAP = 60.0          # s: cap of the routing LP bound (stud-welding-4r: about 10 s)

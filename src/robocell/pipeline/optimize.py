@@ -25,8 +25,8 @@ from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conf
                                       task_conflict_sets)
 from robocell.pipeline.baseline import run_baseline
 from robocell.pipeline.budget import (DIRECTIONS_WITHIN, LP_BOUND_CAP, MAX_FEEDBACK,
-                                      PARTITION_MARGINS, SOFT_SLACK, direction_trials,
-                                      routing_rounds)
+                                      PARTITION_MARGINS, REBALANCE_TRIALS, SOFT_SLACK,
+                                      direction_trials, routing_rounds)
 from robocell.pipeline.context import Context, StageLog, build_graphs
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
@@ -53,7 +53,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     planning run to completion. Deterministic for a given seed."""
     from robocell.balancing import solve_routing
     from robocell.balancing.routing import bnb_practical
-    from robocell.balancing.routing_lp import routing_lp_bound
+    from robocell.balancing.routing_lp import additive_rcmax_bound, routing_lp
     from robocell.geometry import CollisionWorld
     from robocell.kinematics import build_robot_model
     from robocell.sync import robustness
@@ -93,16 +93,22 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         if sol is not None:
             candidates.append(_Candidate("routing", sol))
         rc_bound, rc_res = routing_lower_bound(problem, time_limit=max(5.0, budget / 2), seed=seed)
+        lp_bound = lp_rcmax = None
         lp_stats: dict = {}
-        lp_bound = None if small else routing_lp_bound(
-            problem, time_limit=max(LP_BOUND_CAP, budget), stats=lp_stats)
-        if lp_stats.get("time_limit_hit"):
-            ctx.budget.hit("routing LP bound (cut by its time cap)")
-        # three proven bounds, the best is reported: R||Cmax on cheapest in-arcs (integer ms,
-        # proven fast), the LP with subtour cuts (robocell.balancing.routing_lp: the routes'
-        # structure, fractional assignment), and the exact routing optimum when the branch and
-        # bound finished (the heuristic's own bound is weaker and depends on a time-limited call)
-        bounds = {"rcmax": rc_bound, "lp": lp_bound,
+        if not small:
+            lp = routing_lp(problem, time_limit=max(LP_BOUND_CAP, budget), stats=lp_stats)
+            if lp_stats.get("time_limit_hit"):
+                ctx.budget.hit("routing LP bound (cut by its time cap)")
+            lp_bound = lp.bound
+            lp_rcmax, res = additive_rcmax_bound(problem, lp, time_limit=max(LP_BOUND_CAP, budget),
+                                                 seed=seed, beat=max(lp_bound or 0.0, rc_bound or 0.0))
+            ctx.budget.note(res, "routing LP + R||Cmax bound (cut by its time cap)")
+        # proven bounds, the best is reported: R||Cmax on cheapest in-arcs (integer ms, proven
+        # fast), the LP with subtour cuts (robocell.balancing.routing_lp: the routes' structure,
+        # fractional assignment), R||Cmax on the LP's additive route bounds (whole tasks per
+        # robot), and the exact routing optimum when the branch and bound finished (the
+        # heuristic's own bound is weaker and depends on a time-limited call)
+        bounds = {"rcmax": rc_bound, "lp": lp_bound, "lp_rcmax": lp_rcmax,
                   "exact": first.bound if small and first.limit is None else None}
         routing_bound = max((b for b in bounds.values() if b is not None), default=0.0)
         # the feedback of coordination into balancing (thesis 3.4, model 3.3): assignments that
@@ -211,10 +217,17 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     if best is None:
         raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
             t.get("error", "") for t in tried))
+    with stage("rebalancing on planned programs"):
+        t0 = time.perf_counter()
+        before = best.cycle_time
+        best, n_trials = _rebalanced(ctx, graphs, best, coord_budget, conflict_sets[0])
+        t_rebalance = time.perf_counter() - t0
     log.add("motions", t_mot, num_motions=len(ctx.motion_cache))
     log.add("coordination", t_coord, status=best.status, iterations=best.iterations,
             rounds=best.rounds, checked_pairs=best.num_checked, segment_pairs=best.num_segment_pairs,
             candidates=tried, chosen=best.candidate)
+    log.add("rebalancing", t_rebalance, trials=n_trials, cycle_before=round(before, 4),
+            cycle_after=round(best.cycle_time, 4))
 
     with stage("synchronization"):
         t0 = time.perf_counter()
@@ -260,3 +273,25 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     plan = build_plan(ctx, best, baseline, rob, log, lower_bound=lower_bound, bounds=bounds,
                       routing=first, seconds=time.perf_counter() - t_all)
     return Optimized(plan, best, baseline, ctx)
+
+
+def _rebalanced(ctx, graphs, best: Coordinated, coord_budget: float, conflicts):
+    """The best candidate after moving tasks off the robot that ends its schedule
+    (pipeline.rebalance), with the robustness completion; the candidate itself when that does
+    not shorten the cycle."""
+    from robocell.pipeline.rebalance import rebalance
+    deadline = time.perf_counter() + coord_budget
+    first = coordinate_programs(ctx, best.programs, time_limit=max(1.0, coord_budget / 8),
+                                exact_sync=False, complete=False)
+    first.candidate = best.candidate
+    moved, trials = rebalance(ctx, graphs, first, max_trials=REBALANCE_TRIALS, deadline=deadline,
+                              conflicts=conflicts)
+    if moved is first:
+        return best, trials
+    try:
+        co = coordinate_programs(ctx, moved.programs, time_limit=max(1.0, coord_budget / 8),
+                                 exact_sync=False)
+    except CoordinationFailed:
+        return best, trials
+    co.candidate = best.candidate
+    return (co, trials) if co.cycle_time < best.cycle_time - 1e-9 else (best, trials)

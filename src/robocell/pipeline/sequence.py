@@ -68,12 +68,14 @@ def blocked_motions(ctx: Context, prog: RobotProgram) -> list:
     return out
 
 
-def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0, max_rounds: int = 4):
+def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0, max_rounds: int = 4,
+                  robots=None):
     """Plan motions along each route; where planned times exceed the lower bounds, or a motion is
     blocked by another robot standing at home, re-sequence with what was learned and plan again,
-    until the route is stable (lazy sequencing, thesis 2.5)."""
+    until the route is stable (lazy sequencing, thesis 2.5). Programs for every robot of the
+    station (a robot without a route stays at home), or for `robots` only."""
     programs = {}
-    for r in ctx.station.robot_names:
+    for r in (ctx.station.robot_names if robots is None else robots):
         route = routes.get(r, [])
         prog = build_program(ctx, r, route)
         for _ in range(max_rounds):
