@@ -160,3 +160,40 @@ def test_planned_motion_is_one_segment_per_piece():
         for u in np.linspace(0, s.duration, 7):   # the piece follows the whole motion in time
             np.testing.assert_allclose(s.q_at(u), m.q_at(t0 + u), atol=1e-9)
         t0 += s.duration
+
+
+def test_rebalancing_stage_never_makes_the_cycle_longer(optimized):
+    stage = next(s for s in optimized.plan["stages"] if s["name"] == "rebalancing")
+    assert stage["cycle_after"] <= stage["cycle_before"] + 1e-9
+    assert optimized.plan["cycle_time"] <= stage["cycle_after"] + 1e-6
+
+
+def test_rebalance_estimates_match_the_routes(optimized):
+    """removal_saving and best_insertion are differences of route times (planned motions where
+    known, else lower bounds), recomputed here from the arcs."""
+    from robocell.pipeline.rebalance import _arc_time, best_insertion, removal_saving
+    ctx = optimized.context
+    progs = optimized.coordinated.programs
+
+    def route_time(r, route):
+        home = ctx.station.robot(r).q_home
+        stops = [home] + [q for _, q in route] + [home]
+        return (sum(_arc_time(ctx, r, a, b) for a, b in zip(stops[:-1], stops[1:]))
+                + sum(ctx.station.task(t).time_for(r) for t, _ in route))
+
+    from robocell.pipeline.context import build_graphs
+    graphs = build_graphs(ctx)
+    a, b = list(progs)
+    route_a, route_b = list(progs[a].route), list(progs[b].route)
+    for k in range(len(route_a)):
+        rest = route_a[:k] + route_a[k + 1:]
+        assert removal_saving(ctx, a, route_a, k) == pytest.approx(
+            route_time(a, route_a) - route_time(a, rest), abs=1e-9)
+        task = route_a[k][0]
+        ins = best_insertion(ctx, graphs[b], b, route_b, task)
+        if ins is None:
+            continue
+        add, pos, q = ins
+        assert add == pytest.approx(
+            route_time(b, route_b[:pos] + [(task, q)] + route_b[pos:]) - route_time(b, route_b),
+            abs=1e-9)
