@@ -204,3 +204,17 @@ def test_heuristic_on_a_work_budget_is_deterministic():
     assert runs[0].solution == runs[1].solution
     assert runs[0].limit == "iterations" and runs[0].stats["iterations"] == 5
     assert check_routing(p, runs[0].solution) == []
+
+
+def test_lp_bounds_below_brute_force_on_random_matrices():
+    """The LP bound and R||Cmax on its additive route bounds hold on random motion-time
+    matrices without the triangle inequality, open and closed, with precedences."""
+    from robocell.balancing.routing_lp import additive_rcmax_bound, routing_lp
+    rng = np.random.default_rng(5)
+    for k in range(12):
+        p = random_tiny(rng, int(rng.integers(1, 4)), int(rng.integers(1, 6)), k % 2 == 0)
+        bf = brute_force(p)
+        lp = routing_lp(p, time_limit=20)
+        assert lp.bound is not None and lp.bound <= bf + 1e-9, k
+        add, _ = additive_rcmax_bound(p, lp, time_limit=10)
+        assert add is None or add <= bf + 1e-9, k

@@ -416,18 +416,25 @@ def _prec_set(p: RoutingProblem) -> frozenset:
 
 
 def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 0,
-                    max_rounds: int | None = None, gtsp_method="auto") -> SolveResult:
+                    max_rounds: int | None = None, gtsp_method="auto",
+                    bound: str = "lp") -> SolveResult:
     """Local search over assignments with solve_gtsp inside.
 
     Greedy insertion start; then relocate / swap tasks between the longest route and the others
     (cheapest-insertion evaluation), re-optimizing the changed routes with solve_gtsp; random
     relocations (iterated local search) when stuck. Bound = _simple_bound (R||Cmax bound on
-    process + cheapest entering arc), not proven optimal unless it meets the objective.
+    process + cheapest entering arc), and with bound="lp" (default) also the LP bounds of
+    robocell.balancing.routing_lp (the LP with subtour cuts and R||Cmax on its additive route
+    bounds), computed first within a quarter of the time limit; not proven optimal unless the
+    bound meets the objective.
 
     Stops at `time_limit` or after `max_rounds` local-search rounds. With max_rounds and a
     deterministic `gtsp_method` (e.g. one with an iteration budget) the result depends only on the
     seed as long as the time limit does not cut it first (then `limit` is "time")."""
     t0 = time.perf_counter()
+    if bound not in ("lp", "simple"):
+        raise ValueError(f"unknown bound {bound!r}; choose lp or simple")
+    lp_lb = _lp_bounds(problem, 0.25 * time_limit, seed) if bound == "lp" else None
     deadline = t0 + 0.95 * time_limit
     p = problem
     R, n = p.num_robots, p.num_tasks
@@ -496,8 +503,27 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
             break
     cut = time.perf_counter() >= deadline
     lb = _simple_bound(p, time_limit=min(1.0, 0.05 * time_limit))
+    stats = {"iterations": it, "gtsp_calls": oracle.calls, "simple_bound": lb}
+    if lp_lb is not None:
+        stats["lp_bounds"] = lp_lb
+        lb = max([lb] + [b for b in lp_lb.values() if b is not None])
     return _result(p, "heuristic", t0, best_routes, lb, False, "time" if cut else "iterations",
-                   {"iterations": it, "gtsp_calls": oracle.calls})
+                   stats)
+
+
+def _lp_bounds(problem: RoutingProblem, time_limit: float, seed: int) -> dict:
+    """The LP bound and the R||Cmax bound on its additive route bounds (routing_lp), within
+    about `time_limit` s (both hold wherever their time limit stops them)."""
+    from robocell.balancing.routing_lp import additive_rcmax_bound, routing_lp
+    t0 = time.perf_counter()
+    if problem.num_tasks == 0:
+        return {}
+    lp = routing_lp(problem, time_limit=max(0.1, 0.7 * time_limit))
+    rest = time_limit - (time.perf_counter() - t0)
+    add = None
+    if lp.bound is not None and rest > 0.05:
+        add, _ = additive_rcmax_bound(problem, lp, time_limit=rest, seed=seed, beat=lp.bound)
+    return {"lp": lp.bound, "lp_rcmax": add}
 
 
 def _topo(n, precs, order):

@@ -82,6 +82,7 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
             first = solve_routing(problem, method="bnb", time_limit=budget, seed=seed)
         else:       # local search on a work budget
             first = solve_routing(problem, method="heuristic", time_limit=max(budget, 60.0),
+                                  bound="simple",     # (the LP bounds are computed below)
                                   seed=seed, gtsp_method=ctx.budget.gtsp,
                                   max_rounds=routing_rounds(problem.num_tasks, problem.num_robots))
         ctx.budget.note(first, "routing (cut by its time cap)")
