@@ -20,7 +20,7 @@ import numpy as np
 from robocell.errors import NoPathError
 from robocell.geometry.continuous import DEFAULT_TOL
 from robocell.motion.motion import Motion, ptp_motion, static_motion
-from robocell.motion.timing import toppra_timing
+from robocell.motion.timing import ptp_time, toppra_timing
 
 PLANNERS = ("rrtconnect", "prm")
 
@@ -142,6 +142,84 @@ def shortcut(chk: _Checker, W: np.ndarray, rng: np.random.Generator, num_tries: 
     return np.array(W)
 
 
+def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *, jerk=None,
+               max_checks: int = 60, min_gain: float = 1e-3) -> np.ndarray:
+    """Time-aware refinement of a certified polyline for PTP timing (the robot stops at every via
+    point, so the duration is the sum of the per-piece PTP times, not a function of the length).
+
+    Local moves, each accepted only when every new piece is certified free (chk.segment_ok) and the
+    total PTP time drops by more than `min_gain` (s):
+    - remove a via point (its two neighbours joined directly);
+    - move a via point p (neighbours a, b): toward its projection on the chord a-b (by 1/2, 1/4,
+      1/8 of the way), slide it along one of its pieces toward a or b (1/4, 1/2, 3/4), or step one
+      joint by +-step (rad, within the joint limits; the step halves when a round finds nothing);
+    - partial shortcut: join two points interpolated on two different pieces (a few random pairs
+      per round from `rng`).
+    Each round ranks all candidates by their time gain (cheap) and certifies them best first until
+    one passes; pieces lying on an already certified piece are not re-checked (plan_motion's final
+    certification checks every piece). The work is bounded by `max_checks` certified segment
+    checks (results are cached, so a rejected piece is never checked twice). Deterministic for the
+    given rng. Returns the new waypoints (the ends unchanged)."""
+    W = [np.asarray(w, float) for w in W]
+    lo, hi = np.asarray(model.q_min, float), np.asarray(model.q_max, float)
+    cache: dict = {}
+    checks = 0
+
+    def T(a, b):
+        return ptp_time(model, a, b, jerk=jerk)
+
+    def free(a, b):
+        nonlocal checks
+        key = (a.tobytes(), b.tobytes())
+        if key not in cache:
+            checks += 1
+            cache[key] = cache[(key[1], key[0])] = chk.segment_ok(a, b)
+        return cache[key]
+
+    step = 0.2
+    while len(W) > 2 and checks < max_checks and step >= 0.0125:
+        times = [T(W[k], W[k + 1]) for k in range(len(W) - 1)]
+        # candidates: (gain, i, j, new points replacing W[i+1:j], new pieces to certify)
+        cands = []
+        for k in range(1, len(W) - 1):
+            a, p, b = W[k - 1], W[k], W[k + 1]
+            old = times[k - 1] + times[k]
+            cands.append((old - T(a, b), k - 1, k + 1, [], [(a, b)]))
+            u = b - a
+            m = a + np.clip((p - a) @ u / (u @ u), 0.0, 1.0) * u   # projection on the chord
+            moves = [p + f * (m - p) for f in (0.5, 0.25, 0.125)]
+            for j in range(len(p)):
+                for sgn in (1.0, -1.0):
+                    q = p.copy()
+                    q[j] = np.clip(q[j] + sgn * step, lo[j], hi[j])
+                    moves.append(q)
+            for q in moves:
+                cands.append((old - T(a, q) - T(q, b), k - 1, k + 1, [q], [(a, q), (q, b)]))
+            for f in (0.25, 0.5, 0.75):   # slides: one of the two new pieces lies on an old one
+                q = p + f * (b - p)
+                cands.append((old - T(a, q) - T(q, b), k - 1, k + 1, [q], [(a, q)]))
+                q = p + f * (a - p)
+                cands.append((old - T(a, q) - T(q, b), k - 1, k + 1, [q], [(q, b)]))
+        for _ in range(8):   # partial shortcuts between two pieces i < j
+            i, j = sorted(rng.choice(len(W) - 1, 2, replace=False))
+            sa, sb = rng.uniform(0.0, 1.0, 2)
+            A = W[i] + sa * (W[i + 1] - W[i])
+            B = W[j] + sb * (W[j + 1] - W[j])
+            old = sum(times[i:j + 1])
+            new = T(W[i], A) + T(A, B) + T(B, W[j + 1])
+            cands.append((old - new, i, j + 1, [A, B], [(A, B)]))
+        cands = sorted((c for c in cands if c[0] > min_gain), key=lambda c: -c[0])
+        for gain, i, j, pts, pieces in cands:
+            if checks >= max_checks:
+                break
+            if all(free(a, b) for a, b in pieces):
+                W = W[:i + 1] + pts + W[j:]
+                break
+        else:
+            step /= 2
+    return np.array(W)
+
+
 def _spline_certified(chk: _Checker, model, path, knots, target: float = 0.002):
     """Certify the spline path s -> q(s), s in [0,1], through its chords: with sample spacing h the
     chord deviates from the spline by at most h^2/8 max|q''| per joint, which moves any robot point
@@ -168,8 +246,8 @@ def _spline_certified(chk: _Checker, model, path, knots, target: float = 0.002):
 def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
                 self_clearance: float = 0.0, timing: str = "ptp", planner: str = "rrtconnect",
                 time_limit: float = 5.0, seed: int = 0, tol: float = DEFAULT_TOL, jerk=None,
-                max_range: float = 0.5, data=None, avoid=(), robot_clearance: float | None = None
-                ) -> Motion:
+                max_range: float = 0.5, data=None, avoid=(), robot_clearance: float | None = None,
+                refine: bool = True) -> Motion:
     """Collision-free, certified motion of `robot` from q0 to q1 (rad); see the module docstring.
 
     clearance: to the environment (m, default the station's); self_clearance between its links;
@@ -179,7 +257,8 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     checks of the executed path against other robots); planner: "rrtconnect" or "prm"; time_limit: OMPL planning time (s); seed: OMPL and
     shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3);
     avoid: other robots standing still during the motion, [(robot name, configuration)], kept at
-    `robot_clearance` (default the station's robot-robot clearance) like obstacles.
+    `robot_clearance` (default the station's robot-robot clearance) like obstacles;
+    refine: with "ptp" timing, shorten the planned duration after the shortcut (refine_ptp).
     """
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
@@ -211,8 +290,15 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     if W is None:
         raise NoPathError(f"no collision-free motion found for {where} by {planner} within "
                           f"{time_limit} s (OMPL: {status}); raise time_limit or check the cell")
-    W = shortcut(chk, W, np.random.default_rng(seed))
-    if not all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):  # final certificate
+    rng = np.random.default_rng(seed)
+    W = shortcut(chk, W, rng)
+    candidates = [W]
+    if refine and timing == "ptp":
+        candidates.insert(0, refine_ptp(chk, model, W, rng, jerk=jerk))
+    for W in candidates:   # final certificate (the shortcut path if the refined one fails it)
+        if all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):
+            break
+    else:
         raise NoPathError(f"planned path for {where} failed its final certification")
     if timing in ("auto", "toppra") and len(W) > 2:
         try:
