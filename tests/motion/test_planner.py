@@ -6,7 +6,7 @@ import pytest
 from robocell.errors import NoPathError
 from robocell.geometry import CollisionWorld
 from robocell.geometry.testing import ToyArm
-from robocell.motion import MotionTimeMatrix, plan_motion, ptp_lower_bound
+from robocell.motion import MotionTimeMatrix, plan_motion, ptp_lower_bound, ptp_time
 from robocell.station.model import Shape
 
 C = 0.01
@@ -161,3 +161,64 @@ def test_plan_around_robot_standing_still():
     assert min(w.pair_distance("A", q, "B", qb) for q in m.q_at_many(t)) >= 0.02
     with pytest.raises(NoPathError, match="standing still"):
         plan_motion(w, "A", Q0, Q1, clearance=C, avoid=[("B", qb)], robot_clearance=0.2)
+
+
+def _certified_polyline(world, robot, m, clearance):
+    W = m.waypoints
+    return all(world.check_segment_env(robot, W[k], W[k + 1], clearance).free
+               for k in range(len(W) - 1))
+
+
+@pytest.mark.parametrize("seed", [0, 3, 5])
+def test_refined_detour_is_certified_and_never_slower(world, seed):
+    """refine_ptp (default with PTP timing): every piece of the refined polyline passes an
+    independent certified check, and the PTP duration is at most the un-refined one."""
+    plain = plan_motion(world, "A", Q0, Q1, clearance=C, seed=seed, refine=False)
+    m = plan_motion(world, "A", Q0, Q1, clearance=C, seed=seed)
+    assert m.method == "rrtconnect" and m.timing == "ptp" and len(m.waypoints) > 2
+    np.testing.assert_array_equal(m.waypoints[0], Q0)
+    np.testing.assert_array_equal(m.waypoints[-1], Q1)
+    assert _certified_polyline(world, "A", m, C)
+    assert m.duration <= plain.duration + 1e-12
+    assert m.duration == pytest.approx(sum(ptp_time(world.models["A"], a, b)
+                                           for a, b in m.segments()))
+    again = plan_motion(world, "A", Q0, Q1, clearance=C, seed=seed)
+    np.testing.assert_array_equal(again.waypoints, m.waypoints)
+
+
+def test_refine_ptp_keeps_certified_and_respects_the_budget(world):
+    """refine_ptp on a shortcut path directly: same ends, within the joint limits, not slower,
+    and with max_checks=0 the path is returned unchanged."""
+    from robocell.motion.planner import _Checker, refine_ptp
+    model = world.models["A"]
+    W = plan_motion(world, "A", Q0, Q1, clearance=C, seed=1, refine=False).waypoints
+    chk = _Checker(world, "A", C, 0.0, 1e-3, None)
+
+    def total(P):
+        return sum(ptp_time(model, P[k], P[k + 1]) for k in range(len(P) - 1))
+
+    R = refine_ptp(chk, model, W, np.random.default_rng(1))
+    assert total(R) < total(W) and np.all(R >= model.q_min) and np.all(R <= model.q_max)
+    assert all(world.check_segment_env("A", R[k], R[k + 1], C).free for k in range(len(R) - 1))
+    np.testing.assert_array_equal(refine_ptp(chk, model, W, np.random.default_rng(1),
+                                             max_checks=0), W)
+
+
+def test_refined_detour_faster_in_builtin_station():
+    """A real detour of stud-welding-4r (robot R3 between two stud configurations): the refined
+    motion is strictly faster than the shortcut path and certified against the station."""
+    from robocell.kinematics import build_robot_model
+    from robocell.station import load_station
+    st = load_station("stud-welding-4r")
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    w = CollisionWorld(st, models)
+    q0 = np.array([0.2415, -1.2437, 1.697, 0.0, 1.1175, 2.5977])
+    q1 = np.array([0.0867, -1.1208, 1.4178, 0.0, 1.2738, 2.4429])
+    assert not w.check_segment_env("R3", q0, q1).free
+    plain = plan_motion(w, "R3", q0, q1, seed=0, refine=False)
+    m = plan_motion(w, "R3", q0, q1, seed=0)
+    assert plain.method == m.method == "rrtconnect"
+    assert m.duration < plain.duration - 0.1
+    assert m.duration >= ptp_lower_bound(models["R3"].qd_max, models["R3"].qdd_max,
+                                         q0[None], q1[None])[0, 0]
+    assert _certified_polyline(w, "R3", m, w.clearance_env)

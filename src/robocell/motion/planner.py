@@ -8,6 +8,10 @@ plan_motion(world, robot, q0, q1):
    they keep the clearances, and every tree edge is accepted only if the CERTIFIED segment check
    says free (a Python MotionValidator), so the raw path is certified edge by edge;
 4. shortcutting (random pairs of waypoints, deterministic with the seed), each shortcut certified;
+   then, with PTP timing, refine_ptp: local moves of the via points and partial shortcuts that
+   lower the PTP duration (the sum of the per-piece times: the robot stops at every via point),
+   each new piece certified, bounded by a number of segment checks; every final piece is
+   certified once more;
 5. timing: PTP on each segment (stop at via points; default), or on request TOPP-RA on a spline
    through the waypoints when that spline is certified too (its chords with the clearance inflated
    by the bound on the chord deviation); otherwise PTP.
