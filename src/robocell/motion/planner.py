@@ -8,7 +8,7 @@ plan_motion(world, robot, q0, q1):
    they keep the clearances, and every tree edge is accepted only if the CERTIFIED segment check
    says free (a Python MotionValidator), so the raw path is certified edge by edge;
 4. shortcutting (random pairs of waypoints, deterministic with the seed), each shortcut certified;
-   then, with PTP timing, refine_ptp: local moves of the via points and partial shortcuts that
+   then, with PTP timing, refine_ptp: via-point removals, slides (partial shortcuts) and moves that
    lower the PTP duration (the sum of the per-piece times: the robot stops at every via point),
    each new piece certified, bounded by a number of segment checks; every final piece is
    certified once more;
@@ -147,23 +147,25 @@ def shortcut(chk: _Checker, W: np.ndarray, rng: np.random.Generator, num_tries: 
 
 
 def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *, jerk=None,
-               max_checks: int = 60, min_gain: float = 1e-3) -> np.ndarray:
+               max_checks: int = 60, min_gain: float = 0.01) -> np.ndarray:
     """Time-aware refinement of a certified polyline for PTP timing (the robot stops at every via
     point, so the duration is the sum of the per-piece PTP times, not a function of the length).
 
     Local moves, each accepted only when every new piece is certified free (chk.segment_ok) and the
     total PTP time drops by more than `min_gain` (s):
     - remove a via point (its two neighbours joined directly);
-    - move a via point p (neighbours a, b): toward its projection on the chord a-b (by 1/2, 1/4,
-      1/8 of the way), slide it along one of its pieces toward a or b (1/4, 1/2, 3/4), or step one
-      joint by +-step (rad, within the joint limits; the step halves when a round finds nothing);
-    - partial shortcut: join two points interpolated on two different pieces (a few random pairs
-      per round from `rng`).
-    Each round ranks all candidates by their time gain (cheap) and certifies them best first until
-    one passes; pieces lying on an already certified piece are not re-checked (plan_motion's final
-    certification checks every piece). The work is bounded by `max_checks` certified segment
-    checks (results are cached, so a rejected piece is never checked twice). Deterministic for the
-    given rng. Returns the new waypoints (the ends unchanged)."""
+    - slide a via point p (neighbours a, b) along one of its pieces toward a or b (1/4, 1/2, 3/4
+      of the way): a partial shortcut from a (or b) to a point interpolated on the other piece;
+    - move p toward its projection on the chord a-b (1/2, 1/4, 1/8 of the way);
+    - step one joint of p by +-step, or p by `step` in 4 random directions from `rng` (rad, within
+      the joint limits); the step halves after a round that finds no move.
+    Partial shortcuts between two interpolated points (two new via points) are not tried: with a
+    stop at every via point they were almost never faster (4 of ~870 such checks on the
+    stud-welding-4r detours). Each round ranks all candidates by their time gain (cheap) and
+    certifies them best first until one passes; a piece lying on an already certified piece is not
+    re-checked (plan_motion's final certification checks every piece). The work is bounded by
+    `max_checks` certified segment checks (cached: a rejected piece is never checked twice).
+    Deterministic for the given rng. Returns the new waypoints (the ends unchanged)."""
     W = [np.asarray(w, float) for w in W]
     lo, hi = np.asarray(model.q_min, float), np.asarray(model.q_max, float)
     cache: dict = {}
@@ -183,41 +185,37 @@ def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *,
     step = 0.2
     while len(W) > 2 and checks < max_checks and step >= 0.0125:
         times = [T(W[k], W[k + 1]) for k in range(len(W) - 1)]
-        # candidates: (gain, i, j, new points replacing W[i+1:j], new pieces to certify)
+        # candidates (gain, k, new via point or None, new pieces to certify) for via point k
         cands = []
         for k in range(1, len(W) - 1):
             a, p, b = W[k - 1], W[k], W[k + 1]
             old = times[k - 1] + times[k]
-            cands.append((old - T(a, b), k - 1, k + 1, [], [(a, b)]))
+            cands.append((old - T(a, b), k, None, [(a, b)]))
+            for f in (0.25, 0.5, 0.75):   # slides: one of the two new pieces lies on an old one
+                q = p + f * (b - p)
+                cands.append((old - T(a, q) - T(q, b), k, q, [(a, q)]))
+                q = p + f * (a - p)
+                cands.append((old - T(a, q) - T(q, b), k, q, [(q, b)]))
             u = b - a
             m = a + np.clip((p - a) @ u / (u @ u), 0.0, 1.0) * u   # projection on the chord
             moves = [p + f * (m - p) for f in (0.5, 0.25, 0.125)]
             for j in range(len(p)):
                 for sgn in (1.0, -1.0):
                     q = p.copy()
-                    q[j] = np.clip(q[j] + sgn * step, lo[j], hi[j])
+                    q[j] += sgn * step
                     moves.append(q)
+            for _ in range(4):
+                d = rng.normal(size=len(p))
+                moves.append(p + step * d / np.linalg.norm(d))
             for q in moves:
-                cands.append((old - T(a, q) - T(q, b), k - 1, k + 1, [q], [(a, q), (q, b)]))
-            for f in (0.25, 0.5, 0.75):   # slides: one of the two new pieces lies on an old one
-                q = p + f * (b - p)
-                cands.append((old - T(a, q) - T(q, b), k - 1, k + 1, [q], [(a, q)]))
-                q = p + f * (a - p)
-                cands.append((old - T(a, q) - T(q, b), k - 1, k + 1, [q], [(q, b)]))
-        for _ in range(8):   # partial shortcuts between two pieces i < j
-            i, j = sorted(rng.choice(len(W) - 1, 2, replace=False))
-            sa, sb = rng.uniform(0.0, 1.0, 2)
-            A = W[i] + sa * (W[i + 1] - W[i])
-            B = W[j] + sb * (W[j + 1] - W[j])
-            old = sum(times[i:j + 1])
-            new = T(W[i], A) + T(A, B) + T(B, W[j + 1])
-            cands.append((old - new, i, j + 1, [A, B], [(A, B)]))
+                q = np.clip(q, lo, hi)
+                cands.append((old - T(a, q) - T(q, b), k, q, [(a, q), (q, b)]))
         cands = sorted((c for c in cands if c[0] > min_gain), key=lambda c: -c[0])
-        for gain, i, j, pts, pieces in cands:
+        for gain, k, q, pieces in cands:
             if checks >= max_checks:
                 break
             if all(free(a, b) for a, b in pieces):
-                W = W[:i + 1] + pts + W[j:]
+                W = W[:k] + ([] if q is None else [q]) + W[k + 1:]
                 break
         else:
             step /= 2
