@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from robocell.geometry.testing import ToyArm
-from robocell.motion import ptp_lower_bound, ptp_motion, ptp_time, sync_ptp_profile, toppra_timing
+from robocell.motion import (ptp_lower_bound, ptp_motion, ptp_time, ptp_times, sync_ptp_profile,
+                             toppra_timing)
 
 
 def _derivs(t, Q):
@@ -112,3 +113,18 @@ def test_toppra_respects_limits():
     assert np.all(np.abs(A) <= arm.qdd_max * 1.05 + 1e-6)
     # faster than stopping at the via point
     assert duration < ptp_motion("toy", arm, W).duration
+
+
+def test_ptp_times_vectorized_matches_ptp_time():
+    arm = ToyArm("A")
+    rng = np.random.default_rng(4)
+    Q0 = rng.uniform(-1, 1, (20, 6))
+    Q1 = rng.uniform(-1, 1, (20, 6)) * rng.uniform(0, 1, (20, 1))
+    Q1[3] = Q0[3]                      # no axis moves
+    Q1[5, :4] = Q0[5, :4]              # some axes stand
+    Q1[7] = Q0[7] + 1e-4               # short: triangular profile
+    for jerk in (None, np.full(6, 50.0)):
+        expected = [ptp_time(arm, a, b, jerk=jerk) for a, b in zip(Q0, Q1)]
+        np.testing.assert_allclose(ptp_times(arm, Q0, Q1, jerk=jerk), expected, rtol=1e-12,
+                                   atol=1e-15)
+    assert ptp_times(arm, Q0, Q1)[3] == 0.0

@@ -24,7 +24,7 @@ import numpy as np
 from robocell.errors import NoPathError
 from robocell.geometry.continuous import DEFAULT_TOL
 from robocell.motion.motion import Motion, ptp_motion, static_motion
-from robocell.motion.timing import ptp_time, toppra_timing
+from robocell.motion.timing import ptp_times, toppra_timing
 
 PLANNERS = ("rrtconnect", "prm")
 
@@ -171,9 +171,6 @@ def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *,
     cache: dict = {}
     checks = 0
 
-    def T(a, b):
-        return ptp_time(model, a, b, jerk=jerk)
-
     def free(a, b):
         nonlocal checks
         key = (a.tobytes(), b.tobytes())
@@ -184,18 +181,18 @@ def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *,
 
     step = 0.2
     while len(W) > 2 and checks < max_checks and step >= 0.0125:
-        times = [T(W[k], W[k + 1]) for k in range(len(W) - 1)]
-        # candidates (gain, k, new via point or None, new pieces to certify) for via point k
+        P = np.array(W)
+        times = ptp_times(model, P[:-1], P[1:], jerk=jerk)
+        # candidates for via point k: (k, new via point or None, new pieces to certify)
         cands = []
         for k in range(1, len(W) - 1):
             a, p, b = W[k - 1], W[k], W[k + 1]
-            old = times[k - 1] + times[k]
-            cands.append((old - T(a, b), k, None, [(a, b)]))
+            cands.append((k, None, [(a, b)]))
             for f in (0.25, 0.5, 0.75):   # slides: one of the two new pieces lies on an old one
                 q = p + f * (b - p)
-                cands.append((old - T(a, q) - T(q, b), k, q, [(a, q)]))
+                cands.append((k, q, [(a, q)]))
                 q = p + f * (a - p)
-                cands.append((old - T(a, q) - T(q, b), k, q, [(q, b)]))
+                cands.append((k, q, [(q, b)]))
             u = b - a
             m = a + np.clip((p - a) @ u / (u @ u), 0.0, 1.0) * u   # projection on the chord
             moves = [p + f * (m - p) for f in (0.5, 0.25, 0.125)]
@@ -209,15 +206,22 @@ def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *,
                 moves.append(p + step * d / np.linalg.norm(d))
             for q in moves:
                 q = np.clip(q, lo, hi)
-                cands.append((old - T(a, q) - T(q, b), k, q, [(a, q), (q, b)]))
-        cands = sorted((c for c in cands if c[0] > min_gain), key=lambda c: -c[0])
-        for gain, k, q, pieces in cands:
-            if checks >= max_checks:
+                cands.append((k, q, [(a, q), (q, b)]))
+        # time gains of all candidates at once (a removal: the via point put onto its neighbour)
+        K = np.array([c[0] for c in cands])
+        Q = np.array([P[k - 1] if q is None else q for k, q, _ in cands])
+        gain = (times[K - 1] + times[K] - ptp_times(model, P[K - 1], Q, jerk=jerk)
+                - ptp_times(model, Q, P[K + 1], jerk=jerk))
+        moved = False
+        for c in np.argsort(-gain, kind="stable"):   # best first
+            if gain[c] <= min_gain or checks >= max_checks:
                 break
+            k, q, pieces = cands[c]
             if all(free(a, b) for a, b in pieces):
                 W = W[:k] + ([] if q is None else [q]) + W[k + 1:]
+                moved = True
                 break
-        else:
+        if not moved:
             step /= 2
     return np.array(W)
 
