@@ -194,7 +194,8 @@ def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *,
                 q = p + f * (a - p)
                 cands.append((k, q, [(q, b)]))
             u = b - a
-            m = a + np.clip((p - a) @ u / (u @ u), 0.0, 1.0) * u   # projection on the chord
+            s = np.clip((p - a) @ u / (u @ u), 0.0, 1.0) if u @ u > 0 else 0.0
+            m = a + s * u   # projection of p on the chord
             moves = [p + f * (m - p) for f in (0.5, 0.25, 0.125)]
             for j in range(len(p)):
                 for sgn in (1.0, -1.0):
