@@ -123,18 +123,19 @@ def ptp_time(model, q0, q1, *, jerk=None) -> float:
                             model.qdd_max, jerk).duration
 
 
-
 def ptp_times(model, Q0, Q1, *, jerk=None) -> np.ndarray:
     """Durations (s) of the synchronized PTP motions Q0[i] -> Q1[i] (rows of (n, 6) arrays) of
     `model`: ptp_time for many pairs at once (vectorized without a jerk limit)."""
     D = np.abs(np.atleast_2d(np.asarray(Q1, float)) - np.atleast_2d(np.asarray(Q0, float)))
     if jerk is not None:
-        return np.array([sync_ptp_profile(d, model.qd_max, model.qdd_max, jerk).duration for d in D])
+        return np.array([sync_ptp_profile(d, model.qd_max, model.qdd_max, jerk).duration
+                         for d in D])
     with np.errstate(divide="ignore", invalid="ignore"):
         V = np.min(np.asarray(model.qd_max, float) / D, axis=1)    # inf where the axis stands
         A = np.min(np.asarray(model.qdd_max, float) / D, axis=1)
         t = np.where(V * V / A >= 1.0, 2.0 * np.sqrt(1.0 / A), 1.0 / V + V / A)
     return np.where(np.isinf(V), 0.0, t)   # no axis moves
+
 
 def ptp_lower_bound(qd_max, qdd_max, Q0, Q1) -> np.ndarray:
     """Per-axis time-optimal lower bound max_k T_k (s) for every pair of rows of Q0 (n,6) x Q1
