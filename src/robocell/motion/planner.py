@@ -8,6 +8,10 @@ plan_motion(world, robot, q0, q1):
    they keep the clearances, and every tree edge is accepted only if the CERTIFIED segment check
    says free (a Python MotionValidator), so the raw path is certified edge by edge;
 4. shortcutting (random pairs of waypoints, deterministic with the seed), each shortcut certified;
+   then, with PTP timing, refine_ptp: via-point removals, slides (partial shortcuts) and moves that
+   lower the PTP duration (the sum of the per-piece times: the robot stops at every via point),
+   each new piece certified, bounded by a number of segment checks; every final piece is
+   certified once more;
 5. timing: PTP on each segment (stop at via points; default), or on request TOPP-RA on a spline
    through the waypoints when that spline is certified too (its chords with the clearance inflated
    by the bound on the chord deviation); otherwise PTP.
@@ -20,7 +24,7 @@ import numpy as np
 from robocell.errors import NoPathError
 from robocell.geometry.continuous import DEFAULT_TOL
 from robocell.motion.motion import Motion, ptp_motion, static_motion
-from robocell.motion.timing import toppra_timing
+from robocell.motion.timing import ptp_times, toppra_timing
 
 PLANNERS = ("rrtconnect", "prm")
 
@@ -142,6 +146,87 @@ def shortcut(chk: _Checker, W: np.ndarray, rng: np.random.Generator, num_tries: 
     return np.array(W)
 
 
+def refine_ptp(chk: _Checker, model, W: np.ndarray, rng: np.random.Generator, *, jerk=None,
+               max_checks: int = 60, min_gain: float = 0.01) -> np.ndarray:
+    """Time-aware refinement of a certified polyline for PTP timing (the robot stops at every via
+    point, so the duration is the sum of the per-piece PTP times, not a function of the length).
+
+    Local moves, each accepted only when every new piece is certified free (chk.segment_ok) and the
+    total PTP time drops by more than `min_gain` (s):
+    - remove a via point (its two neighbours joined directly);
+    - slide a via point p (neighbours a, b) along one of its pieces toward a or b (1/4, 1/2, 3/4
+      of the way): a partial shortcut from a (or b) to a point interpolated on the other piece;
+    - move p toward its projection on the chord a-b (1/2, 1/4, 1/8 of the way);
+    - step one joint of p by +-step, or p by `step` in 4 random directions from `rng` (rad, within
+      the joint limits); the step halves after a round that finds no move.
+    Partial shortcuts between two interpolated points (two new via points) are not tried: with a
+    stop at every via point they were almost never faster (4 of ~870 such checks on the
+    stud-welding-4r detours). Each round ranks all candidates by their time gain (cheap) and
+    certifies them best first until one passes; a piece lying on an already certified piece is not
+    re-checked (plan_motion's final certification checks every piece). The work is bounded by
+    `max_checks` certified segment checks (cached: a rejected piece is never checked twice).
+    Deterministic for the given rng. Returns the new waypoints (the ends unchanged)."""
+    W = [np.asarray(w, float) for w in W]
+    lo, hi = np.asarray(model.q_min, float), np.asarray(model.q_max, float)
+    cache: dict = {}
+    checks = 0
+
+    def free(a, b):
+        nonlocal checks
+        key = (a.tobytes(), b.tobytes())
+        if key not in cache:
+            checks += 1
+            cache[key] = cache[(key[1], key[0])] = chk.segment_ok(a, b)
+        return cache[key]
+
+    step = 0.2
+    while len(W) > 2 and checks < max_checks and step >= 0.0125:
+        P = np.array(W)
+        times = ptp_times(model, P[:-1], P[1:], jerk=jerk)
+        # candidates for via point k: (k, new via point or None, new pieces to certify)
+        cands = []
+        for k in range(1, len(W) - 1):
+            a, p, b = W[k - 1], W[k], W[k + 1]
+            cands.append((k, None, [(a, b)]))
+            for f in (0.25, 0.5, 0.75):   # slides: one of the two new pieces lies on an old one
+                q = p + f * (b - p)
+                cands.append((k, q, [(a, q)]))
+                q = p + f * (a - p)
+                cands.append((k, q, [(q, b)]))
+            u = b - a
+            s = np.clip((p - a) @ u / (u @ u), 0.0, 1.0) if u @ u > 0 else 0.0
+            m = a + s * u   # projection of p on the chord
+            moves = [p + f * (m - p) for f in (0.5, 0.25, 0.125)]
+            for j in range(len(p)):
+                for sgn in (1.0, -1.0):
+                    q = p.copy()
+                    q[j] += sgn * step
+                    moves.append(q)
+            for _ in range(4):
+                d = rng.normal(size=len(p))
+                moves.append(p + step * d / np.linalg.norm(d))
+            for q in moves:
+                q = np.clip(q, lo, hi)
+                cands.append((k, q, [(a, q), (q, b)]))
+        # time gains of all candidates at once (a removal: the via point put onto its neighbour)
+        K = np.array([c[0] for c in cands])
+        Q = np.array([P[k - 1] if q is None else q for k, q, _ in cands])
+        gain = (times[K - 1] + times[K] - ptp_times(model, P[K - 1], Q, jerk=jerk)
+                - ptp_times(model, Q, P[K + 1], jerk=jerk))
+        moved = False
+        for c in np.argsort(-gain, kind="stable"):   # best first
+            if gain[c] <= min_gain or checks >= max_checks:
+                break
+            k, q, pieces = cands[c]
+            if all(free(a, b) for a, b in pieces):
+                W = W[:k] + ([] if q is None else [q]) + W[k + 1:]
+                moved = True
+                break
+        if not moved:
+            step /= 2
+    return np.array(W)
+
+
 def _spline_certified(chk: _Checker, model, path, knots, target: float = 0.002):
     """Certify the spline path s -> q(s), s in [0,1], through its chords: with sample spacing h the
     chord deviates from the spline by at most h^2/8 max|q''| per joint, which moves any robot point
@@ -168,8 +253,8 @@ def _spline_certified(chk: _Checker, model, path, knots, target: float = 0.002):
 def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
                 self_clearance: float = 0.0, timing: str = "ptp", planner: str = "rrtconnect",
                 time_limit: float = 5.0, seed: int = 0, tol: float = DEFAULT_TOL, jerk=None,
-                max_range: float = 0.5, data=None, avoid=(), robot_clearance: float | None = None
-                ) -> Motion:
+                max_range: float = 0.5, data=None, avoid=(), robot_clearance: float | None = None,
+                refine: bool = True) -> Motion:
     """Collision-free, certified motion of `robot` from q0 to q1 (rad); see the module docstring.
 
     clearance: to the environment (m, default the station's); self_clearance between its links;
@@ -179,7 +264,8 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     checks of the executed path against other robots); planner: "rrtconnect" or "prm"; time_limit: OMPL planning time (s); seed: OMPL and
     shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3);
     avoid: other robots standing still during the motion, [(robot name, configuration)], kept at
-    `robot_clearance` (default the station's robot-robot clearance) like obstacles.
+    `robot_clearance` (default the station's robot-robot clearance) like obstacles;
+    refine: with "ptp" timing, shorten the planned duration after the shortcut (refine_ptp).
     """
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
@@ -211,8 +297,15 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     if W is None:
         raise NoPathError(f"no collision-free motion found for {where} by {planner} within "
                           f"{time_limit} s (OMPL: {status}); raise time_limit or check the cell")
-    W = shortcut(chk, W, np.random.default_rng(seed))
-    if not all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):  # final certificate
+    rng = np.random.default_rng(seed)
+    W = shortcut(chk, W, rng)
+    candidates = [W]
+    if refine and timing == "ptp":
+        candidates.insert(0, refine_ptp(chk, model, W, rng, jerk=jerk))
+    for W in candidates:   # final certificate (the shortcut path if the refined one fails it)
+        if all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):
+            break
+    else:
         raise NoPathError(f"planned path for {where} failed its final certification")
     if timing in ("auto", "toppra") and len(W) > 2:
         try:
