@@ -67,7 +67,7 @@ class _Traj:
         return q[k] + w * (q[k + 1] - q[k])
 
 
-def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: float = 1e-3,
+def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: float = 1e-5,
            tol: float = 1e-3,
            pos_tol: float = 1e-4, ang_tol: float = 1e-3, speed_tol: float = 1.02) -> VerifyReport:
     from robocell.geometry import CollisionWorld
