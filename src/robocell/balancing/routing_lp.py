@@ -47,7 +47,7 @@ class _Robot:
     mk_row: int = -1
     have: np.ndarray = None    # (V, V) bool: arc already a column
     arc_col: dict = field(default_factory=dict)   # (u, v) -> column
-    cuts: list = field(default_factory=list)      # [(row, member mask over vertices)]
+    cuts: list = field(default_factory=list)      # [(row, member mask over vertices, task)]
 
 
 @dataclass
@@ -178,8 +178,7 @@ def routing_lp(problem, *, time_limit: float = 30.0, max_rounds: int = 200, cuts
     best = -np.inf
     lp_value = None
     additive = [None] * R
-    separate = cuts
-    rounds = pricing = cuts = 0
+    rounds = pricing = num_cuts = 0
     limit_hit = False
     while rounds < max_rounds:
         rounds += 1
@@ -192,7 +191,7 @@ def routing_lp(problem, *, time_limit: float = 30.0, max_rounds: int = 200, cuts
         sol = h.getSolution()
         pi = np.asarray(sol.row_dual)
         xval = np.asarray(sol.col_value)
-        bound, rcs = _lagrangian(pi, robots, ycol, assign_row, use_row, cfg_row)
+        bound, rcs = _lagrangian(pi, robots, assign_row, use_row, cfg_row)
         if bound > best:
             best = bound
             additive = _additive(pi, robots, cfg_row)
@@ -210,26 +209,26 @@ def routing_lp(problem, *, time_limit: float = 30.0, max_rounds: int = 200, cuts
         pricing += bool(added)
         # separate subtour cuts (valid inequalities, also while arcs are still being priced in)
         new = 0
-        for rob in robots if separate else ():
+        for rob in robots if cuts else ():
             for mask, t in _violated_cuts(rob, xval, ycol):
                 cols = [rob.arc_col[u, v] for (u, v) in rob.arc_col if mask[u] and not mask[v]]
                 row = add_row(0.0, inf, cols + [ycol[t, rob.r]], [1.0] * len(cols) + [-1.0])
                 rob.cuts.append((row, mask, t))
                 new += 1
-        cuts += new
+        num_cuts += new
         if not new and not added:
             break
         if time.perf_counter() - t0 > time_limit:
             limit_hit = True
             break
-    stats.update(lp_value=lp_value, rounds=rounds, pricing_rounds=pricing, cuts=cuts,
+    stats.update(lp_value=lp_value, rounds=rounds, pricing_rounds=pricing, cuts=num_cuts,
                  arcs=int(sum(r.have.sum() for r in robots)),
                  arcs_all=int(sum(np.isfinite(r.cost).sum() for r in robots)),
                  seconds=round(time.perf_counter() - t0, 3), time_limit_hit=limit_hit)
     return RoutingLP(float(best) if np.isfinite(best) else None, additive, stats)
 
 
-def _lagrangian(pi, robots, ycol, assign_row, use_row, cfg_row):
+def _lagrangian(pi, robots, assign_row, use_row, cfg_row):
     """L(pi) over all columns (see the module docstring) and the arcs' reduced costs per robot.
     pi is made sign-feasible first: <= rows (use, makespan) <= 0, >= rows (cuts) >= 0."""
     pi = pi.copy()
