@@ -95,7 +95,8 @@ def main(argv=None) -> int:
         f"{r['station']}: {', '.join(r['limits']) or 'none'}" for r in rows)]
     lines += ["", "The lower bound is the best routing bound (R‖Cmax on process time plus the cheapest arc "
               "into each configuration plus one return arc per robot, in integer ms; the LP over the "
-              "robots' routes with subtour cuts; the exact routing optimum on small stations); it "
+              "robots' routes with subtour cuts; R‖Cmax on the LP's additive route bounds; the exact "
+              "routing optimum on small stations); it "
               "ignores waiting between robots and the detours of planned motions, so the gap holds "
               "both and the relaxations' own slack. The coordination of the chosen programs "
               "is solved to proven optimality. FIFO runs on the optimizer's zones (maximal rectangles, "
