@@ -383,3 +383,35 @@ def test_milp_root_fixing_with_hint_exact(monkeypatch, lazy):
             assert obj == pytest.approx(opt, abs=1e-6)
             assert bound == pytest.approx(opt, abs=1e-6)
     assert nfixed > 0
+
+
+def test_milp_zero_dual_drop_and_early_fixing_exact(monkeypatch):
+    """Dropping tight cut rows with a zero dual (DROP_ZERO_DUAL, a re-separated cut stays) and
+    root fixing from an early round keep the method exact: the root bound stays <= the Held-Karp
+    optimum and the MILP proves it, with and without a hint, symmetric and asymmetric."""
+    from robocell.sequencing import milp
+    from robocell.sequencing.held_karp import held_karp
+    monkeypatch.setattr(milp, "DROP_ZERO_DUAL", True)
+    monkeypatch.setattr(milp, "DROP_MIN_CUTS", 0)
+    monkeypatch.setattr(milp, "ROOT_FIX_EARLY", 1)
+    monkeypatch.setattr(milp, "ROOT_FIX_EARLY_NNZ", 0)
+    monkeypatch.setattr(milp, "ROOT_FIX_MIN_DROP", 1)
+    rng = np.random.default_rng(5)
+    dropped = 0
+    for trial in range(12):
+        p = _clustered(rng, int(rng.integers(8, 12)), sym=trial % 3 != 2, integral=trial % 2 == 0)
+        topt, opt = held_karp(p)
+        kw = {}
+        if trial % 2 == 0:
+            kw = {"hint_objective": opt, "hint_tour": [int(v) for v in topt]}
+        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, **kw)
+        assert lp <= opt + 1e-6 * max(1.0, opt)
+        dropped += st["zero_dropped"]
+        tour, obj, bound, proven, st = milp.solve_milp(p, time_limit=10, **kw)
+        if tour is None:           # the root bound reached the (optimal) hint
+            assert kw and bound >= opt - 1e-6
+        else:
+            assert proven and check_tour(p, tour) == []
+            assert obj == pytest.approx(opt, abs=1e-6)
+            assert bound == pytest.approx(opt, abs=1e-6)
+    assert dropped > 0

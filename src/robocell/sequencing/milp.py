@@ -17,8 +17,12 @@ Root LP: repeatedly solve and add violated
 Cuts go in the sparse equivalent form x(E(T)) <= ... (T the smaller side, by the degree
 equations); cuts with slack are dropped between rounds. Long roots (dense model, from round
 ROOT_FIX_FROM on): reduced-cost fixing against the hint in every round (edges with reduced cost
-above UB - LB deleted, nodes fixed at 0; the hint's stay), and the x(v : K) <= y_v rows with slack
-dropped and separated lazily (all back for the MILP). The root runs for LP_SHARE of the time, or
+above UB - LB deleted, nodes fixed at 0; the hint's stay), and (from round VK_LAZY_FROM) the
+x(v : K) <= y_v rows with slack dropped and separated lazily (all back for the MILP). Roots whose LP has many nonzeros at round
+ROOT_FIX_EARLY (40d198, the 39-40 cluster instances) fix from that round on. From the fixing round
+on, tight cut rows with a zero dual are dropped too (a degenerate LP keeps many of them; the rows
+are dense, and HiGHS's time per iteration grows with the nonzeros); a cut separated again after
+such a drop stays while tight, so the loop cannot cycle. The root runs for LP_SHARE of the time, or
 up to ROOT_EXTEND while the bound's recent climb extrapolates to the hint (40d198's root closes the
 gap by itself after about 90 rounds). When the (integer-rounded) LP bound reaches
 the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
@@ -56,6 +60,8 @@ PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
 SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
 MAX_PAIR_CUTS = 100000    # most violated cluster-pair cuts added per root round
 PAIR_BOTH_SIDES = False   # per violated pair, the smallest and the largest min-cut source side
+DROP_ZERO_DUAL = True     # ... also tight cut rows with a zero dual (from the root fixing round)
+DROP_MIN_CUTS = 200       # cut rows are dropped only when there are more than that
 DROP_AGE = 1              # a cut row goes after that many root rounds in a row with slack
 STALL_ROUNDS = 8          # root loop stops when the LP bound rose < 1e-5 in that many rounds
 STALL_CUTS = 100          # ... with fewer new cuts than this per round on average
@@ -68,8 +74,11 @@ ROOT_FIXING = True        # reduced-cost fixing against the hint in every root r
 ROOT_FIX_FROM = 40        # ... from that round on (roots that stall earlier, where HiGHS's
                           # branch and bound does the work: 30ch150, 31pr152, 35si175, unchanged;
                           # from round 1 those lost their proofs or slowed down)
+ROOT_FIX_EARLY = 10       # ... or from that round on if the LP has ROOT_FIX_EARLY_NNZ nonzeros
+ROOT_FIX_EARLY_NNZ = 1_000_000   # then (an expensive LP: 40d198, not 30ch150/31pr152/35si175)
 ROOT_FIX_MIN_DROP = 200   # ... deleting edges when at least that many go
-VK_LAZY_LATE = True       # from round ROOT_FIX_FROM on, the x(v : K) <= y_v rows lazily
+VK_LAZY_LATE = True       # from round VK_LAZY_FROM on, the x(v : K) <= y_v rows lazily
+VK_LAZY_FROM = 40
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
 
 
@@ -205,6 +214,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     allv = np.arange(nv, dtype=np.int32)
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
     added = set()
+    ever, sticky = set(), set()   # keys of every cut added so far; of those added again
+    zero_dropped = 0              # tight cut rows dropped for a zero dual
     cut_keys = []       # (key, upper, node mask T) of each cut row, in row order after nbase
     cut_age = np.zeros(0, dtype=int)   # rounds in a row with slack, per cut row
     nbase = h.getNumRow()
@@ -221,6 +232,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     rd = cd = None
     lp_end = LP_SHARE * time_limit      # root loop deadline (extended while the bound climbs)
     trace = []                          # (seconds, LP value) per root round
+    fix_from = ROOT_FIX_FROM            # root fixing and zero-dual cut dropping from that round
     while time.perf_counter() - t0 < lp_end and lp_rounds < 500:
         # (for an LP, HiGHS's time_limit is on its run time summed over all run() calls of the
         # object: measured with highspy 1.16; for a MIP it is per run)
@@ -238,13 +250,17 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             bound = lp_obj if bound is None else max(bound, lp_obj)
         if verbose:
             print(f"lp round {lp_rounds}: {lp_obj:.1f}, {cuts} cuts, {h.getNumRow()} rows, "
-                  f"{len(iu)} edges, HiGHS {h.getRunTime():.1f} s, "
+                  f"{len(iu)} edges, {h.getNumNz()} nonzeros, {h.getInfo().simplex_iteration_count} "
+                  f"iterations, HiGHS {h.getRunTime():.1f} s, CPU {time.process_time():.1f} s, "
                   f"{time.perf_counter() - t0:.1f} s")
         if (hint_objective is not None and bound is not None
                 and _rounded_bound(problem, bound) >= hint_objective - 1e-6):
             stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": len(iu),
-                     "root_fixed": root_fixed, "seconds": time.perf_counter() - t0}
+                     "root_fixed": root_fixed, "zero_dropped": zero_dropped,
+                     "seconds": time.perf_counter() - t0}
             return None, None, _rounded_bound(problem, bound), False, stats
+        if lp_rounds == ROOT_FIX_EARLY and h.getNumNz() >= ROOT_FIX_EARLY_NNZ:
+            fix_from = ROOT_FIX_EARLY
         hist.append(lp_obj)
         trace.append((time.perf_counter() - t0, lp_obj))
         if ROOT_EXTEND and not sparse and hint_objective is not None and len(trace) > 10:
@@ -270,7 +286,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
         cd = np.asarray(sol.col_dual)
         if (ROOT_FIXING and not sparse and hint_objective is not None
-                and lp_rounds >= ROOT_FIX_FROM):
+                and lp_rounds >= fix_from):
             # reduced-cost fixing inside the loop (smaller LP and cut rows); see _root_fixing
             gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
             iu, ju, xcol, yoff, cd, keep_e, nfix = _root_fixing(h, iu, ju, xcol, yoff, cd, n,
@@ -282,11 +298,19 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 print(f"  root fixing (gap {gap:.1f}): {int((~keep_e).sum())} edges removed, "
                       f"{nfix} nodes fixed, {len(iu)} edges left")
         last_lp = ((iu, ju, xs), ys)
-        if len(cut_keys) > 200:
+        if len(cut_keys) > DROP_MIN_CUTS:
             # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
             rv = np.asarray(sol.row_value)[nbase:]
             ru = np.array([k[1] for k in cut_keys])
             loose = ru - rv > 1e-3
+            if DROP_ZERO_DUAL and lp_rounds >= fix_from:
+                # (a degenerate LP has many tight cuts with a zero dual: they go too)
+                rdu = np.asarray(sol.row_dual)[nbase:]
+                # (a cut that was dropped and separated again stays while tight: no cycling)
+                zero = (~loose & (np.abs(rdu) < 1e-9)
+                        & np.array([k[0] not in sticky for k in cut_keys], dtype=bool))
+                zero_dropped += int(zero.sum())
+                loose |= zero
             if len(cut_age) < len(cut_keys):
                 cut_age = np.concatenate([cut_age, np.zeros(len(cut_keys) - len(cut_age), int)])
             cut_age = np.where(loose, cut_age + 1, 0)
@@ -304,7 +328,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 if sparse:
                     rd = np.delete(rd, nbase + slack)
         if (VK_LAZY_LATE and not vk_lazy and not sparse and sym and m >= 3
-                and lp_rounds >= ROOT_FIX_FROM and len(vk_v)):
+                and lp_rounds >= VK_LAZY_FROM and len(vk_v)):
             # a long root: the x(v : K) <= y_v rows with slack go, the others stay, violated
             # ones come back as cuts (the MILP gets all of them again)
             rvk = np.asarray(sol.row_value)[m + n:m + n + len(vk_v)]
@@ -330,6 +354,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if key in added:
                 continue
             added.add(key)
+            (sticky if key in ever else ever).add(key)
             cut_keys.append((key, *_add_cut(buf, problem, key, iu, ju, sym, n, inf, xcol)))
             cuts += 1
             new += 1
@@ -342,6 +367,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 if key in added:
                     continue
                 added.add(key)
+                (sticky if key in ever else ever).add(key)
                 pend.append(key)
             for key, T in zip(pend, _add_pair_cuts(buf, problem, pend, iu, ju, n, yoff, xcol)):
                 cut_keys.append((key, 1.0, T))
@@ -353,6 +379,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 if key in added:
                     continue
                 added.add(key)
+                (sticky if key in ever else ever).add(key)
                 cut_keys.append((key, *_add_vk(buf, problem, v, K, iu, ju, n, yoff, xcol)))
                 cuts += 1
                 new += 1
@@ -362,6 +389,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 if key in added:
                     continue
                 added.add(key)
+                (sticky if key in ever else ever).add(key)
                 cut_keys.append((key, *_add_blossom(buf, H, teeth, iu, ju, n, yoff, xcol)))
                 cuts += 1
                 blossoms += 1
@@ -450,6 +478,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     if lp_only:
         stats = {"lp_rounds": lp_rounds, "mip_rounds": 0, "cuts": cuts, "edges": ne,
                  "priced": priced, "blossoms": blossoms, "root_fixed": root_fixed,
+                 "zero_dropped": zero_dropped,
                  "seconds": time.perf_counter() - t0}
         if last_lp is not None:
             stats["lp_x"], stats["lp_y"] = last_lp    # ((iu, ju, x), y) of the last LP solved
@@ -574,6 +603,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             break
     stats = {"lp_rounds": lp_rounds, "mip_rounds": rounds, "cuts": cuts, "edges": ne,
              "fixed": nfixed, "root_fixed": root_fixed, "blossoms": blossoms,
+             "zero_dropped": zero_dropped,
              "seconds": time.perf_counter() - t0}
     if sparse:
         stats.update(priced=priced, priced_ok=priced_ok, complete=complete,
