@@ -81,6 +81,13 @@ def summary_rows(plan: dict) -> list[tuple[str, str]]:
             ("Lower bound on the optimal cycle time", _fmt(lb))]
     if ct and lb is not None:
         rows.append(("Gap to the lower bound", f"{100 * (ct - lb) / ct:.1f} %"))
+    names = {"routing_rcmax": "R‖Cmax on cheapest arcs", "routing_lp": "LP over the routes",
+             "routing_lp_rcmax": "R‖Cmax on the LP's route bounds",
+             "routing_exact": "exact routing optimum"}
+    parts = [f"{label} {_fmt(v)}" for k, label in names.items()
+             if (v := (plan.get("bounds") or {}).get(k)) is not None]
+    if parts:
+        rows.append(("Lower bounds computed (the best is reported)", html.escape("; ".join(parts))))
     if base.get("cycle_time"):
         b = base["cycle_time"]
         rows.append((f"Baseline ({html.escape(base.get('method', ''))})", _fmt(b)))
