@@ -336,17 +336,9 @@ def _simple_bound(problem: RoutingProblem, time_limit: float = 0.0) -> float:
     for r in range(R):
         d = _closure_cache(p, r)
         s = p.start_node[r]
-        used = sorted({s} | {v for i in range(n) for v in p.alternatives[i][r]})
-        for i in range(n):
-            nodes = p.alternatives[i][r]
-            if not nodes:
-                continue
-            own = set(nodes)
-            src = [u for u in used if u not in own] or [s]
-            c = p.cost[r]  # the arc into v is a real arc from the previous node: no closure needed
-            best_in = min(float(c[np.ix_(src, [v])].min()) for v in nodes)
+        for i, best_in in cheapest_in_arcs(p, r).items():
             cmat[i, r] = p.process_time[i, r] + best_in
-            for v in nodes:
+            for v in p.alternatives[i][r]:
                 single[i] = min(single[i], d[s, v] + (d[v, s] if p.closed else 0.0) + p.process_time[i, r])
     bound = float(single.max())
     mins = cmat.min(axis=1)
@@ -357,6 +349,21 @@ def _simple_bound(problem: RoutingProblem, time_limit: float = 0.0) -> float:
         if res.bound is not None:
             bound = max(bound, float(res.bound) - 1e-9 * max(1.0, abs(res.bound)))
     return bound
+
+
+def cheapest_in_arcs(p: RoutingProblem, r: int) -> dict:
+    """Per task robot r may do: the cheapest arc into one of its nodes from the start node or a
+    node of another task (a real arc from the previous stop: no closure needed)."""
+    c = np.asarray(p.cost[r])
+    s = p.start_node[r]
+    used = sorted({s} | {v for row in p.alternatives for v in row[r]})
+    out = {}
+    for i, row in enumerate(p.alternatives):
+        nodes = row[r]
+        if nodes:
+            src = [u for u in used if u not in set(nodes)] or [s]
+            out[i] = float(c[np.ix_(src, list(nodes))].min())
+    return out
 
 
 def _closure_cache(p: RoutingProblem, r: int) -> np.ndarray:

@@ -427,14 +427,8 @@ def _with_process(p, r, fn):
 def _cheapest_arcs(p, r):
     """The simple additive route bound: each task's cheapest arc into one of its nodes (from home
     or another task's node), K = the cheapest arc into home (0 for open routes)."""
+    from robocell.balancing.routing import cheapest_in_arcs
     c = np.asarray(p.cost[r], float)
-    s = p.start_node[r]
-    mine = {t: list(p.alternatives[t][r]) for t in range(p.num_tasks) if p.alternatives[t][r]}
-    nodes = sorted({s} | {v for vs in mine.values() for v in vs})
-    alpha = {}
-    for t, vs in mine.items():
-        src = [u for u in nodes if u not in vs]
-        alpha[t] = float(c[np.ix_(src, vs)].min())
-    task_nodes = [v for vs in mine.values() for v in vs]
-    K = float(c[task_nodes, s].min()) if (p.closed and task_nodes) else 0.0
-    return alpha, K
+    task_nodes = [v for row in p.alternatives for v in row[r]]
+    K = float(c[task_nodes, p.start_node[r]].min()) if (p.closed and task_nodes) else 0.0
+    return cheapest_in_arcs(p, r), K

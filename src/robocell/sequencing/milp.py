@@ -215,6 +215,15 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     h.changeColsIntegrality(nv, allv, np.full(nv, highspy.HighsVarType.kContinuous))
     added = set()
     ever, sticky = set(), set()   # keys of every cut added so far; of those added again
+
+    def new_cut(key) -> bool:
+        """Whether the cut `key` is not in the LP; if so it is recorded as added (and as sticky
+        when it was added before and dropped since)."""
+        if key in added:
+            return False
+        added.add(key)
+        (sticky if key in ever else ever).add(key)
+        return True
     zero_dropped = 0              # tight cut rows dropped for a zero dual
     cut_keys = []       # (key, upper, node mask T) of each cut row, in row order after nbase
     cut_age = np.zeros(0, dtype=int)   # rounds in a row with slack, per cut row
@@ -351,10 +360,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if val >= 2.0 - 1e-6:
                 continue
             key = frozenset(side) if len(side) <= m // 2 else frozenset(set(range(m)) - set(side))
-            if key in added:
+            if not new_cut(key):
                 continue
-            added.add(key)
-            (sticky if key in ever else ever).add(key)
             cut_keys.append((key, *_add_cut(buf, problem, key, iu, ju, sym, n, inf, xcol)))
             cuts += 1
             new += 1
@@ -364,10 +371,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                                         t0 + lp_end, MAX_PAIR_CUTS,
                                         PAIR_BOTH_SIDES):
                 key = (S, ka, kb)
-                if key in added:
+                if not new_cut(key):
                     continue
-                added.add(key)
-                (sticky if key in ever else ever).add(key)
                 pend.append(key)
             for key, T in zip(pend, _add_pair_cuts(buf, problem, pend, iu, ju, n, yoff, xcol)):
                 cut_keys.append((key, 1.0, T))
@@ -376,20 +381,16 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if vk_lazy and not stalled:
             for v, K in _vk_cuts(iu, ju, xs, ys, node_cl, n, m):
                 key = ("vk", v, K)
-                if key in added:
+                if not new_cut(key):
                     continue
-                added.add(key)
-                (sticky if key in ever else ever).add(key)
                 cut_keys.append((key, *_add_vk(buf, problem, v, K, iu, ju, n, yoff, xcol)))
                 cuts += 1
                 new += 1
         if sym and m >= 3 and not stalled:
             for H, teeth in _blossom_cuts(iu, ju, xs, n):
                 key = ("blossom", H, teeth)
-                if key in added:
+                if not new_cut(key):
                     continue
-                added.add(key)
-                (sticky if key in ever else ever).add(key)
                 cut_keys.append((key, *_add_blossom(buf, H, teeth, iu, ju, n, yoff, xcol)))
                 cuts += 1
                 blossoms += 1
