@@ -441,6 +441,8 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
                 return False, fixed, best_g if best_g > -np.inf else g, it, a
         if best_g == -np.inf or g > best_g + 1e-9 * max(1.0, abs(best_g)):
             best_g, stall = g, 0
+            if state is not None:
+                state["u_best"] = u.copy()
         else:
             stall += 1
             if stall >= 8:
@@ -459,3 +461,199 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
             state["theta"] = theta
     return False, fixed, best_g, it, None
 
+
+
+@njit(cache=True)
+def knapsack_values_int(T, C, u):
+    """Integer 0-1 knapsack value per robot: max sum u_j over tasks with sum T_ji <= C (u int64,
+    tasks with u_j <= 0 or T_ji < 0 left out)."""
+    n, m = T.shape
+    out = np.zeros(m, dtype=np.int64)
+    V = np.zeros(C + 1, dtype=np.int64)
+    for i in range(m):
+        V[:] = 0
+        for j in range(n):
+            w = T[j, i]
+            if w < 0 or w > C or u[j] <= 0:
+                continue
+            p = u[j]
+            for c in range(C, w - 1, -1):
+                if V[c - w] + p > V[c]:
+                    V[c] = V[c - w] + p
+        out[i] = V[C]
+    return out
+
+
+@njit(cache=True)
+def enum_columns(T, C, u, i, jobs, kp, thr, out_jobs, out_start, out_def, ncol, npos):
+    """Append to the out arrays every subset S of `jobs` (tasks allowed on robot i, in this
+    order) with load sum T_ji <= C and deficiency kp - sum_{j in S} u_j <= thr (u int64 > 0,
+    kp = robot i's knapsack value), the empty set included. Depth-first over `jobs`, pruned by
+    suffix knapsack tables. Returns (ncol, npos), or (-1, -1) when the out arrays are full."""
+    k = len(jobs)
+    S = np.zeros((k + 1, C + 1), dtype=np.int64)   # S[q, c]: best value of jobs[q:] in capacity c
+    for q in range(k - 1, -1, -1):
+        j = jobs[q]
+        w = T[j, i]
+        for c in range(C + 1):
+            best = S[q + 1, c]
+            if c >= w and S[q + 1, c - w] + u[j] > best:
+                best = S[q + 1, c - w] + u[j]
+            S[q, c] = best
+    cap_cols = len(out_def)
+    cap_pos = len(out_jobs)
+    low = kp - thr
+    chosen = np.empty(k + 1, dtype=np.int64)
+    nxt = np.empty(k + 2, dtype=np.int64)
+    loads = np.empty(k + 2, dtype=np.int64)
+    vals = np.empty(k + 2, dtype=np.int64)
+    nxt[0] = 0
+    loads[0] = 0
+    vals[0] = 0
+    if vals[0] >= low:
+        if ncol >= cap_cols:
+            return -1, -1
+        out_start[ncol] = npos
+        out_def[ncol] = kp
+        ncol += 1
+        out_start[ncol] = npos
+    depth = 0
+    while depth >= 0:
+        q = nxt[depth]
+        if q >= k:
+            depth -= 1
+            continue
+        nxt[depth] = q + 1
+        rem = C - loads[depth]
+        if vals[depth] + S[q, rem] < low:    # no completion from jobs[q:] reaches the threshold
+            depth -= 1
+            continue
+        j = jobs[q]
+        w = T[j, i]
+        if w > rem:
+            continue
+        chosen[depth] = j
+        loads[depth + 1] = loads[depth] + w
+        vals[depth + 1] = vals[depth] + u[j]
+        nxt[depth + 1] = q + 1
+        depth += 1
+        if vals[depth] >= low:
+            if ncol >= cap_cols or npos + depth > cap_pos:
+                return -1, -1
+            out_start[ncol] = npos
+            for d in range(depth):
+                out_jobs[npos] = chosen[d]
+                npos += 1
+            out_def[ncol] = kp - vals[depth]
+            ncol += 1
+            out_start[ncol] = npos
+    return ncol, npos
+
+
+@njit(cache=True)
+def exact_cover_dfs(masks, item_ptr, item_cols, n_items, st_cov, st_cand, st_ptr, st_pos,
+                    st_end, st_col, state, node_limit, defs, delta, first_robot, st_def):
+    """Exact cover by depth-first search (Knuth's algorithm X on bitsets): choose the uncovered
+    item with the fewest columns disjoint from the covered set, branch over those columns.
+    masks (columns x words, uint64): items of each column; item_ptr/item_cols: columns of each
+    item (CSR). The search state lives in the st_* arrays and state = [depth, nodes, started],
+    so a call can resume where the previous one stopped after `node_limit` more nodes.
+    Pruning: items first_robot.. are the robots (one column each); defs the columns'
+    deficiencies, which sum to exactly delta over any cover: a node whose deficiencies so far plus
+    each uncovered robot's smallest compatible deficiency exceed delta has no cover below it.
+    Returns 1 (cover found: st_col[:depth] are its columns), 0 (none exists) or -1 (node limit)."""
+    W = masks.shape[1]
+    depth = state[0]
+    nodes = 0
+    if state[2] == 0:
+        state[2] = 1
+        depth = 0
+        for w in range(W):
+            st_cov[0, w] = 0
+        st_pos[0] = -1          # depth 0 not expanded yet
+        st_def[0] = 0
+    while True:
+        if depth < 0:
+            state[0] = depth
+            return 0
+        if st_pos[depth] == -1:
+            # expand: choose the item with the fewest compatible columns
+            nodes += 1
+            best_it, best_cnt = -1, 1 << 60
+            for it in range(n_items):
+                if (st_cov[depth, it >> 6] >> np.uint64(it & 63)) & np.uint64(1):
+                    continue
+                cnt = 0
+                for q in range(item_ptr[it], item_ptr[it + 1]):
+                    c = item_cols[q]
+                    ok = True
+                    for w in range(W):
+                        if masks[c, w] & st_cov[depth, w]:
+                            ok = False
+                            break
+                    if ok:
+                        cnt += 1
+                        if cnt >= best_cnt:
+                            break
+                if cnt < best_cnt:
+                    best_it, best_cnt = it, cnt
+                    if cnt == 0:
+                        break
+            if best_it == -1:           # everything covered
+                state[0] = depth
+                return 1
+            if best_cnt == 0:
+                depth -= 1
+                continue
+            need = st_def[depth]
+            for it in range(first_robot, n_items):
+                if (st_cov[depth, it >> 6] >> np.uint64(it & 63)) & np.uint64(1):
+                    continue
+                lo = 1 << 62
+                for q in range(item_ptr[it], item_ptr[it + 1]):
+                    c = item_cols[q]
+                    if defs[c] >= lo:
+                        continue
+                    ok = True
+                    for w in range(W):
+                        if masks[c, w] & st_cov[depth, w]:
+                            ok = False
+                            break
+                    if ok:
+                        lo = defs[c]
+                need += lo
+                if need > delta:
+                    break
+            if need > delta:
+                depth -= 1
+                continue
+            start = 0 if depth == 0 else st_end[depth - 1]
+            k = start
+            for q in range(item_ptr[best_it], item_ptr[best_it + 1]):
+                c = item_cols[q]
+                ok = True
+                for w in range(W):
+                    if masks[c, w] & st_cov[depth, w]:
+                        ok = False
+                        break
+                if ok:
+                    st_cand[k] = c
+                    k += 1
+            st_ptr[depth] = start
+            st_end[depth] = k
+            st_pos[depth] = start
+        if st_pos[depth] >= st_end[depth]:
+            depth -= 1
+            continue
+        if nodes >= node_limit:
+            state[0] = depth
+            state[1] += nodes
+            return -1
+        c = st_cand[st_pos[depth]]
+        st_pos[depth] += 1
+        st_col[depth] = c
+        for w in range(W):
+            st_cov[depth + 1, w] = st_cov[depth, w] | masks[c, w]
+        st_def[depth + 1] = st_def[depth] + defs[c]
+        depth += 1
+        st_pos[depth] = -1

@@ -479,6 +479,10 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
 
 
 # ----------------------------------------------------------------------------------- dedicated
+COVER_SHARE = 0.35        # share of the time limit for the exact cover phase of solve_lagrangian
+COVER_SHARE_TIGHT = 0.5   # ... when the lower bound is one below the incumbent
+
+
 def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
     """Dedicated exact method (after Åblad, Strömberg & Spensieri 2021, simplified):
 
@@ -498,6 +502,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
     heuristic and the MILP. Non-integer data skip step 2 (MILP on the full model with the hint).
     """
     from robocell.balancing import _rcmax_fast as fast
+    from robocell.balancing.rcmax_cover import cover_search
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     n, m = problem.num_tasks, problem.num_robots
@@ -647,11 +652,64 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                     hi = mid
             return closed()
 
-        # short probe (easy instances are proven here); then more local search in chunks, a
-        # quick probe after each improvement; then a longer probe at the incumbent.
+        def cover(C, budget):
+            """Exact cover of near-optimal knapsack columns at capacity C (rcmax_cover) with the
+            best multipliers of the probes at C: a schedule (taken) or a proof that C is
+            infeasible (lbs = C + 1). True when either happened."""
+            nonlocal lb, lbs
+            # multipliers of a fresh probe at C (a warm start from other capacities leaves them
+            # worse: more columns in each pool)
+            proven, found = lprobe(C, min((0.1 if lbs >= C else 0.05) * time_limit, 0.3 * budget), fresh=True)
+            if proven or take(found):
+                return True
+            st = states.get(C) or {}
+            u = st.get("u_best", st.get("u"))
+            if u is None:
+                return False
+            res = cover_search(T, C, u, budget, int(seed))
+            stats["cover_runs"] = stats.get("cover_runs", 0) + 1
+            stats["cover_seconds"] = round(stats.get("cover_seconds", 0.0) + res.stats.get("cover_seconds", 0.0), 3)
+            stats["cover_columns"] = res.stats.get("cover_columns")
+            stats["cover_delta"] = res.stats.get("cover_delta")
+            if res.infeasible:
+                lbs = max(lbs, C + 1)
+                lb = max(lb, lbs / sc)
+                stats["lagrangian_bound"] = lbs / sc
+                stats["cover_proofs"] = stats.get("cover_proofs", 0) + 1
+                return True
+            if res.assignment is not None and take(res.assignment):
+                stats["cover_schedules"] = stats.get("cover_schedules", 0) + 1
+                return True
+            return False
+
+        # short probe (easy instances are proven here); then the exact cover of near-optimal
+        # knapsack columns one below the incumbent, repeated while it finds schedules; then more
+        # local search in chunks, a quick probe after each improvement; then a longer probe at
+        # the incumbent.
         done = probe(0.2 * time_limit)
+        if not done and integral and not has_conf:
+            # bottom-up first (a schedule at the lower bound is optimal; a pool proven without
+            # cover raises the bound), then top-down one below the incumbent
+            t_cover = time.perf_counter()
+            bottom_tried = set()
+            while not done:
+                # more time when the bound is already one below the incumbent: then only a
+                # schedule is missing, which the later steps rarely find
+                share = COVER_SHARE_TIGHT if lbs >= cap(ub) else COVER_SHARE
+                left = t_cover + share * time_limit - time.perf_counter()
+                if left <= 0:
+                    break
+                bottom = lbs < cap(ub) and lbs not in bottom_tried
+                if bottom:
+                    bottom_tried.add(lbs)
+                    if not cover(lbs, 0.5 * left):
+                        continue
+                elif not cover(cap(ub), left):
+                    break
+                done = closed() or probe(0.03 * time_limit)
         if not done and not has_conf and integral:
-            ls_end = time.perf_counter() + 0.25 * time_limit
+            # (shorter after the cover phase, which searches for schedules below ub itself)
+            ls_end = time.perf_counter() + (0.05 if stats.get("cover_runs") else 0.25) * time_limit
             chunk = 0
             while not done and time.perf_counter() < ls_end:
                 mach = fast.iterated_local_search(P, min(0.1 * time_limit, ls_end - time.perf_counter()),
