@@ -350,3 +350,77 @@ def test_lagrangian_with_many_conflicts_matches_brute_force():
         assert not check_rcmax(p, r.solution), k
         assert r.bound <= bf + 1e-6, k
         assert r.status == Status.OPTIMAL and r.objective == pytest.approx(bf, rel=1e-9), (k, r.objective, bf)
+
+
+def test_cover_search_against_enumeration():
+    """Exact cover of near-optimal knapsack columns at every C around the optimum, with the
+    probe's multipliers, random ones and all-zero ones (any u is valid): a schedule it returns has
+    every load <= C (checked here), 'infeasible' only when enumeration finds no schedule <= C, and
+    with a pool large enough to be complete it finds a schedule whenever one exists. Small pools
+    (escalation path) stay valid."""
+    from robocell.balancing import _rcmax_fast as fast
+    from robocell.balancing.rcmax_cover import cover_search
+    rng = np.random.default_rng(17)
+    for k in range(12):
+        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+        t = rng.integers(1, 15, size=(n, m)).astype(float)
+        t[rng.random((n, m)) < 0.2] = np.inf
+        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
+        opt = min(v for _, v in _all_schedules(t))
+        T = np.where(np.isfinite(t), t, -1).astype(np.int64)
+        for C in range(int(opt) - 3, int(opt) + 2):
+            st = {}
+            fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)
+            for u in (st.get("u_best", st.get("u", np.ones(n))), rng.uniform(0, 20, n), np.zeros(n)):
+                for targets in ((10 ** 6,), (2, 4, 8)):
+                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets)
+                    if r.assignment is not None:
+                        loads = np.zeros(m)
+                        for i, rob in enumerate(r.assignment):
+                            assert np.isfinite(t[i, rob]), (k, C)
+                            loads[rob] += t[i, rob]
+                        assert loads.max() <= C, (k, C)
+                    if r.infeasible:
+                        assert opt > C, (k, C)
+                        assert r.assignment is None
+                    if targets == (10 ** 6,) and opt <= C:
+                        assert r.assignment is not None, (k, C, r.stats)
+
+
+def test_exact_cover_dfs_and_cpsat_against_enumeration():
+    """The two exact cover searches of rcmax_cover on random column pools: a cover found is one
+    (each task once, one column per robot), and 'none' agrees with enumerating one column per
+    robot. Deficiencies are built consistently (kp_i - u(S)), as the DFS's pruning needs."""
+    import time as _time
+
+    from robocell.balancing.rcmax_cover import _cpsat_cover, _exact_cover
+    rng = np.random.default_rng(3)
+    for k in range(40):
+        n, m = int(rng.integers(3, 9)), int(rng.integers(2, 4))
+        u = rng.integers(1, 10, n)
+        cols = []
+        for _ in range(int(rng.integers(3, 25))):
+            cols.append((int(rng.integers(0, m)), sorted(rng.choice(n, int(rng.integers(0, 4)), replace=False).tolist())))
+        if k % 3 == 0:    # plant a cover
+            perm = rng.permutation(n)
+            for i, part in enumerate(np.array_split(perm, m)):
+                cols.append((i, sorted(part.tolist())))
+        robot = np.array([c[0] for c in cols], dtype=np.int64)
+        starts = np.zeros(len(cols) + 1, dtype=np.int64)
+        starts[1:] = np.cumsum([len(c[1]) for c in cols])
+        out_jobs = np.array([j for c in cols for j in c[1]] + [0], dtype=np.int64)
+        val = np.array([u[c[1]].sum() for c in cols])
+        kp = np.array([max([v for v, c in zip(val, cols) if c[0] == i], default=0) for i in range(m)])
+        defs = kp[robot] - val
+        delta = int(kp.sum() - u.sum())
+        by_robot = [[q for q, c in enumerate(cols) if c[0] == i] for i in range(m)]
+        exists = any(sorted(j for q in combo for j in cols[q][1]) == list(range(n))
+                     for combo in itertools.product(*by_robot))
+        for res in (_exact_cover(n, m, len(cols), out_jobs, starts, robot, defs, delta, _time.perf_counter() + 5),
+                    _cpsat_cover(n, m, len(cols), out_jobs, starts, robot, k, 5.0)):
+            status, chosen = res
+            assert status != -1
+            assert (status == 1) == exists, k
+            if status == 1:
+                assert sorted(robot[chosen].tolist()) == list(range(m))
+                assert sorted(j for q in chosen for j in cols[q][1]) == list(range(n))
