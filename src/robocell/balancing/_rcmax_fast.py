@@ -443,6 +443,7 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
             best_g, stall = g, 0
             if state is not None:
                 state["u_best"] = u.copy()
+                state["g_best"] = g
         else:
             stall += 1
             if stall >= 8:

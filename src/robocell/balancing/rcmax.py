@@ -660,13 +660,17 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             best multipliers of the probes at C: a schedule (taken) or a proof that C is
             infeasible (lbs = C + 1). True when either happened."""
             nonlocal lb, lbs
-            # multipliers of a fresh probe at C (a warm start from other capacities leaves them
-            # worse: more columns in each pool)
+            # multipliers: the better (relative gap -g / sum(u)) of the earlier probes' at C and
+            # a fresh probe's (a warm start from other capacities can leave them worse: more
+            # columns in each pool)
+            old = states.get(C) or {}
             proven, found = lprobe(C, min((0.1 if lbs >= C else 0.05) * time_limit, 0.3 * budget), fresh=True)
             if proven or take(found):
                 return True
-            st = states.get(C) or {}
-            u = st.get("u_best", st.get("u"))
+            cands = [s for s in (old, states.get(C) or {}) if "u_best" in s]
+            if not cands:
+                return False
+            u = min(cands, key=lambda s: -s["g_best"] / max(1e-300, float(np.sum(s["u_best"]))))["u_best"]
             if u is None:
                 return False
             res = cover_search(T, C, u, budget, int(seed))
@@ -691,25 +695,23 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         # the incumbent.
         done = probe(0.2 * time_limit)
         if not done and integral and not has_conf:
-            # bottom-up first (a schedule at the lower bound is optimal; a pool proven without
-            # cover raises the bound), then top-down one below the incumbent
+            # bottom-up, C = lb, lb + 1, ..., UB - 1: a schedule at C is optimal unless a C below
+            # is still open (the lower bound is usually the optimum or one below), a pool proven
+            # without cover raises the bound; the time left is split evenly over (at most three
+            # of) the capacities still open
             t_cover = time.perf_counter()
-            bottom_tried = set()
+            C = lbs
             while not done:
                 # more time when the bound is already one below the incumbent: then only a
                 # schedule is missing, which the later steps rarely find
                 share = COVER_SHARE_TIGHT if lbs >= cap(ub) else COVER_SHARE
                 left = t_cover + share * time_limit - time.perf_counter()
-                if left <= 0:
+                C = max(C, lbs)
+                if left <= 0 or C > cap(ub):
                     break
-                bottom = lbs < cap(ub) and lbs not in bottom_tried
-                if bottom:
-                    bottom_tried.add(lbs)
-                    if not cover(lbs, 0.5 * left):
-                        continue
-                elif not cover(cap(ub), left):
-                    break
-                done = closed() or probe(0.03 * time_limit)
+                if cover(C, left / min(3, cap(ub) - C + 1)):
+                    done = closed() or probe(0.03 * time_limit)
+                C += 1
         if not done and not has_conf and integral:
             # (shorter after the cover phase, which searches for schedules below ub itself)
             ls_end = time.perf_counter() + (0.05 if stats.get("cover_runs") else 0.25) * time_limit
