@@ -40,6 +40,12 @@ def main():
                 else args.files.split(","))
         files = [f for f in want if f in bk]
     files.sort(key=lambda f: (bk[f]["type"], int(bk[f]["n_jobs"]), int(bk[f]["m_machines"])))
+    if files and "lagrangian" in methods:
+        # Compile the numba kernels outside the timed runs (a fresh install compiles them on first use).
+        print("warm-up (compiling kernels, not timed) ...", flush=True)
+        for f in ("JobsCorre/131.txt", files[0]):
+            if (d / f).exists():
+                solve_rcmax(read_fanjul_ruiz(d / f), method="lagrangian", time_limit=10.0, seed=args.seed)
     rows = []
     for f in files:
         p = read_fanjul_ruiz(d / f)

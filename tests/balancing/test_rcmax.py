@@ -373,7 +373,7 @@ def test_cover_search_against_enumeration():
             fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)
             for u in (st.get("u_best", st.get("u", np.ones(n))), rng.uniform(0, 20, n), np.zeros(n)):
                 for targets in ((10 ** 6,), (2, 4, 8)):
-                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets)
+                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets, direct=0 if len(targets) > 1 else 8000)
                     if r.assignment is not None:
                         loads = np.zeros(m)
                         for i, rob in enumerate(r.assignment):
@@ -388,14 +388,14 @@ def test_cover_search_against_enumeration():
 
 
 def test_exact_cover_dfs_and_cpsat_against_enumeration():
-    """The two exact cover searches of rcmax_cover on random column pools: a cover found is one
+    """The three exact cover searches of rcmax_cover (DFS, CP-SAT, LP branching) on random column pools: a cover found is one
     (each task once, one column per robot), and 'none' agrees with enumerating one column per
     robot. Deficiencies are built consistently (kp_i - u(S)), as the DFS's pruning needs."""
     import time as _time
 
-    from robocell.balancing.rcmax_cover import _cpsat_cover, _exact_cover
+    from robocell.balancing.rcmax_cover import _cpsat_cover, _exact_cover, _lp_branch_cover
     rng = np.random.default_rng(3)
-    for k in range(40):
+    for k in range(80):
         n, m = int(rng.integers(3, 9)), int(rng.integers(2, 4))
         u = rng.integers(1, 10, n)
         cols = []
@@ -417,7 +417,8 @@ def test_exact_cover_dfs_and_cpsat_against_enumeration():
         exists = any(sorted(j for q in combo for j in cols[q][1]) == list(range(n))
                      for combo in itertools.product(*by_robot))
         for res in (_exact_cover(n, m, len(cols), out_jobs, starts, robot, defs, delta, _time.perf_counter() + 5),
-                    _cpsat_cover(n, m, len(cols), out_jobs, starts, robot, k, 5.0)):
+                    _cpsat_cover(n, m, len(cols), out_jobs, starts, robot, k, _time.perf_counter() + 5),
+                    _lp_branch_cover(n, m, len(cols), out_jobs, starts, robot, defs, delta, 5.0)):
             status, chosen = res
             assert status != -1
             assert (status == 1) == exists, k

@@ -480,7 +480,7 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
 
 # ----------------------------------------------------------------------------------- dedicated
 COVER_SHARE = 0.35        # share of the time limit for the exact cover phase of solve_lagrangian
-COVER_SHARE_TIGHT = 0.5   # ... when the lower bound is one below the incumbent
+COVER_SHARE_TIGHT = 0.85  # ... when the lower bound is one below the incumbent
 
 
 def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
@@ -707,7 +707,9 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 share = COVER_SHARE_TIGHT if lbs >= cap(ub) else COVER_SHARE
                 left = t_cover + share * time_limit - time.perf_counter()
                 C = max(C, lbs)
-                if left <= 0 or C > cap(ub):
+                if C > cap(ub):
+                    C = lbs      # a schedule found above lbs: back to the lowest open capacity
+                if left < 0.02 * time_limit or C > cap(ub):
                     break
                 if cover(C, left / min(3, cap(ub) - C + 1)):
                     done = closed() or probe(0.03 * time_limit)

@@ -10,10 +10,13 @@ Every deficiency KP_i - u(S_i) is >= 0, so each set of the schedule has a defici
 delta < 0 there is no schedule at all (the knapsack Lagrangian certificate). With good multipliers
 (the Lagrangian probe's) delta is small and few task sets are that close to their robot's knapsack
 optimum: `cover_search` enumerates the sets ("columns") with deficiency <= a threshold, exactly,
-by a depth-first search pruned by knapsack tables, and asks CP-SAT for an exact cover (one column
-per robot, each task in one). It starts with about COLUMN_TARGETS[0] columns and doubles the
-pool while CP-SAT proves the pool has no cover; a pool that holds every column up to delta and has
-no cover proves that no schedule of makespan <= C exists. This is the column-enumeration idea of
+by a depth-first search pruned by knapsack tables, and looks for an exact cover (one column per
+robot, each task in one): a bitset depth-first search, then, for a pool that holds every column
+up to delta, branching on (task, robot) pairs over the set-partitioning LP (its LP pruning
+decides where the other two branch blindly), then CP-SAT. A complete pool of at most
+COMPLETE_DIRECT columns is searched at once; otherwise pools of about COLUMN_TARGETS[0],
+COLUMN_TARGETS[1], ... columns in turn (a cover in a small pool is found faster). A complete pool
+without cover proves that no schedule of makespan <= C exists. This is the column-enumeration idea of
 exact VRP methods (routes with reduced cost below the gap) applied to the knapsack columns of the
 Lagrangian relaxation that the dedicated R||Cmax method uses (Åblad, Strömberg & Spensieri 2021).
 
@@ -31,6 +34,14 @@ U_FLOOR = 0.01     # multipliers below U_FLOOR * (task's fastest time) are raise
 #                    worth nothing would multiply the columns (any u gives a valid delta)
 POOL_SHARE = 0.3   # share of the remaining time for one pool (the last pool: all of it)
 DFS_SHARE = 0.4    # ... of which the depth-first search gets that part, CP-SAT the rest
+# A complete pool (every column up to delta) of at most LP_MAX_COLUMNS: the DFS gets the first
+# COMPLETE_SHARES[0] of its time, the LP branching (_lp_branch_cover) the next [1], CP-SAT the rest
+# (JobsCorre/131 at C = 174, 5090 columns: the LP branching proves there is no cover in 14 s,
+# HiGHS's MILP in 65-93 s, CP-SAT and the DFS decide nothing in 200 s).
+COMPLETE_SHARES = (0.1, 0.7)
+LP_MAX_COLUMNS = 30000      # larger complete pools: no LP branching (its LPs get slow)
+COMPLETE_DIRECT = 8000      # a complete pool this small is searched at once, without the smaller
+#                             pools before it (they cannot prove anything, a cover is in it too)
 SCALE = 1e6        # multipliers scaled to integers with the largest about SCALE (exact sums)
 
 
@@ -42,9 +53,11 @@ class CoverResult:
 
 
 def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: int = 0,
-                 targets=COLUMN_TARGETS) -> CoverResult:
+                 targets=COLUMN_TARGETS, direct: int = COMPLETE_DIRECT) -> CoverResult:
     """Exact cover search at makespan C (integer times T, tasks x robots, -1 = not allowed) with
-    multipliers u (any real vector; the Lagrangian probe's best ones keep the pools small)."""
+    multipliers u (any real vector; the Lagrangian probe's best ones keep the pools small).
+    targets: the pool sizes tried in turn; a complete pool of at most `direct` columns is tried
+    alone instead."""
     from robocell.balancing import _rcmax_fast as fast
     t0 = time.perf_counter()
     deadline = t0 + time_limit
@@ -89,6 +102,8 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
             robot[c0:ncol] = i
         return ncol, out_jobs, starts, robot, defs
 
+    if direct > 0 and enumerate_pool(delta, direct) is not None:
+        targets = (direct,)
     lo = 0
     for target in targets:
         if time.perf_counter() >= deadline:
@@ -111,19 +126,30 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
                 break
         ncol, out_jobs, starts, robot, _ = pool
         complete = thr >= delta
-        # portfolio per pool: the DFS (fast on few robots), then CP-SAT (fast on many); a pool
-        # that neither settles in its share of the time gives way to the next, larger one
+        # portfolio per pool: the DFS (fast on few robots), for a complete pool the LP branching
+        # (proofs), then CP-SAT (fast on many robots); a pool that none settles in its share of
+        # the time gives way to the next, larger one
         stats["cover_pools"] += 1
         stats["cover_columns"] = ncol
         stats["cover_threshold"] = round(thr / unit, 4)
         last = target == targets[-1] or complete
         share = deadline - time.perf_counter() if last else max(1.0, POOL_SHARE * (deadline - time.perf_counter()))
         t_pool = time.perf_counter()
+        end = min(deadline, t_pool + share)
+        use_lp = complete and ncol <= LP_MAX_COLUMNS
+        f_dfs = COMPLETE_SHARES[0] if use_lp else DFS_SHARE
         status, cols = _exact_cover(n, m, ncol, out_jobs, starts, robot, pool[4], delta,
-                                    min(deadline, t_pool + DFS_SHARE * share))
+                                    min(deadline, t_pool + f_dfs * share))
+        by = "dfs"
+        if status == -1 and use_lp:
+            status, cols = _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, pool[4], delta,
+                                            min(end, t_pool + sum(COMPLETE_SHARES) * share) - time.perf_counter())
+            by = "lp_branch"
         if status == -1:
-            status, cols = _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed,
-                                        min(deadline, t_pool + share) - time.perf_counter())
+            status, cols = _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, end)
+            by = "cpsat"
+        if status == 1 or (status == 0 and complete):
+            stats["cover_decided_by"] = by
         if status == 1:
             assign = np.full(n, -1, dtype=np.int64)
             for col in cols:
@@ -140,7 +166,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
     return CoverResult(None, False, stats)
 
 
-def _exact_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, deadline, chunk=20000):
+def _exact_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, deadline, chunk=1000):
     """Exact cover of the n tasks and m robots by the pool's columns (each column: its tasks and
     its robot). Returns (1, columns) when found, (0, None) when there is none, (-1, None) when
     the deadline came first."""
@@ -169,20 +195,29 @@ def _exact_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, deadline, chu
     state = np.zeros(3, dtype=np.int64)
     st_def = np.zeros(depth_max + 1, dtype=np.int64)
     while True:
+        t = time.perf_counter()
+        if t >= deadline:
+            return -1, None
         res = fast.exact_cover_dfs(masks, item_ptr, item_cols, n_items, st_cov, st_cand, st_ptr,
                                    st_pos, st_end, st_col, state, chunk, defs, int(delta), n, st_def)
         if res == 1:
             return 1, st_col[:state[0]].copy()
         if res == 0:
             return 0, None
-        if time.perf_counter() >= deadline:
-            return -1, None
+        # chunks of about 0.05-0.2 s (a node costs more the more columns per task): the deadline
+        # is checked between chunks
+        dt = time.perf_counter() - t
+        if dt < 0.05:
+            chunk *= 2
+        elif dt > 0.2:
+            chunk = max(10, chunk // 2)
 
 
-def _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, time_limit):
-    """The same exact cover on CP-SAT (one worker). Returns (1, columns), (0, None) or (-1, None)."""
+def _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, deadline):
+    """The same exact cover on CP-SAT (one worker) until the deadline (time.perf_counter()).
+    Returns (1, columns), (0, None) or (-1, None)."""
     from ortools.sat.python import cp_model
-    if time_limit <= 0.01:
+    if deadline - time.perf_counter() <= 0.01:
         return -1, None
     model = cp_model.CpModel()
     xs = [model.NewBoolVar(f"c{c}") for c in range(ncol)]
@@ -196,6 +231,9 @@ def _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, time_limit):
     solver = cp_model.CpSolver()
     solver.parameters.num_workers = 1
     solver.parameters.random_seed = int(seed)
+    time_limit = deadline - time.perf_counter()      # after building the model
+    if time_limit <= 0.01:
+        return -1, None
     solver.parameters.max_time_in_seconds = time_limit
     status = solver.Solve(model)
     if status in (cp_model.OPTIMAL, cp_model.FEASIBLE):
@@ -203,3 +241,103 @@ def _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, time_limit):
     if status == cp_model.INFEASIBLE:
         return 0, None
     return -1, None
+
+
+
+def _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, time_limit):
+    """The same exact cover by branching on (task, robot) pairs over the set-partitioning LP
+    (HiGHS dual simplex, warm started): each node solves the LP of the pool with the columns its
+    branch excludes fixed to 0, a node whose LP is infeasible is pruned, and the most fractional
+    pair x_jr = sum of the robot's columns holding the task (closest to 1/2) is branched on: task
+    j on robot r (the other robots' columns with j and r's without j out) or not (r's columns with
+    j out); a node where every pair is integral has an integral LP solution, a cover (the branching
+    of Ryan & Foster for set partitioning). The LP holds the row sum(deficiency x) = delta (valid
+    for every cover, see the module docstring): without it the zero-objective LPs are far slower.
+    Returns (1, columns), (0, None) or (-1, None) (time up)."""
+    import highspy
+    t_end = time.perf_counter() + time_limit
+    if time_limit <= 0.05:
+        return -1, None
+    sizes = np.diff(starts[:ncol + 1])
+    tasks = out_jobs[:starts[ncol]]
+    col_of = np.repeat(np.arange(ncol), sizes)
+    rob = np.asarray(robot[:ncol])
+    # column c: its tasks, its robot's row n + robot, the deficiency row n + m
+    index = np.empty(starts[ncol] + 2 * ncol, dtype=np.int32)
+    value = np.ones(len(index))
+    col_start = np.zeros(ncol + 1, dtype=np.int64)
+    col_start[1:] = np.cumsum(sizes + 2)
+    pos = col_start[col_of] + (np.arange(len(tasks)) - starts[col_of])
+    index[pos] = tasks
+    index[col_start[1:] - 2] = n + rob
+    index[col_start[1:] - 1] = n + m
+    value[col_start[1:] - 1] = np.asarray(defs[:ncol], dtype=float)
+    lp = highspy.HighsLp()
+    lp.num_col_ = ncol
+    lp.num_row_ = n + m + 1
+    lp.col_cost_ = np.zeros(ncol)
+    lp.col_lower_ = np.zeros(ncol)
+    lp.col_upper_ = np.ones(ncol)
+    rhs = np.ones(n + m + 1)
+    rhs[-1] = float(delta)
+    lp.row_lower_ = rhs
+    lp.row_upper_ = rhs
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = col_start.astype(np.int32)
+    lp.a_matrix_.index_ = index
+    lp.a_matrix_.value_ = value
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("presolve", "off")     # keeps the simplex basis from node to node
+    h.passModel(lp)
+    order = np.argsort(tasks, kind="stable")
+    task_ptr = np.searchsorted(tasks[order], np.arange(n + 1))
+    task_cols = col_of[order]
+    fixed = np.zeros(ncol, dtype=np.int64)    # how many branches on the stack exclude the column
+
+    def exclude(cols, d):
+        was = fixed[cols] > 0
+        fixed[cols] += d
+        changed = cols[was != (fixed[cols] > 0)]
+        if len(changed):
+            h.changeColsBounds(len(changed), changed.astype(np.int32), np.zeros(len(changed)),
+                               np.where(fixed[changed] > 0, 0.0, 1.0))
+
+    stack = []     # (columns the branch excludes, the other branch's or None)
+    while True:
+        left = t_end - time.perf_counter()
+        if left <= 0:
+            return -1, None
+        h.setOptionValue("time_limit", left)
+        h.run()
+        status = h.getModelStatus()
+        if status == highspy.HighsModelStatus.kOptimal:
+            x = np.asarray(h.getSolution().col_value)
+            X = np.zeros((n, m))
+            w = x[col_of]
+            np.add.at(X, (tasks, rob[col_of]), w)
+            frac = np.abs(X - 0.5)
+            j, r = np.unravel_index(int(np.argmin(frac)), frac.shape)
+            if frac[j, r] > 0.5 - 1e-6:
+                return 1, np.flatnonzero(x > 0.5).astype(np.int64)
+            has_j = np.zeros(ncol, dtype=bool)
+            has_j[task_cols[task_ptr[j]:task_ptr[j + 1]]] = True
+            on_r = rob == r
+            on = np.flatnonzero(has_j != on_r)        # j on r: columns that contradict it
+            off = np.flatnonzero(has_j & on_r)        # j not on r
+            a, b = (on, off) if X[j, r] >= 0.5 else (off, on)
+            exclude(a, 1)
+            stack.append((a, b))
+            continue
+        if status != highspy.HighsModelStatus.kInfeasible:
+            return -1, None
+        while stack:                              # infeasible node: backtrack
+            a, b = stack.pop()
+            exclude(a, -1)
+            if b is not None:
+                exclude(b, 1)
+                stack.append((b, None))
+                break
+        else:
+            return 0, None
