@@ -701,6 +701,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             # of) the capacities still open
             t_cover = time.perf_counter()
             C = lbs
+            tried = {}    # capacity -> budget of its last cover search
             while not done:
                 # more time when the bound is already one below the incumbent: then only a
                 # schedule is missing, which the later steps rarely find
@@ -709,14 +710,17 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 C = max(C, lbs)
                 if C > cap(ub):
                     C = lbs      # a schedule found above lbs: back to the lowest open capacity
-                if left < 0.02 * time_limit or C > cap(ub):
+                budget = left / min(3, cap(ub) - C + 1)
+                # (a capacity is searched again only with at least twice the time of before)
+                if left < 0.02 * time_limit or C > cap(ub) or budget < 2 * tried.get(C, 0.0):
                     break
-                if cover(C, left / min(3, cap(ub) - C + 1)):
+                tried[C] = budget
+                if cover(C, budget):
                     done = closed() or probe(0.03 * time_limit)
                 C += 1
         if not done and not has_conf and integral:
             # (shorter after the cover phase, which searches for schedules below ub itself)
-            ls_end = time.perf_counter() + (0.05 if stats.get("cover_runs") else 0.25) * time_limit
+            ls_end = min(deadline, time.perf_counter() + (0.05 if stats.get("cover_runs") else 0.25) * time_limit)
             chunk = 0
             while not done and time.perf_counter() < ls_end:
                 mach = fast.iterated_local_search(P, min(0.1 * time_limit, ls_end - time.perf_counter()),

@@ -123,7 +123,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
             thr = a
             pool = enumerate_pool(thr, target)
             if pool is None:
-                break
+                continue       # more columns than target even at the lowest threshold: larger pool
         ncol, out_jobs, starts, robot, _ = pool
         complete = thr >= delta
         # portfolio per pool: the DFS (fast on few robots), for a complete pool the LP branching
