@@ -480,7 +480,9 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
 
 # ----------------------------------------------------------------------------------- dedicated
 COVER_SHARE = 0.35        # share of the time limit for the exact cover phase of solve_lagrangian
-COVER_SHARE_TIGHT = 0.85  # ... when the lower bound is one below the incumbent
+COVER_SHARE_TIGHT = 0.5   # ... when the lower bound is one below the incumbent
+COVER_SHARE_LP = 0.85     # ... and the pool at the bound goes to the LP branching (its proofs
+#                           need time: JobsCorre/131 about 17 s; the later steps rarely close)
 
 
 def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
@@ -568,6 +570,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         stats["lagrangian_heuristic"] = 0
         states = {}   # capacity C -> multipliers and step size carried from probe to probe at C
         fixes = {}    # capacity C -> (task, robot) pairs in no schedule of makespan < (C + 1) / sc
+        lp_pool = {}  # capacity C -> its cover search had a complete pool for the LP branching
 
         def closed():
             return lbs > cap(ub)
@@ -660,6 +663,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             best multipliers of the probes at C: a schedule (taken) or a proof that C is
             infeasible (lbs = C + 1). True when either happened."""
             nonlocal lb, lbs
+            end = min(deadline, time.perf_counter() + budget)
             # multipliers: the better (relative gap -g / sum(u)) of the earlier probes' at C and
             # a fresh probe's (a warm start from other capacities can leave them worse: more
             # columns in each pool)
@@ -673,7 +677,10 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             u = min(cands, key=lambda s: -s["g_best"] / max(1e-300, float(np.sum(s["u_best"]))))["u_best"]
             if u is None:
                 return False
-            res = cover_search(T, C, u, budget, int(seed))
+            if end - time.perf_counter() <= 0.01:
+                return False
+            res = cover_search(T, C, u, end - time.perf_counter(), int(seed))
+            lp_pool[C] = bool(res.stats.get("cover_lp_branch"))
             stats["cover_runs"] = stats.get("cover_runs", 0) + 1
             stats["cover_seconds"] = round(stats.get("cover_seconds", 0.0) + res.stats.get("cover_seconds", 0.0), 3)
             stats["cover_columns"] = res.stats.get("cover_columns")
@@ -705,15 +712,18 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             while not done:
                 # more time when the bound is already one below the incumbent: then only a
                 # schedule is missing, which the later steps rarely find
-                share = COVER_SHARE_TIGHT if lbs >= cap(ub) else COVER_SHARE
+                share = ((COVER_SHARE_LP if lp_pool.get(lbs) else COVER_SHARE_TIGHT)
+                         if lbs >= cap(ub) else COVER_SHARE)
                 left = t_cover + share * time_limit - time.perf_counter()
                 C = max(C, lbs)
-                if C > cap(ub):
-                    C = lbs      # a schedule found above lbs: back to the lowest open capacity
-                budget = left / min(3, cap(ub) - C + 1)
-                # (a capacity is searched again only with at least twice the time of before)
-                if left < 0.02 * time_limit or C > cap(ub) or budget < 2 * tried.get(C, 0.0):
+                if C > cap(ub) and lp_pool.get(lbs):
+                    C = lbs      # back to the lowest open capacity, whose pool the LP branching
+                    #              may settle with more time
+                if left < 0.02 * time_limit or C > cap(ub):
                     break
+                budget = left / min(3, cap(ub) - C + 1)
+                if budget < 2 * tried.get(C, 0.0):
+                    break      # a capacity is searched again only with twice the time of before
                 tried[C] = budget
                 if cover(C, budget):
                     done = closed() or probe(0.03 * time_limit)

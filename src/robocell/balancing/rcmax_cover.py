@@ -38,7 +38,7 @@ DFS_SHARE = 0.4    # ... of which the depth-first search gets that part, CP-SAT 
 # COMPLETE_SHARES[0] of its time, the LP branching (_lp_branch_cover) the next [1], CP-SAT the rest
 # (JobsCorre/131 at C = 174, 5090 columns: the LP branching proves there is no cover in 14 s,
 # HiGHS's MILP in 65-93 s, CP-SAT and the DFS decide nothing in 200 s).
-COMPLETE_SHARES = (0.1, 0.7)
+COMPLETE_SHARES = (0.05, 0.8)
 LP_MAX_COLUMNS = 30000      # larger complete pools: no LP branching (its LPs get slow)
 COMPLETE_DIRECT = 8000      # a complete pool this small is searched at once, without the smaller
 #                             pools before it (they cannot prove anything, a cover is in it too)
@@ -123,7 +123,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
             thr = a
             pool = enumerate_pool(thr, target)
             if pool is None:
-                continue       # more columns than target even at the lowest threshold: larger pool
+                break          # more columns than target even at the lowest threshold
         ncol, out_jobs, starts, robot, _ = pool
         complete = thr >= delta
         # portfolio per pool: the DFS (fast on few robots), for a complete pool the LP branching
@@ -137,6 +137,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
         t_pool = time.perf_counter()
         end = min(deadline, t_pool + share)
         use_lp = complete and ncol <= LP_MAX_COLUMNS
+        stats["cover_lp_branch"] = use_lp
         f_dfs = COMPLETE_SHARES[0] if use_lp else DFS_SHARE
         status, cols = _exact_cover(n, m, ncol, out_jobs, starts, robot, pool[4], delta,
                                     min(deadline, t_pool + f_dfs * share))
