@@ -154,6 +154,17 @@ def test_rcmax_cli_json(tmp_path, capsys):
     assert not check_rcmax(p, js["solution"])
 
 
+def _small_int_instance(rng):
+    """Random integer R||Cmax instance, 4-7 tasks on 2-3 robots, some pairs not allowed: (n, m,
+    times with inf, optimum by enumeration, times as int64 with -1 = not allowed)."""
+    n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
+    t = rng.integers(1, 15, size=(n, m)).astype(float)
+    t[rng.random((n, m)) < 0.2] = np.inf
+    t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
+    opt = min(v for _, v in _all_schedules(t))
+    return n, m, t, opt, np.where(np.isfinite(t), t, -1).astype(np.int64)
+
+
 def _all_schedules(t):
     """Every assignment (robot per task) of the (tasks, robots) matrix t (inf = not allowed)."""
     n, m = t.shape
@@ -250,12 +261,7 @@ def test_probe_free_lower_bound_is_valid():
     rng = np.random.default_rng(13)
     hit = 0
     for k in range(12):
-        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
-        t = rng.integers(1, 15, size=(n, m)).astype(float)
-        t[rng.random((n, m)) < 0.2] = np.inf
-        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
-        opt = min(v for _, v in _all_schedules(t))
-        T = np.where(np.isfinite(t), t, -1).astype(np.int64)
+        n, m, t, opt, T = _small_int_instance(rng)
         for C in range(int(opt) - 2, int(opt) + 6):
             st = {"lb": 0}
             fast.lagrangian_probe_ls(T, C, 0.1, k, None, state=st)
@@ -362,12 +368,7 @@ def test_cover_search_against_enumeration():
     from robocell.balancing.rcmax_cover import cover_search
     rng = np.random.default_rng(17)
     for k in range(12):
-        n, m = int(rng.integers(4, 8)), int(rng.integers(2, 4))
-        t = rng.integers(1, 15, size=(n, m)).astype(float)
-        t[rng.random((n, m)) < 0.2] = np.inf
-        t[np.arange(n), rng.integers(0, m, n)] = rng.integers(1, 15, n)
-        opt = min(v for _, v in _all_schedules(t))
-        T = np.where(np.isfinite(t), t, -1).astype(np.int64)
+        n, m, t, opt, T = _small_int_instance(rng)
         for C in range(int(opt) - 3, int(opt) + 2):
             st = {}
             fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)

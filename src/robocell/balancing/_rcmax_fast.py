@@ -463,7 +463,6 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
     return False, fixed, best_g, it, None
 
 
-
 @njit(cache=True)
 def knapsack_values_int(T, C, u):
     """Integer 0-1 knapsack value per robot: max sum u_j over tasks with sum T_ji <= C (u int64,
@@ -551,6 +550,15 @@ def enum_columns(T, C, u, i, jobs, kp, thr, out_jobs, out_start, out_def, ncol, 
     return ncol, npos
 
 
+@njit(cache=True, inline="always")
+def _disjoint(masks, c, st_cov, depth, W):
+    """Column c covers none of the items covered at this depth."""
+    for w in range(W):
+        if masks[c, w] & st_cov[depth, w]:
+            return False
+    return True
+
+
 @njit(cache=True)
 def exact_cover_dfs(masks, item_ptr, item_cols, n_items, st_cov, st_cand, st_ptr, st_pos,
                     st_end, st_col, state, node_limit, defs, delta, first_robot, st_def):
@@ -587,11 +595,7 @@ def exact_cover_dfs(masks, item_ptr, item_cols, n_items, st_cov, st_cand, st_ptr
                 cnt = 0
                 for q in range(item_ptr[it], item_ptr[it + 1]):
                     c = item_cols[q]
-                    ok = True
-                    for w in range(W):
-                        if masks[c, w] & st_cov[depth, w]:
-                            ok = False
-                            break
+                    ok = _disjoint(masks, c, st_cov, depth, W)
                     if ok:
                         cnt += 1
                         if cnt >= best_cnt:
@@ -615,11 +619,7 @@ def exact_cover_dfs(masks, item_ptr, item_cols, n_items, st_cov, st_cand, st_ptr
                     c = item_cols[q]
                     if defs[c] >= lo:
                         continue
-                    ok = True
-                    for w in range(W):
-                        if masks[c, w] & st_cov[depth, w]:
-                            ok = False
-                            break
+                    ok = _disjoint(masks, c, st_cov, depth, W)
                     if ok:
                         lo = defs[c]
                 need += lo
@@ -632,11 +632,7 @@ def exact_cover_dfs(masks, item_ptr, item_cols, n_items, st_cov, st_cand, st_ptr
             k = start
             for q in range(item_ptr[best_it], item_ptr[best_it + 1]):
                 c = item_cols[q]
-                ok = True
-                for w in range(W):
-                    if masks[c, w] & st_cov[depth, w]:
-                        ok = False
-                        break
+                ok = _disjoint(masks, c, st_cov, depth, W)
                 if ok:
                     st_cand[k] = c
                     k += 1

@@ -496,9 +496,9 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
        sum(u) - sum_r KP_r(u) > 0, no schedule has makespan <= C.  Subgradient ascent on u at
        C = UB - 1 (integer data; multipliers carried over between probes); the knapsack solutions
        are repaired into schedules (Lagrangian heuristic, no conflicts), which lower UB;
-    2b. exact cover of near-optimal knapsack columns (rcmax_cover; integer data, no conflicts),
-       first at C = lb, then at C = UB - 1 while it finds schedules: a cover is a schedule of
-       makespan <= C, a complete pool without one proves C infeasible;
+    2b. exact cover of near-optimal knapsack columns (rcmax_cover; integer data, no conflicts)
+       at C = LB, LB + 1, ..., UB - 1 in turn: a cover is a schedule of makespan <= C, a
+       complete pool without one proves C infeasible (LB = C + 1);
     3. the probe either proves the incumbent optimal or fixes (task, robot) pairs that cannot be
        in any better schedule (Lagrangian reduced costs), and HiGHS solves the reduced model
        restricted to makespan <= UB - 1 for the rest of the time (infeasible = the incumbent is
@@ -697,9 +697,8 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             return False
 
         # short probe (easy instances are proven here); then the exact cover of near-optimal
-        # knapsack columns one below the incumbent, repeated while it finds schedules; then more
-        # local search in chunks, a quick probe after each improvement; then a longer probe at
-        # the incumbent.
+        # knapsack columns from the bound up; then more local search in chunks, a quick probe
+        # after each improvement; then a longer probe at the incumbent.
         done = probe(0.2 * time_limit)
         if not done and integral and not has_conf:
             # bottom-up, C = lb, lb + 1, ..., UB - 1: a schedule at C is optimal unless a C below
