@@ -365,7 +365,7 @@ def test_cover_search_against_enumeration():
     with a pool large enough to be complete it finds a schedule whenever one exists. Small pools
     (escalation path) stay valid."""
     from robocell.balancing import _rcmax_fast as fast
-    from robocell.balancing.rcmax_cover import cover_search
+    from robocell.balancing.rcmax_cover import COMPLETE_DIRECT, cover_search
     rng = np.random.default_rng(17)
     for k in range(12):
         n, m, t, opt, T = _small_int_instance(rng)
@@ -374,7 +374,7 @@ def test_cover_search_against_enumeration():
             fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)
             for u in (st.get("u_best", st.get("u", np.ones(n))), rng.uniform(0, 20, n), np.zeros(n)):
                 for targets in ((10 ** 6,), (2, 4, 8)):
-                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets, direct=0 if len(targets) > 1 else 8000)
+                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets, direct=0 if len(targets) > 1 else COMPLETE_DIRECT)
                     if r.assignment is not None:
                         loads = np.zeros(m)
                         for i, rob in enumerate(r.assignment):
@@ -389,9 +389,10 @@ def test_cover_search_against_enumeration():
 
 
 def test_exact_cover_dfs_and_cpsat_against_enumeration():
-    """The three exact cover searches of rcmax_cover (DFS, CP-SAT, LP branching) on random column pools: a cover found is one
-    (each task once, one column per robot), and 'none' agrees with enumerating one column per
-    robot. Deficiencies are built consistently (kp_i - u(S)), as the DFS's pruning needs."""
+    """The three exact cover searches of rcmax_cover (DFS, CP-SAT, LP branching) on random
+    column pools: a cover found is one (each task once, one column per robot), and 'none' agrees
+    with enumerating one column per robot. Deficiencies are built consistently (kp_i - u(S)), as
+    the DFS's pruning and the LP's deficiency row need."""
     import time as _time
 
     from robocell.balancing.rcmax_cover import _cpsat_cover, _exact_cover, _lp_branch_cover
@@ -419,7 +420,7 @@ def test_exact_cover_dfs_and_cpsat_against_enumeration():
                      for combo in itertools.product(*by_robot))
         for res in (_exact_cover(n, m, len(cols), out_jobs, starts, robot, defs, delta, _time.perf_counter() + 5),
                     _cpsat_cover(n, m, len(cols), out_jobs, starts, robot, k, _time.perf_counter() + 5),
-                    _lp_branch_cover(n, m, len(cols), out_jobs, starts, robot, defs, delta, 5.0)):
+                    _lp_branch_cover(n, m, len(cols), out_jobs, starts, robot, defs, delta, _time.perf_counter() + 5)):
             status, chosen = res
             assert status != -1
             assert (status == 1) == exists, k

@@ -102,14 +102,15 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
             robot[c0:ncol] = i
         return ncol, out_jobs, starts, robot, defs
 
-    if direct > 0 and enumerate_pool(delta, direct) is not None:
+    full = enumerate_pool(delta, direct) if direct > 0 else None   # the complete pool, if small
+    if full is not None:
         targets = (direct,)
     lo = 0
     for target in targets:
         if time.perf_counter() >= deadline:
             break
         # the largest threshold in [lo, delta] whose pool has at most `target` columns
-        pool = enumerate_pool(delta, target)
+        pool = full if full is not None else enumerate_pool(delta, target)
         thr = delta
         if pool is None:
             a, b = lo, delta
@@ -144,7 +145,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
         by = "dfs"
         if status == -1 and use_lp:
             status, cols = _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, pool[4], delta,
-                                            min(end, t_pool + sum(COMPLETE_SHARES) * share) - time.perf_counter())
+                                            min(end, t_pool + sum(COMPLETE_SHARES) * share))
             by = "lp_branch"
         if status == -1:
             status, cols = _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, end)
@@ -244,8 +245,7 @@ def _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, deadline):
     return -1, None
 
 
-
-def _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, time_limit):
+def _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, deadline):
     """The same exact cover by branching on (task, robot) pairs over the set-partitioning LP
     (HiGHS dual simplex, warm started): each node solves the LP of the pool with the columns its
     branch excludes fixed to 0, a node whose LP is infeasible is pruned, and the most fractional
@@ -254,10 +254,9 @@ def _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, time_limi
     j out); a node where every pair is integral has an integral LP solution, a cover (the branching
     of Ryan & Foster for set partitioning). The LP holds the row sum(deficiency x) = delta (valid
     for every cover, see the module docstring): without it the zero-objective LPs are far slower.
-    Returns (1, columns), (0, None) or (-1, None) (time up)."""
+    Runs until the deadline (time.perf_counter()). Returns (1, columns), (0, None) or (-1, None)."""
     import highspy
-    t_end = time.perf_counter() + time_limit
-    if time_limit <= 0.05:
+    if deadline - time.perf_counter() <= 0.05:
         return -1, None
     sizes = np.diff(starts[:ncol + 1])
     tasks = out_jobs[:starts[ncol]]
@@ -307,7 +306,7 @@ def _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, time_limi
 
     stack = []     # (columns the branch excludes, the other branch's or None)
     while True:
-        left = t_end - time.perf_counter()
+        left = deadline - time.perf_counter()
         if left <= 0:
             return -1, None
         h.setOptionValue("time_limit", left)
