@@ -427,3 +427,76 @@ def test_exact_cover_dfs_and_cpsat_against_enumeration():
             if status == 1:
                 assert sorted(robot[chosen].tolist()) == list(range(m))
                 assert sorted(j for q in chosen for j in cols[q][1]) == list(range(n))
+
+
+def _check_schedule(t, assignment, C):
+    """Every task on an allowed robot and every load <= C, recomputed from the times."""
+    loads = np.zeros(t.shape[1])
+    for i, rob in enumerate(assignment):
+        assert 0 <= rob < t.shape[1] and np.isfinite(t[i, rob])
+        loads[rob] += t[i, rob]
+    assert loads.max() <= C
+
+
+def test_branch_and_price_against_enumeration():
+    """rcmax_bp at every C around the optimum (small random instances, some pairs not allowed),
+    without and with the dive and with seed columns: with time enough it always decides, a
+    schedule it returns is checked here, 'infeasible' only when enumeration finds no schedule."""
+    from robocell.balancing.rcmax_bp import bp_search
+    rng = np.random.default_rng(23)
+    for k in range(25):
+        n, m, t, opt, T = _small_int_instance(rng)
+        for C in range(int(opt) - 2, int(opt) + 2):
+            for dive in (0.0, 0.3, 1.0):
+                seed = None
+                if k % 2:   # a few seed columns: single tasks that fit
+                    pairs = [(j, r) for j in range(n) for r in range(m) if 0 <= T[j, r] <= C]
+                    seed = (len(pairs), np.array([j for j, _ in pairs]), np.arange(len(pairs) + 1),
+                            np.array([r for _, r in pairs]))
+                res = bp_search(T, C, 10.0, columns=seed, dive_share=dive)
+                if opt <= C:
+                    assert res.assignment is not None, (k, C, dive, res.stats)
+                    _check_schedule(t, res.assignment, C)
+                else:
+                    assert res.infeasible and res.assignment is None, (k, C, dive, res.stats)
+
+
+def test_branch_and_price_against_highs():
+    """rcmax_bp on medium random instances (20-30 tasks, 3-5 robots: the tree branches) at the
+    optimum of HiGHS's MILP and one below: a checked schedule at the optimum, a proof below."""
+    from robocell.balancing.rcmax_bp import bp_search
+    rng = np.random.default_rng(5)
+    for k in range(4):
+        p = random_problem(rng, int(rng.integers(20, 31)), int(rng.integers(3, 6)), False, 0)
+        ref = solve_rcmax(p, method="milp", time_limit=30)
+        assert ref.status == Status.OPTIMAL
+        T = np.where(np.isfinite(p.times), p.times, -1).astype(np.int64)
+        opt = int(round(ref.objective))
+        at = bp_search(T, opt, 30.0)
+        assert at.assignment is not None, (k, at.stats)
+        _check_schedule(p.times, at.assignment, opt)
+        below = bp_search(T, opt - 1, 30.0)
+        assert below.infeasible and below.assignment is None, (k, below.stats)
+
+
+def test_cover_search_branch_and_price_path(monkeypatch):
+    """cover_search goes to branch and price when the complete pool is too large for the LP
+    branching (forced here with a limit of 0 columns): same answers as enumeration."""
+    from robocell.balancing import _rcmax_fast as fast
+    from robocell.balancing import rcmax_cover
+    monkeypatch.setattr(rcmax_cover, "LP_MAX_COLUMNS", 0)
+    rng = np.random.default_rng(29)
+    for k in range(10):
+        n, m, t, opt, T = _small_int_instance(rng)
+        for C in range(int(opt) - 2, int(opt) + 2):
+            st = {}
+            fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)
+            u = st.get("u_best", st.get("u", np.ones(n)))
+            r = rcmax_cover.cover_search(T, C, u, 5.0, seed=k, direct=0, bp_time_limit=10.0)
+            if r.stats.get("cover_delta", -1) >= 0:
+                assert r.stats["cover_bp"], (k, C, r.stats)
+            if opt <= C:
+                assert r.assignment is not None, (k, C, r.stats)
+                _check_schedule(t, r.assignment, C)
+            else:
+                assert r.infeasible and r.assignment is None, (k, C, r.stats)

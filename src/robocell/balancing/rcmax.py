@@ -571,6 +571,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         states = {}   # capacity C -> multipliers and step size carried from probe to probe at C
         fixes = {}    # capacity C -> (task, robot) pairs in no schedule of makespan < (C + 1) / sc
         lp_pool = {}  # capacity C -> its cover search had a complete pool for the LP branching
+        #               (True) or went to branch and price ("bp")
 
         def closed():
             return lbs > cap(ub)
@@ -658,12 +659,13 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                     hi = mid
             return closed()
 
-        def cover(C, budget):
+        def cover(C, budget, budget_bp):
             """Exact cover of near-optimal knapsack columns at capacity C (rcmax_cover) with the
             best multipliers of the probes at C: a schedule (taken) or a proof that C is
             infeasible (lbs = C + 1). True when either happened."""
             nonlocal lb, lbs
-            end = min(deadline, time.perf_counter() + budget)
+            t_call = time.perf_counter()
+            end = min(deadline, t_call + budget)
             # multipliers: the better (relative gap -g / sum(u)) of the earlier probes' at C and
             # a fresh probe's (a warm start from other capacities can leave them worse: more
             # columns in each pool)
@@ -679,12 +681,18 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 return False
             if end - time.perf_counter() <= 0.01:
                 return False
-            res = cover_search(T, C, u, end - time.perf_counter(), int(seed))
-            lp_pool[C] = bool(res.stats.get("cover_lp_branch"))
+            res = cover_search(T, C, u, end - time.perf_counter(), int(seed),
+                               bp_time_limit=min(deadline, t_call + budget_bp) - time.perf_counter())
+            lp_pool[C] = "bp" if res.stats.get("cover_bp") else bool(res.stats.get("cover_lp_branch"))
             stats["cover_runs"] = stats.get("cover_runs", 0) + 1
             stats["cover_seconds"] = round(stats.get("cover_seconds", 0.0) + res.stats.get("cover_seconds", 0.0), 3)
             stats["cover_columns"] = res.stats.get("cover_columns")
             stats["cover_delta"] = res.stats.get("cover_delta")
+            if res.stats.get("cover_bp"):
+                stats["cover_bp_runs"] = stats.get("cover_bp_runs", 0) + 1
+                stats["cover_bp_nodes"] = stats.get("cover_bp_nodes", 0) + res.stats.get("bp_nodes", 0)
+            if res.stats.get("cover_decided_by"):
+                stats.setdefault("cover_decided", []).append((C, res.stats["cover_decided_by"]))
             if res.infeasible:
                 lbs = max(lbs, C + 1)
                 lb = max(lb, lbs / sc)
@@ -713,6 +721,8 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 # schedule is missing, which the later steps rarely find
                 share = ((COVER_SHARE_LP if lp_pool.get(lbs) else COVER_SHARE_TIGHT)
                          if lbs >= cap(ub) else COVER_SHARE)
+                if "bp" in lp_pool.values():
+                    share = COVER_SHARE_LP   # branch and price: its proofs and dives need the time
                 left = t_cover + share * time_limit - time.perf_counter()
                 C = max(C, lbs)
                 if C > cap(ub) and lp_pool.get(lbs):
@@ -724,7 +734,9 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 if budget < 2 * tried.get(C, 0.0):
                     break      # a capacity is searched again only with twice the time of before
                 tried[C] = budget
-                if cover(C, budget):
+                # branch and price at the bound gets all of the time left (its columns are
+                # not kept from one search to the next)
+                if cover(C, budget, left if C == lbs else budget):
                     done = closed() or probe(0.03 * time_limit)
                 C += 1
         if not done and not has_conf and integral:

@@ -42,6 +42,8 @@ COMPLETE_SHARES = (0.05, 0.8)
 LP_MAX_COLUMNS = 30000      # larger complete pools: no LP branching (its LPs get slow)
 COMPLETE_DIRECT = 8000      # a complete pool this small is searched at once, without the smaller
 #                             pools before it (they cannot prove anything, a cover is in it too)
+BP_SEED_COLUMNS = 4000      # complete pool > LP_MAX_COLUMNS: pools up to this size, then rcmax_bp
+BP_POOL_SHARE = 0.05        # ... each pool with this share of the remaining time
 SCALE = 1e6        # multipliers scaled to integers with the largest about SCALE (exact sums)
 
 
@@ -53,11 +55,13 @@ class CoverResult:
 
 
 def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: int = 0,
-                 targets=COLUMN_TARGETS, direct: int = COMPLETE_DIRECT) -> CoverResult:
+                 targets=COLUMN_TARGETS, direct: int = COMPLETE_DIRECT,
+                 bp_time_limit: float | None = None) -> CoverResult:
     """Exact cover search at makespan C (integer times T, tasks x robots, -1 = not allowed) with
     multipliers u (any real vector; the Lagrangian probe's best ones keep the pools small).
     targets: the pool sizes tried in turn; a complete pool of at most `direct` columns is tried
-    alone instead."""
+    alone instead. bp_time_limit: the time limit instead of time_limit when the complete pool is
+    too large for the LP branching and the search goes to branch and price (rcmax_bp)."""
     from robocell.balancing import _rcmax_fast as fast
     t0 = time.perf_counter()
     deadline = t0 + time_limit
@@ -105,7 +109,18 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
     full = enumerate_pool(delta, direct) if direct > 0 else None   # the complete pool, if small
     if full is not None:
         targets = (direct,)
+    # a complete pool too large for the LP branching: a few small pools (schedules are often in
+    # them), then branch and price seeded with the last one (rcmax_bp: proofs without the pool)
+    use_bp = full is None and enumerate_pool(delta, LP_MAX_COLUMNS) is None
+    pool_share = POOL_SHARE
+    if use_bp:
+        targets = tuple(t for t in targets if t <= BP_SEED_COLUMNS) or targets[:1]
+        pool_share = BP_POOL_SHARE
+        if bp_time_limit is not None:
+            deadline = t0 + bp_time_limit
+    stats["cover_bp"] = use_bp
     lo = 0
+    pool = None
     for target in targets:
         if time.perf_counter() >= deadline:
             break
@@ -133,8 +148,8 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
         stats["cover_pools"] += 1
         stats["cover_columns"] = ncol
         stats["cover_threshold"] = round(thr / unit, 4)
-        last = target == targets[-1] or complete
-        share = deadline - time.perf_counter() if last else max(1.0, POOL_SHARE * (deadline - time.perf_counter()))
+        last = (target == targets[-1] and not use_bp) or complete
+        share = deadline - time.perf_counter() if last else max(1.0, pool_share * (deadline - time.perf_counter()))
         t_pool = time.perf_counter()
         end = min(deadline, t_pool + share)
         use_lp = complete and ncol <= LP_MAX_COLUMNS
@@ -164,6 +179,15 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
         if complete:
             stats["cover_seconds"] = round(time.perf_counter() - t0, 3)
             return CoverResult(None, True, stats)
+    if use_bp and time.perf_counter() < deadline - 0.05:
+        from robocell.balancing.rcmax_bp import bp_search
+        seed_cols = pool[:4] if pool is not None else None
+        res = bp_search(T, C, deadline - time.perf_counter(), columns=seed_cols)
+        stats.update(res.stats)
+        if res.assignment is not None or res.infeasible:
+            stats["cover_decided_by"] = "bp"
+        stats["cover_seconds"] = round(time.perf_counter() - t0, 3)
+        return CoverResult(res.assignment, res.infeasible, stats)
     stats["cover_seconds"] = round(time.perf_counter() - t0, 3)
     return CoverResult(None, False, stats)
 
@@ -309,7 +333,7 @@ def _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, defs, delta, deadline)
         left = deadline - time.perf_counter()
         if left <= 0:
             return -1, None
-        h.setOptionValue("time_limit", left)
+        h.setOptionValue("time_limit", h.getRunTime() + left)   # HiGHS's clock runs over all runs
         h.run()
         status = h.getModelStatus()
         if status == highspy.HighsModelStatus.kOptimal:

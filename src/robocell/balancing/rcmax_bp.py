@@ -1,0 +1,388 @@
+"""R||Cmax at a fixed makespan C by branch and price on (task, robot) pairs.
+
+Feasibility of makespan <= C as a set-covering LP over robot task sets ("columns", load <= C):
+
+    min sum_j a_j   s.t.  sum_{S ∋ j} x_S + a_j >= 1  (task j),  sum_{S of r} x_S <= 1  (robot r)
+
+with artificial a_j >= 0. Columns are priced by one 0-1 knapsack per robot (capacity C, profits the
+task duals pi). Any pi >= 0 with sum(pi) > sum_r KP_r(pi) proves that no schedule of makespan <= C
+exists (the knapsack Lagrangian certificate, see rcmax_cover); the test is made exactly, with the
+duals scaled to integers. A node whose LP value is 0 branches on the pair (task j, robot r) whose
+x_jr = sum of r's columns holding j is closest to 1/2: j on r (r's knapsack holds j, no other
+robot's does) or not (r's knapsack does not hold j), the branching of Ryan & Foster. A node where
+every pair is integral holds a schedule.
+
+Unlike rcmax_cover, nothing is enumerated: the columns come from pricing, so this scales to
+instances whose near-optimal column pools are too large to enumerate (n = 200).
+Integer data only; no conflicts.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+SCALE = 1 << 30     # duals scaled to integers for the exact certificate
+ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
+DIVE_FIX = 0.9      # the dive fixes every task whose best pair value is at least this
+PURGE_AT = 6000     # more LP columns than this at a node: keep the PURGE_KEEP best (and the basis)
+PURGE_KEEP = 3000
+
+
+@njit(cache=True)
+def _price(T, C, assigned, allowed, pi, cols, vals, V, keep):
+    """Knapsack per robot r at the node: tasks assigned to r are in, tasks assigned elsewhere
+    or not allowed are out. Fills cols[r] (the best column) and vals[r] (its value pi(S));
+    vals[r] = -1 when the assigned tasks alone exceed C."""
+    n, m = T.shape
+    for r in range(m):
+        base = 0
+        bval = 0.0
+        for j in range(n):
+            cols[r, j] = False
+            if assigned[j] == r:
+                base += T[j, r]
+                bval += pi[j]
+                cols[r, j] = True
+        cap = C - base
+        if cap < 0:
+            vals[r] = -1.0
+            continue
+        V[:cap + 1] = 0.0
+        cnt = 0
+        for j in range(n):
+            w = T[j, r]
+            if assigned[j] != -1 or not allowed[j, r] or w < 0 or w > cap or pi[j] <= 0:
+                continue
+            p = pi[j]
+            for c in range(cap, w - 1, -1):
+                cand = V[c - w] + p
+                if cand > V[c]:
+                    V[c] = cand
+                    keep[cnt, c] = True
+                else:
+                    keep[cnt, c] = False
+            cnt += 1
+        vals[r] = bval + V[cap]
+        c = cap
+        idx = cnt - 1
+        for j in range(n - 1, -1, -1):
+            w = T[j, r]
+            if assigned[j] != -1 or not allowed[j, r] or w < 0 or w > cap or pi[j] <= 0:
+                continue
+            if c >= w and keep[idx, c]:
+                cols[r, j] = True
+                c -= w
+            idx -= 1
+
+
+@njit(cache=True)
+def _certificate(T, C, assigned, allowed, pii):
+    """Exact test of the Lagrangian certificate at the node with integer profits pii >= 0:
+    True when sum(pii) > sum_r KP_r(pii) (no schedule satisfies the node's branching)."""
+    n, m = T.shape
+    total = 0
+    for j in range(n):
+        total += pii[j]
+    V = np.zeros(C + 1, dtype=np.int64)
+    kp = 0
+    for r in range(m):
+        base = 0
+        bval = 0
+        for j in range(n):
+            if assigned[j] == r:
+                base += T[j, r]
+                bval += pii[j]
+        cap = C - base
+        if cap < 0:
+            return True
+        V[:cap + 1] = 0
+        for j in range(n):
+            w = T[j, r]
+            if assigned[j] != -1 or not allowed[j, r] or w < 0 or w > cap or pii[j] <= 0:
+                continue
+            p = pii[j]
+            for c in range(cap, w - 1, -1):
+                if V[c - w] + p > V[c]:
+                    V[c] = V[c - w] + p
+        kp += bval + V[cap]
+        if kp >= total:
+            return False
+    return total > kp
+
+
+@dataclass
+class BPResult:
+    assignment: np.ndarray | None       # robot per task, makespan <= C; None if none found
+    infeasible: bool                    # proven: no schedule with makespan <= C
+    stats: dict = field(default_factory=dict)
+
+
+def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
+              dive_share: float = 0.3) -> BPResult:
+    """Branch and price at makespan C (integer times T, tasks x robots, -1 = not allowed).
+    columns: optional initial columns (ncol, out_jobs, starts, robot) as rcmax_cover enumerates
+    them (column c: tasks out_jobs[starts[c]:starts[c + 1]] on robot[c], load <= C).
+    dive_share: share of the time for the price-and-dive heuristic before the exhaustive search."""
+    import highspy
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    T = np.ascontiguousarray(T, dtype=np.int64)
+    n, m = T.shape
+    C = int(C)
+    stats = {"bp_nodes": 0, "bp_columns": 0, "bp_lps": 0}
+    ok = (T >= 0) & (T <= C)
+    if not ok.any(axis=1).all():
+        return BPResult(None, True, stats)
+    allowed = ok.copy()
+    assigned = np.full(n, -1, dtype=np.int64)
+
+    h = highspy.Highs()
+    h.setOptionValue("output_flag", False)
+    h.setOptionValue("threads", 1)
+    h.setOptionValue("presolve", "off")
+    inf = highspy.kHighsInf
+    h.addRows(n, np.ones(n), np.full(n, inf), 0, np.zeros(n, np.int32), np.zeros(0, np.int32), np.zeros(0))
+    h.addRows(m, np.full(m, -inf), np.ones(m), 0, np.zeros(m, np.int32), np.zeros(0, np.int32), np.zeros(0))
+    # artificials: column j covers task j at cost 1
+    h.addCols(n, np.ones(n), np.zeros(n), np.full(n, inf), n, np.arange(n + 1, dtype=np.int32)[:n],
+              np.arange(n, dtype=np.int32), np.ones(n))
+    cap_cols = 1024
+    masks = np.zeros((cap_cols, n), dtype=np.bool_)
+    robs = np.zeros(cap_cols, dtype=np.int64)
+    fixed = np.zeros(cap_cols, dtype=np.int64)     # branches on the stack excluding the column
+    ncol = 0
+    added_cols = [False]
+    last = [None, None]     # the last LP's duals (task, robot)
+
+    def add_columns(new):
+        nonlocal masks, robs, fixed, ncol, cap_cols
+        if not new:
+            return
+        while ncol + len(new) > cap_cols:
+            cap_cols *= 2
+            masks = np.resize(masks, (cap_cols, n))
+            robs = np.resize(robs, cap_cols)
+            fixed = np.resize(fixed, cap_cols)
+        starts, idx = [0], []
+        for r, mask in new:
+            masks[ncol] = mask
+            robs[ncol] = r
+            fixed[ncol] = 0
+            ncol += 1
+            idx.extend(np.flatnonzero(mask).tolist())
+            idx.append(n + r)
+            starts.append(len(idx))
+        k = len(new)
+        added_cols[0] = True
+        h.addCols(k, np.zeros(k), np.zeros(k), np.ones(k), len(idx),
+                  np.asarray(starts[:-1], dtype=np.int32), np.asarray(idx, dtype=np.int32),
+                  np.ones(len(idx)))
+        stats["bp_columns"] = ncol
+
+    def purge():
+        """Delete the nonbasic columns of worst reduced cost (at the last LP's duals) once the
+        LP holds more than PURGE_AT; pricing brings back any that is needed."""
+        nonlocal ncol
+        if ncol <= PURGE_AT or last[0] is None:
+            return
+        pi, nu = last
+        basis = h.getBasis()
+        status = np.asarray([int(b) for b in basis.col_status[n:n + ncol]]) if basis.valid else None
+        basic = status == int(highspy.HighsBasisStatus.kBasic) if status is not None else np.zeros(ncol, bool)
+        score = masks[:ncol] @ pi - nu[robs[:ncol]]          # minus the reduced cost
+        score[basic] = np.inf
+        keep = np.zeros(ncol, dtype=bool)
+        keep[np.argsort(-score, kind="stable")[:PURGE_KEEP]] = True
+        keep |= basic
+        gone = np.flatnonzero(~keep)
+        if not len(gone):
+            return
+        h.deleteCols(len(gone), (gone + n).astype(np.int32))
+        newidx = np.full(ncol, -1, dtype=np.int64)
+        newidx[keep] = np.arange(int(keep.sum()))
+        k = int(keep.sum())
+        masks[:k] = masks[:ncol][keep]
+        robs[:k] = robs[:ncol][keep]
+        fixed[:k] = fixed[:ncol][keep]
+        ncol = k
+        for entry in stack:
+            ex = newidx[entry[3]]
+            entry[3] = ex[ex >= 0]
+        stats["bp_purged"] = stats.get("bp_purged", 0) + len(gone)
+
+    def violators(j, r, on):
+        cols = np.arange(ncol)
+        has = masks[:ncol, j]
+        on_r = robs[:ncol] == r
+        bad = (has != on_r) if on else (has & on_r)
+        return cols[bad]
+
+    def exclude(cols, d):
+        was = fixed[cols] > 0
+        fixed[cols] += d
+        changed = cols[was != (fixed[cols] > 0)]
+        if len(changed):
+            h.changeColsBounds(len(changed), (changed + n).astype(np.int32), np.zeros(len(changed)),
+                               np.where(fixed[changed] > 0, 0.0, 1.0))
+
+    def apply(j, r, on, d):
+        if on:
+            assigned[j] = r if d > 0 else -1
+        else:
+            allowed[j, r] = d < 0
+
+    if columns is not None:
+        # (ncol, out_jobs, starts, robot) as rcmax_cover enumerates them
+        k, out_jobs, starts, robot = columns
+        seeds = []
+        for c in range(k):
+            mask = np.zeros(n, dtype=bool)
+            mask[out_jobs[starts[c]:starts[c + 1]]] = True
+            if mask.any():
+                seeds.append((int(robot[c]), mask))
+        add_columns(seeds)
+
+    pcols = np.zeros((m, n), dtype=np.bool_)
+    vals = np.zeros(m)
+    V = np.zeros(C + 1)
+    keep = np.zeros((n, C + 1), dtype=np.bool_)
+    stack = []   # (j, r, on, excluded columns, tried both)
+
+    def node():
+        """Column generation at the node: 'infeasible', 'cover' (assignment) or ('branch', j, r, x)."""
+        centre = [None, -np.inf]
+        while True:
+            if time.perf_counter() >= deadline:
+                return "time", None
+            # primal simplex after new columns (the basis stays primal feasible), dual simplex
+            # after a branching (bounds changed: it stays dual feasible)
+            h.setOptionValue("simplex_strategy", 4 if added_cols[0] else 1)
+            added_cols[0] = False
+            h.setOptionValue("time_limit", h.getRunTime() + max(0.01, deadline - time.perf_counter()))
+            h.run()
+            stats["bp_lps"] += 1
+            stats["bp_iters"] = stats.get("bp_iters", 0) + h.getInfo().simplex_iteration_count
+            if h.getModelStatus() != highspy.HighsModelStatus.kOptimal:
+                return "time", None
+            z = h.getInfo().objective_function_value
+            y = np.asarray(h.getSolution().row_dual)
+            pi = np.clip(y[:n], 0.0, 1.0)
+            nu = -np.minimum(y[n:], 0.0)
+            last[0], last[1] = pi, nu
+            if z < 1e-9:
+                break                     # LP value 0: optimal (no column can lower it)
+            added = False
+            # Wentges smoothing: price at a point between the best dual (stability centre) and
+            # the LP's; columns that price out for the LP duals are added, else (mispricing) the
+            # LP duals are priced themselves
+            for point in (("smooth", "lp") if centre[0] is not None and ALPHA > 0 else ("lp",)):
+                q = pi if point == "lp" else ALPHA * centre[0] + (1 - ALPHA) * pi
+                _price(T, C, assigned, allowed, q, pcols, vals, V, keep)
+                if np.any(vals < 0):
+                    return "infeasible", None
+                lagr = q.sum() - vals.sum()
+                if centre[0] is None or lagr > centre[1]:
+                    centre[0], centre[1] = q.copy(), lagr
+                if lagr > 1e-9:
+                    pii = np.floor(q * SCALE).astype(np.int64)
+                    if _certificate(T, C, assigned, allowed, pii):
+                        return "infeasible", None
+                new = [(r, pcols[r].copy()) for r in range(m)
+                       if pcols[r] @ pi - nu[r] > 1e-9]
+                if new:
+                    add_columns(new)
+                    added = True
+                    break
+                stats["bp_misprice"] = stats.get("bp_misprice", 0) + (point == "smooth")
+            if not added:
+                break
+        if z > 1e-9:
+            # LP optimum > 0 but the scaled certificate failed (rounding): branch anyway (safe)
+            stats["bp_rounding"] = stats.get("bp_rounding", 0) + 1
+        x = np.asarray(h.getSolution().col_value)[n:n + ncol]
+        pos = np.flatnonzero(x > 1e-9)
+        X = np.zeros((n, m))
+        for c in pos:
+            X[masks[c], robs[c]] += x[c]
+        frac = np.abs(X - 0.5)
+        frac[assigned >= 0, :] = 1.0
+        j, r = np.unravel_index(int(np.argmin(frac)), frac.shape)
+        if frac[j, r] > 0.5 - 1e-6 and z < 1e-9:
+            a = np.full(n, -1, dtype=np.int64)
+            for c in pos:
+                if x[c] > 0.5:
+                    a[masks[c] & (a < 0)] = robs[c]
+            a[assigned >= 0] = assigned[assigned >= 0]
+            if (a >= 0).all():
+                return "cover", a
+        return "branch", (j, r, X[j, r] >= 0.5, X)
+
+    # price-and-dive first (a schedule, if the LP points to one): fix every free task whose pair
+    # value is >= DIVE_FIX, or else the largest fractional pair, until a cover or a dead end; then
+    # everything is undone for the exhaustive search (the columns stay)
+    dive_end = t0 + dive_share * time_limit
+    dive = []
+    while dive_share > 0 and time.perf_counter() < dive_end:
+        stats["bp_dive_nodes"] = stats.get("bp_dive_nodes", 0) + 1
+        kind, info = node()
+        if kind == "cover":
+            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
+            stats["bp_found_by"] = "dive"
+            return BPResult(info, False, stats)
+        if kind != "branch":
+            if kind == "infeasible" and not dive:
+                stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
+                return BPResult(None, True, stats)    # the root itself
+            break
+        X = info[3].copy()
+        X[assigned >= 0, :] = -1.0
+        best_r = X.argmax(axis=1)
+        best_x = X[np.arange(n), best_r]
+        picks = np.flatnonzero(best_x >= DIVE_FIX)
+        if not len(picks):
+            picks = [int(np.argmax(np.where(best_x < 1 - 1e-6, best_x, -1.0)))]
+        for j in picks:
+            ex = violators(int(j), int(best_r[j]), True)
+            exclude(ex, 1)
+            apply(int(j), int(best_r[j]), True, 1)
+            dive.append((int(j), int(best_r[j]), ex))
+    for j, r, ex in reversed(dive):
+        exclude(ex, -1)
+        apply(j, r, True, -1)
+
+    while True:
+        stats["bp_nodes"] += 1
+        purge()
+        kind, info = node()
+        if kind == "time":
+            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
+            return BPResult(None, False, stats)
+        if kind == "cover":
+            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
+            return BPResult(info, False, stats)
+        if kind == "branch":
+            j, r, on, _ = info
+            ex = violators(j, r, on)
+            exclude(ex, 1)
+            apply(j, r, on, 1)
+            stack.append([j, r, on, ex, False])
+            stats["bp_depth"] = max(stats.get("bp_depth", 0), len(stack))
+            continue
+        # infeasible node: backtrack
+        while stack:
+            j, r, on, ex, both = stack.pop()
+            exclude(ex, -1)
+            apply(j, r, on, -1)
+            if not both:
+                ex2 = violators(j, r, not on)
+                exclude(ex2, 1)
+                apply(j, r, not on, 1)
+                stack.append([j, r, not on, ex2, True])
+                break
+        else:
+            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
+            return BPResult(None, True, stats)
+
