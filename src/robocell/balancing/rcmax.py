@@ -734,9 +734,10 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 if budget < 2 * tried.get(C, 0.0):
                     break      # a capacity is searched again only with twice the time of before
                 tried[C] = budget
-                # branch and price at the bound gets all of the time left (its columns are
-                # not kept from one search to the next)
-                if cover(C, budget, left if C == lbs else budget):
+                # branch and price at the bound gets all of the time left of the longer share
+                # (its columns are not kept from one search to the next)
+                left_bp = t_cover + COVER_SHARE_LP * time_limit - time.perf_counter()
+                if cover(C, budget, left_bp if C == lbs else budget):
                     done = closed() or probe(0.03 * time_limit)
                 C += 1
         if not done and not has_conf and integral:

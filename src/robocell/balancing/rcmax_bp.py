@@ -156,6 +156,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     ncol = 0
     added_cols = [False]
     last = [None, None]     # the last LP's duals (task, robot)
+    last_centre = [None]    # the last node's best dual (stability centre)
 
     def add_columns(new):
         nonlocal masks, robs, fixed, ncol, cap_cols
@@ -254,6 +255,17 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     def node():
         """Column generation at the node: 'infeasible', 'cover' (assignment) or ('branch', j, r, x)."""
         centre = [None, -np.inf]
+        if last_centre[0] is not None:
+            # the parent's best dual may already prove the child infeasible (no LP needed)
+            q = last_centre[0]
+            _price(T, C, assigned, allowed, q, pcols, vals, V, keep)
+            if np.any(vals < 0):
+                return "infeasible", None
+            lagr = q.sum() - vals.sum()
+            if lagr > 1e-9 and _certificate(T, C, assigned, allowed, np.floor(q * SCALE).astype(np.int64)):
+                stats["bp_pruned_early"] = stats.get("bp_pruned_early", 0) + 1
+                return "infeasible", None
+            centre[0], centre[1] = q.copy(), lagr
         while True:
             if time.perf_counter() >= deadline:
                 return "time", None
@@ -286,6 +298,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
                 lagr = q.sum() - vals.sum()
                 if centre[0] is None or lagr > centre[1]:
                     centre[0], centre[1] = q.copy(), lagr
+                    last_centre[0] = centre[0]
                 if lagr > 1e-9:
                     pii = np.floor(q * SCALE).astype(np.int64)
                     if _certificate(T, C, assigned, allowed, pii):
@@ -372,6 +385,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             stats["bp_depth"] = max(stats.get("bp_depth", 0), len(stack))
             continue
         # infeasible node: backtrack
+        stats["bp_pruned"] = stats.get("bp_pruned", 0) + 1
         while stack:
             j, r, on, ex, both = stack.pop()
             exclude(ex, -1)

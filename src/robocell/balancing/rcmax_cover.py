@@ -43,7 +43,8 @@ LP_MAX_COLUMNS = 30000      # larger complete pools: no LP branching (its LPs ge
 COMPLETE_DIRECT = 8000      # a complete pool this small is searched at once, without the smaller
 #                             pools before it (they cannot prove anything, a cover is in it too)
 BP_SEED_COLUMNS = 4000      # complete pool > LP_MAX_COLUMNS: pools up to this size, then rcmax_bp
-BP_POOL_SHARE = 0.05        # ... each pool with this share of the remaining time
+BP_DIVE_SHARE = 0.5         # ... and of its time, the share of the price-and-dive heuristic
+BP_POOL_SHARE = 0.15        # ... each pool with this share of the remaining time
 SCALE = 1e6        # multipliers scaled to integers with the largest about SCALE (exact sums)
 
 
@@ -182,7 +183,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
     if use_bp and time.perf_counter() < deadline - 0.05:
         from robocell.balancing.rcmax_bp import bp_search
         seed_cols = pool[:4] if pool is not None else None
-        res = bp_search(T, C, deadline - time.perf_counter(), columns=seed_cols)
+        res = bp_search(T, C, deadline - time.perf_counter(), columns=seed_cols, dive_share=BP_DIVE_SHARE)
         stats.update(res.stats)
         if res.assignment is not None or res.infeasible:
             stats["cover_decided_by"] = "bp"
