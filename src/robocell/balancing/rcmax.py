@@ -734,10 +734,11 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 if budget < 2 * tried.get(C, 0.0):
                     break      # a capacity is searched again only with twice the time of before
                 tried[C] = budget
-                # branch and price at the bound gets all of the time left of the longer share
-                # (its columns are not kept from one search to the next)
+                # branch and price at the bound gets the longer share, split in two when the
+                # capacity above is open too (a proof at the bound can take all of it; a
+                # schedule one above is often found by its dive)
                 left_bp = t_cover + COVER_SHARE_LP * time_limit - time.perf_counter()
-                if cover(C, budget, left_bp if C == lbs else budget):
+                if cover(C, budget, left_bp / min(2, cap(ub) - C + 1) if C == lbs else budget):
                     done = closed() or probe(0.03 * time_limit)
                 C += 1
         if not done and not has_conf and integral:

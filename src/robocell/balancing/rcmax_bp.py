@@ -336,11 +336,14 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     # price-and-dive first (a schedule, if the LP points to one): fix every free task whose pair
     # value is >= DIVE_FIX, or else the largest fractional pair, until a cover or a dead end; then
     # everything is undone for the exhaustive search (the columns stay)
-    dive_end = t0 + dive_share * time_limit
+    # (its share counts from the end of the root's column generation, which both searches need)
+    dive_end = None
     dive = []
-    while dive_share > 0 and time.perf_counter() < dive_end:
+    while dive_share > 0 and (dive_end is None or time.perf_counter() < dive_end):
         stats["bp_dive_nodes"] = stats.get("bp_dive_nodes", 0) + 1
         kind, info = node()
+        if dive_end is None:
+            dive_end = time.perf_counter() + dive_share * (deadline - time.perf_counter())
         if kind == "cover":
             stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
             stats["bp_found_by"] = "dive"
