@@ -24,6 +24,19 @@ from robocell.pipeline.verify import verify
 from robocell.station import builtin_names, load_station
 
 
+def dependency_versions() -> str:
+    """Installed versions of the libraries whose results shape a plan."""
+    from importlib import metadata
+    out = []
+    for pkg in ("numpy", "scipy", "numba", "pin", "coal", "ompl", "toppra", "py-opw-kinematics",
+                "highspy", "ortools"):
+        try:
+            out.append(f"{pkg} {metadata.version(pkg)}")
+        except metadata.PackageNotFoundError:
+            out.append(f"{pkg} (not installed)")
+    return ", ".join(out)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stations", default=",".join(builtin_names()))
@@ -76,6 +89,9 @@ def main(argv=None) -> int:
         f"(shared with other work while it ran), Python {platform.python_version()}; seed "
         f"{args.seed}, `--time-limit {args.time_limit:g}`, robustness {args.runs} runs at ±10 % "
         "motion time. Produced by `benchmarks/pipeline/run_stations.py`.",
+        "",
+        "Dependency versions: " + dependency_versions() + " (plans can differ between versions, "
+        "e.g. of OMPL's planners).",
         "",
         "| station | robots × tasks | cycle (s) | lower bound (s) | gap | coordination optimum of the chosen programs (s) | baseline (s) | improvement | zones | sync points (greedy / MILP) | fixed order mean / p95 (s), collisions | FIFO mean / p95 (s), deadlocks | FIFO on block zones mean / p95 (s), deadlocks | segment pairs: lazy / with completion / all | wall (s) | verify |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
