@@ -279,6 +279,19 @@ def iterated_local_search(P: np.ndarray, time_limit: float, seed: int, init=None
     return best
 
 
+@njit(cache=True, inline="always")
+def dp_add_item(V, keep_row, w, cap, p):
+    """One item (weight w, profit p) into the 0-1 knapsack table V[0..cap]; keep_row[c] records
+    whether the item is in the best set of capacity c (for reading the solution back)."""
+    for c in range(cap, w - 1, -1):
+        cand = V[c - w] + p
+        if cand > V[c]:
+            V[c] = cand
+            keep_row[c] = True
+        else:
+            keep_row[c] = False
+
+
 @njit(cache=True)
 def _knapsack_all(T, C, u, x, V, keep):
     """For every robot i: max sum u_j x_ij s.t. sum T_ji x_ij <= C; fills x (n,m) and V (m, C+1).
@@ -295,14 +308,7 @@ def _knapsack_all(T, C, u, x, V, keep):
             w = T[j, i]
             if w < 0 or w > C or u[j] <= 0:
                 continue
-            p = u[j]
-            for c in range(C, w - 1, -1):
-                cand = Vi[c - w] + p
-                if cand > Vi[c]:
-                    Vi[c] = cand
-                    keep[cnt, c] = True
-                else:
-                    keep[cnt, c] = False
+            dp_add_item(Vi, keep[cnt], w, C, u[j])
             cnt += 1
         total += Vi[C]
         c = C

@@ -24,11 +24,32 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from robocell.balancing._rcmax_fast import dp_add_item
+
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
 ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
 DIVE_FIX = 0.9      # the dive fixes every task whose best pair value is at least this
 PURGE_AT = 6000     # more LP columns than this at a node: keep the PURGE_KEEP best (and the basis)
 PURGE_KEEP = 3000
+
+
+@njit(cache=True, inline="always")
+def _robot_at_node(T, C, assigned, p, r):
+    """(capacity left on robot r by the tasks the node assigns to it, their value under p)."""
+    base = 0
+    bval = p[0] * 0
+    for j in range(T.shape[0]):
+        if assigned[j] == r:
+            base += T[j, r]
+            bval += p[j]
+    return C - base, bval
+
+
+@njit(cache=True, inline="always")
+def _free_item(T, assigned, allowed, p, j, r, cap):
+    """Task j can enter robot r's knapsack at the node (free, allowed, fits, positive profit)."""
+    w = T[j, r]
+    return assigned[j] == -1 and allowed[j, r] and 0 <= w <= cap and p[j] > 0
 
 
 @njit(cache=True)
@@ -38,43 +59,27 @@ def _price(T, C, assigned, allowed, pi, cols, vals, V, keep):
     vals[r] = -1 when the assigned tasks alone exceed C."""
     n, m = T.shape
     for r in range(m):
-        base = 0
-        bval = 0.0
+        cap, bval = _robot_at_node(T, C, assigned, pi, r)
         for j in range(n):
-            cols[r, j] = False
-            if assigned[j] == r:
-                base += T[j, r]
-                bval += pi[j]
-                cols[r, j] = True
-        cap = C - base
+            cols[r, j] = assigned[j] == r
         if cap < 0:
             vals[r] = -1.0
             continue
         V[:cap + 1] = 0.0
         cnt = 0
         for j in range(n):
-            w = T[j, r]
-            if assigned[j] != -1 or not allowed[j, r] or w < 0 or w > cap or pi[j] <= 0:
-                continue
-            p = pi[j]
-            for c in range(cap, w - 1, -1):
-                cand = V[c - w] + p
-                if cand > V[c]:
-                    V[c] = cand
-                    keep[cnt, c] = True
-                else:
-                    keep[cnt, c] = False
-            cnt += 1
+            if _free_item(T, assigned, allowed, pi, j, r, cap):
+                dp_add_item(V, keep[cnt], T[j, r], cap, pi[j])
+                cnt += 1
         vals[r] = bval + V[cap]
         c = cap
         idx = cnt - 1
         for j in range(n - 1, -1, -1):
-            w = T[j, r]
-            if assigned[j] != -1 or not allowed[j, r] or w < 0 or w > cap or pi[j] <= 0:
+            if not _free_item(T, assigned, allowed, pi, j, r, cap):
                 continue
-            if c >= w and keep[idx, c]:
+            if c >= T[j, r] and keep[idx, c]:
                 cols[r, j] = True
-                c -= w
+                c -= T[j, r]
             idx -= 1
 
 
@@ -89,24 +94,16 @@ def _certificate(T, C, assigned, allowed, pii):
     V = np.zeros(C + 1, dtype=np.int64)
     kp = 0
     for r in range(m):
-        base = 0
-        bval = 0
-        for j in range(n):
-            if assigned[j] == r:
-                base += T[j, r]
-                bval += pii[j]
-        cap = C - base
+        cap, bval = _robot_at_node(T, C, assigned, pii, r)
         if cap < 0:
             return True
         V[:cap + 1] = 0
         for j in range(n):
-            w = T[j, r]
-            if assigned[j] != -1 or not allowed[j, r] or w < 0 or w > cap or pii[j] <= 0:
-                continue
-            p = pii[j]
-            for c in range(cap, w - 1, -1):
-                if V[c - w] + p > V[c]:
-                    V[c] = V[c - w] + p
+            if _free_item(T, assigned, allowed, pii, j, r, cap):
+                w, p = T[j, r], pii[j]
+                for c in range(cap, w - 1, -1):
+                    if V[c - w] + p > V[c]:
+                        V[c] = V[c - w] + p
         kp += bval + V[cap]
         if kp >= total:
             return False
