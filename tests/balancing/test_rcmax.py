@@ -358,21 +358,26 @@ def test_lagrangian_with_many_conflicts_matches_brute_force():
         assert r.status == Status.OPTIMAL and r.objective == pytest.approx(bf, rel=1e-9), (k, r.objective, bf)
 
 
+def _probe_multipliers(T, C, seed):
+    """Multipliers of a short Lagrangian probe at C (its best, else its last)."""
+    from robocell.balancing import _rcmax_fast as fast
+    st = {}
+    fast.lagrangian_probe_ls(T, C, 0.05, seed, None, state=st)
+    return st.get("u_best", st.get("u", np.ones(T.shape[0])))
+
+
 def test_cover_search_against_enumeration():
     """Exact cover of near-optimal knapsack columns at every C around the optimum, with the
     probe's multipliers, random ones and all-zero ones (any u is valid): a schedule it returns has
     every load <= C (checked here), 'infeasible' only when enumeration finds no schedule <= C, and
     with a pool large enough to be complete it finds a schedule whenever one exists. Small pools
     (escalation path) stay valid."""
-    from robocell.balancing import _rcmax_fast as fast
     from robocell.balancing.rcmax_cover import COMPLETE_DIRECT, cover_search
     rng = np.random.default_rng(17)
     for k in range(12):
         n, m, t, opt, T = _small_int_instance(rng)
         for C in range(int(opt) - 3, int(opt) + 2):
-            st = {}
-            fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)
-            for u in (st.get("u_best", st.get("u", np.ones(n))), rng.uniform(0, 20, n), np.zeros(n)):
+            for u in (_probe_multipliers(T, C, k), rng.uniform(0, 20, n), np.zeros(n)):
                 for targets in ((10 ** 6,), (2, 4, 8)):
                     r = cover_search(T, C, u, 5.0, seed=k, targets=targets, direct=0 if len(targets) > 1 else COMPLETE_DIRECT)
                     if r.assignment is not None:
@@ -482,16 +487,13 @@ def test_branch_and_price_against_highs():
 def test_cover_search_branch_and_price_path(monkeypatch):
     """cover_search goes to branch and price when the complete pool is too large for the LP
     branching (forced here with a limit of 0 columns): same answers as enumeration."""
-    from robocell.balancing import _rcmax_fast as fast
     from robocell.balancing import rcmax_cover
     monkeypatch.setattr(rcmax_cover, "LP_MAX_COLUMNS", 0)
     rng = np.random.default_rng(29)
     for k in range(10):
         n, m, t, opt, T = _small_int_instance(rng)
         for C in range(int(opt) - 2, int(opt) + 2):
-            st = {}
-            fast.lagrangian_probe_ls(T, C, 0.05, k, None, state=st)
-            u = st.get("u_best", st.get("u", np.ones(n)))
+            u = _probe_multipliers(T, C, k)
             r = rcmax_cover.cover_search(T, C, u, 5.0, seed=k, direct=0, bp_time_limit=10.0)
             if r.stats.get("cover_delta", -1) >= 0:
                 assert r.stats["cover_bp"], (k, C, r.stats)

@@ -144,7 +144,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     h.addRows(n, np.ones(n), np.full(n, inf), 0, np.zeros(n, np.int32), np.zeros(0, np.int32), np.zeros(0))
     h.addRows(m, np.full(m, -inf), np.ones(m), 0, np.zeros(m, np.int32), np.zeros(0, np.int32), np.zeros(0))
     # artificials: column j covers task j at cost 1
-    h.addCols(n, np.ones(n), np.zeros(n), np.full(n, inf), n, np.arange(n + 1, dtype=np.int32)[:n],
+    h.addCols(n, np.ones(n), np.zeros(n), np.full(n, inf), n, np.arange(n, dtype=np.int32),
               np.arange(n, dtype=np.int32), np.ones(n))
     cap_cols = 1024
     masks = np.zeros((cap_cols, n), dtype=np.bool_)
@@ -226,11 +226,35 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             h.changeColsBounds(len(changed), (changed + n).astype(np.int32), np.zeros(len(changed)),
                                np.where(fixed[changed] > 0, 0.0, 1.0))
 
-    def apply(j, r, on, d):
+    def fix(j, r, on):
+        """Branching decision: task j on robot r (on) or not; returns the columns it excludes."""
+        ex = violators(j, r, on)
+        exclude(ex, 1)
         if on:
-            assigned[j] = r if d > 0 else -1
+            assigned[j] = r
         else:
-            allowed[j, r] = d < 0
+            allowed[j, r] = False
+        return ex
+
+    def unfix(j, r, on, ex):
+        exclude(ex, -1)
+        if on:
+            assigned[j] = -1
+        else:
+            allowed[j, r] = True
+
+    def certified(q):
+        """Price at duals q (fills pcols, vals); True when q proves the node infeasible (exact
+        integer test). Returns (proven, Lagrangian value)."""
+        _price(T, C, assigned, allowed, q, pcols, vals, V, keep)
+        if np.any(vals < 0):
+            return True, np.inf
+        lagr = q.sum() - vals.sum()
+        return lagr > 1e-9 and _certificate(T, C, assigned, allowed, np.floor(q * SCALE).astype(np.int64)), lagr
+
+    def result(assignment, infeasible):
+        stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
+        return BPResult(assignment, infeasible, stats)
 
     if columns is not None:
         # (ncol, out_jobs, starts, robot) as rcmax_cover enumerates them
@@ -255,11 +279,8 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         if last_centre[0] is not None:
             # the parent's best dual may already prove the child infeasible (no LP needed)
             q = last_centre[0]
-            _price(T, C, assigned, allowed, q, pcols, vals, V, keep)
-            if np.any(vals < 0):
-                return "infeasible", None
-            lagr = q.sum() - vals.sum()
-            if lagr > 1e-9 and _certificate(T, C, assigned, allowed, np.floor(q * SCALE).astype(np.int64)):
+            proven, lagr = certified(q)
+            if proven:
                 stats["bp_pruned_early"] = stats.get("bp_pruned_early", 0) + 1
                 return "infeasible", None
             centre[0], centre[1] = q.copy(), lagr
@@ -289,17 +310,12 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             # LP duals are priced themselves
             for point in (("smooth", "lp") if centre[0] is not None and ALPHA > 0 else ("lp",)):
                 q = pi if point == "lp" else ALPHA * centre[0] + (1 - ALPHA) * pi
-                _price(T, C, assigned, allowed, q, pcols, vals, V, keep)
-                if np.any(vals < 0):
+                proven, lagr = certified(q)
+                if np.isfinite(lagr) and (centre[0] is None or lagr > centre[1]):
+                    centre[0], centre[1] = q.copy(), lagr    # (a certificate's dual too: it
+                    last_centre[0] = centre[0]               # is tried first at the next node)
+                if proven:
                     return "infeasible", None
-                lagr = q.sum() - vals.sum()
-                if centre[0] is None or lagr > centre[1]:
-                    centre[0], centre[1] = q.copy(), lagr
-                    last_centre[0] = centre[0]
-                if lagr > 1e-9:
-                    pii = np.floor(q * SCALE).astype(np.int64)
-                    if _certificate(T, C, assigned, allowed, pii):
-                        return "infeasible", None
                 new = [(r, pcols[r].copy()) for r in range(m)
                        if pcols[r] @ pi - nu[r] > 1e-9]
                 if new:
@@ -342,13 +358,11 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         if dive_end is None:
             dive_end = time.perf_counter() + dive_share * (deadline - time.perf_counter())
         if kind == "cover":
-            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
             stats["bp_found_by"] = "dive"
-            return BPResult(info, False, stats)
+            return result(info, False)
         if kind != "branch":
             if kind == "infeasible" and not dive:
-                stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
-                return BPResult(None, True, stats)    # the root itself
+                return result(None, True)    # the root itself
             break
         X = info[3].copy()
         X[assigned >= 0, :] = -1.0
@@ -358,45 +372,32 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         if not len(picks):
             picks = [int(np.argmax(np.where(best_x < 1 - 1e-6, best_x, -1.0)))]
         for j in picks:
-            ex = violators(int(j), int(best_r[j]), True)
-            exclude(ex, 1)
-            apply(int(j), int(best_r[j]), True, 1)
-            dive.append((int(j), int(best_r[j]), ex))
+            j, r = int(j), int(best_r[j])
+            dive.append((j, r, fix(j, r, True)))
     for j, r, ex in reversed(dive):
-        exclude(ex, -1)
-        apply(j, r, True, -1)
+        unfix(j, r, True, ex)
 
     while True:
         stats["bp_nodes"] += 1
         purge()
         kind, info = node()
         if kind == "time":
-            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
-            return BPResult(None, False, stats)
+            return result(None, False)
         if kind == "cover":
-            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
-            return BPResult(info, False, stats)
+            return result(info, False)
         if kind == "branch":
             j, r, on, _ = info
-            ex = violators(j, r, on)
-            exclude(ex, 1)
-            apply(j, r, on, 1)
-            stack.append([j, r, on, ex, False])
+            stack.append([j, r, on, fix(j, r, on), False])
             stats["bp_depth"] = max(stats.get("bp_depth", 0), len(stack))
             continue
         # infeasible node: backtrack
         stats["bp_pruned"] = stats.get("bp_pruned", 0) + 1
         while stack:
             j, r, on, ex, both = stack.pop()
-            exclude(ex, -1)
-            apply(j, r, on, -1)
+            unfix(j, r, on, ex)
             if not both:
-                ex2 = violators(j, r, not on)
-                exclude(ex2, 1)
-                apply(j, r, not on, 1)
-                stack.append([j, r, not on, ex2, True])
+                stack.append([j, r, not on, fix(j, r, not on), True])
                 break
         else:
-            stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
-            return BPResult(None, True, stats)
+            return result(None, True)
 

@@ -107,12 +107,14 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
             robot[c0:ncol] = i
         return ncol, out_jobs, starts, robot, defs
 
-    full = enumerate_pool(delta, direct) if direct > 0 else None   # the complete pool, if small
-    if full is not None:
+    # the complete pool, if the LP branching can take it (a pool of at most `direct` columns is
+    # searched at once; a larger one is reached by the pools of growing size)
+    full = enumerate_pool(delta, max(direct, LP_MAX_COLUMNS))
+    if full is not None and full[0] <= direct:
         targets = (direct,)
     # a complete pool too large for the LP branching: a few small pools (schedules are often in
     # them), then branch and price seeded with the last one (rcmax_bp: proofs without the pool)
-    use_bp = full is None and enumerate_pool(delta, LP_MAX_COLUMNS) is None
+    use_bp = full is None
     pool_share = POOL_SHARE
     if use_bp:
         targets = tuple(t for t in targets if t <= BP_SEED_COLUMNS) or targets[:1]
@@ -126,7 +128,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
         if time.perf_counter() >= deadline:
             break
         # the largest threshold in [lo, delta] whose pool has at most `target` columns
-        pool = full if full is not None else enumerate_pool(delta, target)
+        pool = full if full is not None and full[0] <= target else enumerate_pool(delta, target)
         thr = delta
         if pool is None:
             a, b = lo, delta
