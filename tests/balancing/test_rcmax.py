@@ -176,6 +176,50 @@ def _all_schedules(t):
         yield combo, loads.max()
 
 
+def test_knapsack_on_reachable_loads_against_brute_force():
+    """knapsack_exact (the DP over the reachable loads only) against enumeration of all subsets,
+    with float and integer profits, on weights that leave gaps between the reachable loads
+    (1000-1100, as in one Fanjul-Peyro & Ruiz family) and weights that leave none; the robot's
+    table in _knapsack_all is the best value within each capacity."""
+    from robocell.balancing import _rcmax_fast as fast
+    rng = np.random.default_rng(5)
+    for k in range(60):
+        cnt = int(rng.integers(0, 9))
+        lo, hi = ((1000, 1100), (1, 30), (50, 60))[k % 3]
+        ws = rng.integers(lo, hi + 1, size=cnt).astype(np.int64)
+        cap = int(rng.integers(0, max(1, ws.sum()) + 5))
+        integer = k % 2 == 0
+        ps = rng.integers(1, 1000, size=cnt) if integer else rng.random(cnt)
+        best = 0
+        for mask in itertools.product((0, 1), repeat=cnt):
+            sel = np.array(mask, dtype=bool)
+            if ws[sel].sum() <= cap:
+                best = max(best, ps[sel].sum())
+        V = np.zeros(cap + 1, dtype=ps.dtype)
+        keep = np.zeros((max(1, cnt), cap + 1), dtype=np.bool_)
+        iv = np.empty((cnt + 1, 2), dtype=np.int64)
+        take = np.zeros(max(1, cnt), dtype=np.bool_)
+        neg = -(1 << 62) if integer else -np.inf
+        val, load = fast.knapsack_exact(ws, ps, cnt, cap, V, keep, iv, take, neg)
+        assert val == pytest.approx(best, abs=1e-9), (k, cnt, cap)
+        assert ws[take[:cnt]].sum() == load <= cap
+        assert ps[take[:cnt]].sum() == pytest.approx(val, abs=1e-9)
+    # the probe's per-robot tables: best value within every capacity c <= C
+    T = rng.integers(1000, 1100, size=(7, 2)).astype(np.int64)
+    u = rng.random(7)
+    C = 3150
+    x = np.zeros((7, 2), dtype=np.int64)
+    V = np.zeros((2, C + 1))
+    keep = np.zeros((7, C + 1), dtype=np.bool_)
+    fast._knapsack_all(T, C, u, x, V, keep)
+    for r in range(2):
+        for c in (0, 999, 1000, 2150, 2999, C):
+            best = max(u[list(s)].sum() for q in range(8) for s in itertools.combinations(range(7), q)
+                       if T[list(s), r].sum() <= c)
+            assert V[r, c] == pytest.approx(best, abs=1e-12), (r, c)
+        assert T[x[:, r] == 1, r].sum() <= C
+
+
 def test_lagrangian_probe_certificates_against_enumeration():
     """Probe at every C around the optimum: 'proven' only when no schedule has makespan <= C, no
     schedule of makespan <= C uses a fixed pair, and a schedule found by the Lagrangian heuristic

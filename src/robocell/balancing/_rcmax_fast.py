@@ -280,47 +280,103 @@ def iterated_local_search(P: np.ndarray, time_limit: float, seed: int, init=None
 
 
 @njit(cache=True, inline="always")
-def dp_add_item(V, keep_row, w, cap, p):
-    """One item (weight w, profit p) into the 0-1 knapsack table V[0..cap]; keep_row[c] records
-    whether the item is in the best set of capacity c (for reading the solution back)."""
-    for c in range(cap, w - 1, -1):
-        cand = V[c - w] + p
-        if cand > V[c]:
-            V[c] = cand
-            keep_row[c] = True
+def reach_intervals(ws, cnt, cap, iv):
+    """Capacities a subset of the items ws[:cnt] can load exactly lie in the union over k of
+    [sum of the k lightest, sum of the k heaviest]; writes these intervals, clipped to [0, cap]
+    and merged, into iv (rows [a, b], ascending) and returns their number. When the weights are
+    large beside their spread (times 1000-1100: loads near 1000 k only) the knapsack tables need
+    only a fraction of the capacities."""
+    s = np.sort(ws[:cnt])
+    lo = 0
+    hi = 0
+    nv = 0
+    for q in range(cnt + 1):
+        if q > 0:
+            lo += s[q - 1]
+            hi += s[cnt - q]
+        if lo > cap:
+            break
+        b = min(hi, cap)
+        if nv > 0 and lo <= iv[nv - 1, 1] + 1:
+            iv[nv - 1, 1] = max(iv[nv - 1, 1], b)
         else:
-            keep_row[c] = False
+            iv[nv, 0] = lo
+            iv[nv, 1] = b
+            nv += 1
+    return nv
+
+
+@njit(cache=True)
+def knapsack_exact(ws, ps, cnt, cap, V, keep, iv, take, neg):
+    """0-1 knapsack of the items (ws[:cnt], ps[:cnt]) in capacity cap by dynamic programming
+    over the exact load, on the reachable capacities only (reach_intervals). V[0..cap] holds
+    the best value of each exact load (neg where no subset has that load, V[c] = neg in the
+    gaps between intervals); keep[q, c]: item q is in the best set of load c. Sets take[:cnt]
+    to the optimal set and returns (its value, its load)."""
+    nv = reach_intervals(ws, cnt, cap, iv)
+    V[:cap + 1] = neg
+    V[0] = 0
+    for q in range(cnt):
+        w = ws[q]
+        p = ps[q]
+        row = keep[q]
+        for t in range(nv - 1, -1, -1):
+            a = max(iv[t, 0], w)
+            for c in range(iv[t, 1], a - 1, -1):
+                cand = V[c - w] + p
+                if cand > V[c]:
+                    V[c] = cand
+                    row[c] = True
+                else:
+                    row[c] = False
+    best = V[0]
+    bc = 0
+    for t in range(nv):
+        for c in range(iv[t, 0], iv[t, 1] + 1):
+            if V[c] > best:
+                best = V[c]
+                bc = c
+    c = bc
+    for q in range(cnt - 1, -1, -1):
+        take[q] = c >= ws[q] and keep[q, c]
+        if take[q]:
+            c -= ws[q]
+    return best, bc
 
 
 @njit(cache=True)
 def _knapsack_all(T, C, u, x, V, keep):
-    """For every robot i: max sum u_j x_ij s.t. sum T_ji x_ij <= C; fills x (n,m) and V (m, C+1).
+    """For every robot i: max sum u_j x_ij s.t. sum T_ji x_ij <= C; fills x (n,m) and V (m, C+1)
+    (V[i, c]: robot i's best value within capacity c, for the free bounds of _largest_infeasible).
 
     Returns sum of the robots' knapsack values."""
     n, m = T.shape
     total = 0.0
+    ws = np.empty(n, dtype=np.int64)
+    ps = np.empty(n)
+    js = np.empty(n, dtype=np.int64)
+    iv = np.empty((n + 1, 2), dtype=np.int64)
+    take = np.zeros(n, dtype=np.bool_)
     for i in range(m):
         Vi = V[i]
-        Vi[:] = 0.0
         cnt = 0
         for j in range(n):
             x[j, i] = 0
             w = T[j, i]
             if w < 0 or w > C or u[j] <= 0:
                 continue
-            dp_add_item(Vi, keep[cnt], w, C, u[j])
+            ws[cnt] = w
+            ps[cnt] = u[j]
+            js[cnt] = j
             cnt += 1
-        total += Vi[C]
-        c = C
-        idx = cnt - 1
-        for j in range(n - 1, -1, -1):
-            w = T[j, i]
-            if w < 0 or w > C or u[j] <= 0:
-                continue
-            if c >= w and keep[idx, c]:
-                x[j, i] = 1
-                c -= w
-            idx -= 1
+        best, _ = knapsack_exact(ws, ps, cnt, C, Vi, keep, iv, take, -np.inf)
+        total += best
+        for q in range(cnt):
+            if take[q]:
+                x[js[q], i] = 1
+        for c in range(1, C + 1):     # exact loads -> best within each capacity
+            if Vi[c - 1] > Vi[c]:
+                Vi[c] = Vi[c - 1]
     return total
 
 
@@ -401,7 +457,10 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
     every `repair_every` iterations the knapsack solutions are repaired into a schedule; the probe
     stops as soon as one has makespan <= C. Returns (proven, fixed, best_g, iterations, found)
     with found = that assignment or None. `state` (a dict, optional) carries the multipliers and
-    step size from one call to the next (warm start; any u >= 0 gives valid certificates)."""
+    step size from one call to the next (warm start; any u >= 0 gives valid certificates); it
+    records "from_mins" (the multipliers started at u = fastest time per task at this C, not from
+    another capacity's) and "converged" (the last call ended because the step size ran out, so
+    more time from the same start would not help)."""
     T = np.ascontiguousarray(T, dtype=np.int64)
     if P is not None:
         P = np.ascontiguousarray(P, dtype=float)
@@ -417,6 +476,8 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
     if state is not None and "u" in state and len(state["u"]) == n:
         u = np.array(state["u"], dtype=float)
         theta0 = max(1e-3, float(state.get("theta", 1.0)))
+    elif state is not None:
+        state["from_mins"] = True
     x = np.zeros((n, m), dtype=np.int64)
     V = np.zeros((m, C + 1))
     keep = np.zeros((n, C + 1), dtype=np.bool_)
@@ -466,6 +527,8 @@ def lagrangian_probe_ls(T: np.ndarray, C: int, time_limit: float, seed: int, P=N
         if state is not None:
             state["u"] = u
             state["theta"] = theta
+    if state is not None:
+        state["converged"] = theta <= 1e-4
     return False, fixed, best_g, it, None
 
 

@@ -479,6 +479,9 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
 
 
 # ----------------------------------------------------------------------------------- dedicated
+PROBE_SHARE = 0.08        # time of each call of the first (top-down) probe of solve_lagrangian: a
+#                           probe that has not proven the incumbent by then rarely does, and the
+#                           cover phase decides such capacities faster
 COVER_SHARE = 0.35        # share of the time limit for the exact cover phase of solve_lagrangian
 COVER_SHARE_TIGHT = 0.5   # ... when the lower bound is one below the incumbent
 COVER_SHARE_LP = 0.85     # ... and the pool at the bound goes to the LP branching (its proofs
@@ -669,10 +672,14 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             # multipliers: the better (relative gap -g / sum(u)) of the earlier probes' at C and
             # a fresh probe's (a warm start from other capacities can leave them worse: more
             # columns in each pool)
+            # (skipped when the probes at C already started from the fastest times and ran until
+            # their step size was spent: a fresh probe would repeat them)
             old = states.get(C) or {}
-            proven, found = lprobe(C, min((0.1 if lbs >= C else 0.05) * time_limit, 0.3 * budget), fresh=True)
-            if proven or take(found):
-                return True
+            if not (old.get("from_mins") and old.get("converged") and "u_best" in old):
+                proven, found = lprobe(C, min((0.1 if lbs >= C else 0.05) * time_limit, 0.3 * budget),
+                                       fresh=True)
+                if proven or take(found):
+                    return True
             cands = [s for s in (old, states.get(C) or {}) if "u_best" in s]
             if not cands:
                 return False
@@ -707,7 +714,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         # short probe (easy instances are proven here); then the exact cover of near-optimal
         # knapsack columns from the bound up; then more local search in chunks, a quick probe
         # after each improvement; then a longer probe at the incumbent.
-        done = probe(0.2 * time_limit)
+        done = probe(PROBE_SHARE * time_limit)
         if not done and integral and not has_conf:
             # bottom-up, C = lb, lb + 1, ..., UB - 1: a schedule at C is optimal unless a C below
             # is still open (the lower bound is usually the optimum or one below), a pool proven
@@ -738,8 +745,11 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 # capacity above is open too (a proof at the bound can take all of it; a
                 # schedule one above is often found by its dive)
                 left_bp = t_cover + COVER_SHARE_LP * time_limit - time.perf_counter()
+                ub_before = ub
                 if cover(C, budget, left_bp / min(2, cap(ub) - C + 1) if C == lbs else budget):
-                    done = closed() or probe(0.03 * time_limit)
+                    # a new incumbent is often proven by a short probe; after a proof at C the
+                    # probe at the unchanged incumbent would only repeat itself
+                    done = closed() or (ub < ub_before and probe(0.03 * time_limit))
                 C += 1
         if not done and not has_conf and integral:
             # (shorter after the cover phase, which searches for schedules below ub itself)

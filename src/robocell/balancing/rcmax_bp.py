@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from robocell.balancing._rcmax_fast import dp_add_item
+from robocell.balancing._rcmax_fast import knapsack_exact
 
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
 ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
@@ -53,11 +53,31 @@ def _free_item(T, assigned, allowed, p, j, r, cap):
 
 
 @njit(cache=True)
+def _node_knapsack(T, assigned, allowed, p, r, cap, V, keep, ws, ps, js, iv, take, neg):
+    """Robot r's knapsack over the tasks free at the node (knapsack_exact); returns its value
+    (take[q] marks the chosen tasks js[q]) and the number of free tasks."""
+    cnt = 0
+    for j in range(T.shape[0]):
+        if _free_item(T, assigned, allowed, p, j, r, cap):
+            ws[cnt] = T[j, r]
+            ps[cnt] = p[j]
+            js[cnt] = j
+            cnt += 1
+    best, _ = knapsack_exact(ws, ps, cnt, cap, V, keep, iv, take, neg)
+    return best, cnt
+
+
+@njit(cache=True)
 def _price(T, C, assigned, allowed, pi, cols, vals, V, keep):
     """Knapsack per robot r at the node: tasks assigned to r are in, tasks assigned elsewhere
     or not allowed are out. Fills cols[r] (the best column) and vals[r] (its value pi(S));
     vals[r] = -1 when the assigned tasks alone exceed C."""
     n, m = T.shape
+    ws = np.empty(n, dtype=np.int64)
+    ps = np.empty(n)
+    js = np.empty(n, dtype=np.int64)
+    iv = np.empty((n + 1, 2), dtype=np.int64)
+    take = np.zeros(n, dtype=np.bool_)
     for r in range(m):
         cap, bval = _robot_at_node(T, C, assigned, pi, r)
         for j in range(n):
@@ -65,22 +85,12 @@ def _price(T, C, assigned, allowed, pi, cols, vals, V, keep):
         if cap < 0:
             vals[r] = -1.0
             continue
-        V[:cap + 1] = 0.0
-        cnt = 0
-        for j in range(n):
-            if _free_item(T, assigned, allowed, pi, j, r, cap):
-                dp_add_item(V, keep[cnt], T[j, r], cap, pi[j])
-                cnt += 1
-        vals[r] = bval + V[cap]
-        c = cap
-        idx = cnt - 1
-        for j in range(n - 1, -1, -1):
-            if not _free_item(T, assigned, allowed, pi, j, r, cap):
-                continue
-            if c >= T[j, r] and keep[idx, c]:
-                cols[r, j] = True
-                c -= T[j, r]
-            idx -= 1
+        best, cnt = _node_knapsack(T, assigned, allowed, pi, r, cap, V, keep, ws, ps, js, iv,
+                                   take, -np.inf)
+        vals[r] = bval + best
+        for q in range(cnt):
+            if take[q]:
+                cols[r, js[q]] = True
 
 
 @njit(cache=True)
@@ -92,19 +102,21 @@ def _certificate(T, C, assigned, allowed, pii):
     for j in range(n):
         total += pii[j]
     V = np.zeros(C + 1, dtype=np.int64)
+    keep = np.zeros((n, C + 1), dtype=np.bool_)
+    ws = np.empty(n, dtype=np.int64)
+    ps = np.empty(n, dtype=np.int64)
+    js = np.empty(n, dtype=np.int64)
+    iv = np.empty((n + 1, 2), dtype=np.int64)
+    take = np.zeros(n, dtype=np.bool_)
+    neg = -(1 << 62)
     kp = 0
     for r in range(m):
         cap, bval = _robot_at_node(T, C, assigned, pii, r)
         if cap < 0:
             return True
-        V[:cap + 1] = 0
-        for j in range(n):
-            if _free_item(T, assigned, allowed, pii, j, r, cap):
-                w, p = T[j, r], pii[j]
-                for c in range(cap, w - 1, -1):
-                    if V[c - w] + p > V[c]:
-                        V[c] = V[c - w] + p
-        kp += bval + V[cap]
+        best, _ = _node_knapsack(T, assigned, allowed, pii, r, cap, V, keep, ws, ps, js, iv,
+                                 take, neg)
+        kp += bval + best
         if kp >= total:
             return False
     return total > kp
@@ -271,7 +283,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     vals = np.zeros(m)
     V = np.zeros(C + 1)
     keep = np.zeros((n, C + 1), dtype=np.bool_)
-    stack = []   # (j, r, on, excluded columns, tried both)
+    stack = []   # the branchings of the current node: [j, r, on, excluded columns, tried both]
 
     def node():
         """Column generation at the node: 'infeasible', 'cover' (assignment) or ('branch', j, r, x)."""
@@ -346,24 +358,10 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
                 return "cover", a
         return "branch", (j, r, X[j, r] >= 0.5, X)
 
-    # price-and-dive first (a schedule, if the LP points to one): fix every free task whose pair
-    # value is >= DIVE_FIX, or else the largest fractional pair, until a cover or a dead end; then
-    # everything is undone for the exhaustive search (the columns stay)
-    # (its share counts from the end of the root's column generation, which both searches need)
-    dive_end = None
-    dive = []
-    while dive_share > 0 and (dive_end is None or time.perf_counter() < dive_end):
-        stats["bp_dive_nodes"] = stats.get("bp_dive_nodes", 0) + 1
-        kind, info = node()
-        if dive_end is None:
-            dive_end = time.perf_counter() + dive_share * (deadline - time.perf_counter())
-        if kind == "cover":
-            stats["bp_found_by"] = "dive"
-            return result(info, False)
-        if kind != "branch":
-            if kind == "infeasible" and not dive:
-                return result(None, True)    # the root itself
-            break
+    def dive_picks(info):
+        """Branchings of the dive: every free task whose best pair value is >= DIVE_FIX on its
+        robot, or else the largest fractional pair (each one a branching "on" whose other side
+        the backtracking tries)."""
         X = info[3].copy()
         X[assigned >= 0, :] = -1.0
         best_r = X.argmax(axis=1)
@@ -371,33 +369,65 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         picks = np.flatnonzero(best_x >= DIVE_FIX)
         if not len(picks):
             picks = [int(np.argmax(np.where(best_x < 1 - 1e-6, best_x, -1.0)))]
-        for j in picks:
-            j, r = int(j), int(best_r[j])
-            dive.append((j, r, fix(j, r, True)))
-    for j, r, ex in reversed(dive):
-        unfix(j, r, True, ex)
+        return [(int(j), int(best_r[j]), True) for j in picks]
 
-    while True:
-        stats["bp_nodes"] += 1
-        purge()
-        kind, info = node()
-        if kind == "time":
-            return result(None, False)
-        if kind == "cover":
-            return result(info, False)
-        if kind == "branch":
-            j, r, on, _ = info
+    def proof_picks(info):
+        """Ryan-Foster branching on the pair closest to 1/2, the side it leans to first."""
+        j, r, on, _ = info
+        return [(j, r, on)]
+
+    def search(end, picks):
+        """Depth-first branch and price until `end`: ('cover', assignment), ('infeasible', None)
+        when the tree is exhausted (a proof), ('time', None) with every branching undone."""
+        while True:
+            if time.perf_counter() >= end:
+                kind = "time"
+            else:
+                stats["bp_nodes"] += 1
+                purge()
+                kind, info = node()
+            if kind == "time":
+                while stack:
+                    j, r, on, ex, _ = stack.pop()
+                    unfix(j, r, on, ex)
+                return "time", None
+            if kind == "cover":
+                return "cover", info
+            if kind == "branch":
+                for j, r, on in picks(info):
+                    stack.append([j, r, on, fix(j, r, on), False])
+                stats["bp_depth"] = max(stats.get("bp_depth", 0), len(stack))
+                continue
+            # infeasible node: backtrack to the deepest branching whose other side is untried
+            stats["bp_pruned"] = stats.get("bp_pruned", 0) + 1
+            while stack:
+                j, r, on, ex, both = stack.pop()
+                unfix(j, r, on, ex)
+                if not both:
+                    stack.append([j, r, not on, fix(j, r, not on), True])
+                    break
+            else:
+                return "infeasible", None
+
+    # the root's column generation (both searches need it), then a dive for a schedule: depth
+    # first, fixing the pairs the LP is nearly sure of (dive_picks), backtracking from dead
+    # ends, for dive_share of the time left; then the search for a proof (proof_picks) from the
+    # root again (the columns stay)
+    stats["bp_nodes"] += 1
+    kind, info = node()
+    if kind in ("cover", "infeasible"):
+        return result(info, kind == "infeasible")
+    if kind == "time":
+        return result(None, False)
+    if dive_share > 0:
+        dive_end = time.perf_counter() + dive_share * (deadline - time.perf_counter())
+        for j, r, on in dive_picks(info):
             stack.append([j, r, on, fix(j, r, on), False])
-            stats["bp_depth"] = max(stats.get("bp_depth", 0), len(stack))
-            continue
-        # infeasible node: backtrack
-        stats["bp_pruned"] = stats.get("bp_pruned", 0) + 1
-        while stack:
-            j, r, on, ex, both = stack.pop()
-            unfix(j, r, on, ex)
-            if not both:
-                stack.append([j, r, not on, fix(j, r, not on), True])
-                break
-        else:
-            return result(None, True)
-
+        kind, info = search(dive_end, dive_picks)
+        stats["bp_dive_nodes"] = stats["bp_nodes"]
+        if kind == "cover":
+            stats["bp_found_by"] = "dive"
+        if kind != "time":
+            return result(info, kind == "infeasible")
+    kind, info = search(deadline, proof_picks)
+    return result(info, kind == "infeasible")
