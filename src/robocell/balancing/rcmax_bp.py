@@ -29,6 +29,7 @@ from robocell.balancing._rcmax_fast import knapsack_exact
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
 ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
 DIVE_FIX = 0.9      # the dive fixes every task whose best pair value is at least this
+DIVE_JUMPS = 2      # ... and gives up after this many jumps back from dead ends
 PURGE_AT = 6000     # more LP columns than this at a node: keep the PURGE_KEEP best (and the basis)
 PURGE_KEEP = 3000
 
@@ -387,7 +388,9 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         when the tree is exhausted (a proof), ('time', None) with every branching undone.
         jump (the dive): from a dead end, back to the least sure branching not yet reversed
         (lowest pair value), the ones below it dropped; incomplete, so it proves nothing and
-        returns ('time', None) when no branching is left to reverse."""
+        returns ('time', None) when no branching is left to reverse or after DIVE_JUMPS
+        jumps (an infeasible C leaves the dive only by its dead ends)."""
+        jumps = 0
         while True:
             if time.perf_counter() >= end:
                 kind = "time"
@@ -409,7 +412,8 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             # jump, the least sure one)
             stats["bp_pruned"] = stats.get("bp_pruned", 0) + 1
             open_ = [k for k, e in enumerate(stack) if not e[4]]
-            if not open_:
+            jumps += jump
+            if not open_ or jumps > DIVE_JUMPS:
                 undo_to(0)
                 return ("time", None) if jump else ("infeasible", None)
             k = min(open_, key=lambda k: stack[k][5]) if jump else open_[-1]
