@@ -177,7 +177,7 @@ def _all_schedules(t):
 
 
 def test_knapsack_on_reachable_loads_against_brute_force():
-    """knapsack_exact (the DP over the reachable loads only) against enumeration of all subsets,
+    """knapsack_dp (the DP over the reachable loads only, or over every capacity) against enumeration of all subsets,
     with float and integer profits, on weights that leave gaps between the reachable loads
     (1000-1100, as in one Fanjul-Peyro & Ruiz family) and weights that leave none; the robot's
     table in _knapsack_all is the best value within each capacity."""
@@ -200,7 +200,7 @@ def test_knapsack_on_reachable_loads_against_brute_force():
         iv = np.empty((cnt + 1, 2), dtype=np.int64)
         take = np.zeros(max(1, cnt), dtype=np.bool_)
         neg = -(1 << 62) if integer else -np.inf
-        val, load = fast.knapsack_exact(ws, ps, cnt, cap, V, keep, iv, take, neg)
+        val, load = fast.knapsack_dp(ws, ps, cnt, cap, V, keep, iv, take, neg)
         assert val == pytest.approx(best, abs=1e-9), (k, cnt, cap)
         assert ws[take[:cnt]].sum() == load <= cap
         assert ps[take[:cnt]].sum() == pytest.approx(val, abs=1e-9)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from robocell.balancing._rcmax_fast import knapsack_exact
+from robocell.balancing._rcmax_fast import knapsack_dp
 
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
 ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
@@ -55,7 +55,7 @@ def _free_item(T, assigned, allowed, p, j, r, cap):
 
 @njit(cache=True)
 def _node_knapsack(T, assigned, allowed, p, r, cap, V, keep, ws, ps, js, iv, take, neg):
-    """Robot r's knapsack over the tasks free at the node (knapsack_exact); returns its value
+    """Robot r's knapsack over the tasks free at the node (knapsack_dp); returns its value
     (take[q] marks the chosen tasks js[q]) and the number of free tasks."""
     cnt = 0
     for j in range(T.shape[0]):
@@ -64,7 +64,7 @@ def _node_knapsack(T, assigned, allowed, p, r, cap, V, keep, ws, ps, js, iv, tak
             ps[cnt] = p[j]
             js[cnt] = j
             cnt += 1
-    best, _ = knapsack_exact(ws, ps, cnt, cap, V, keep, iv, take, neg)
+    best, _ = knapsack_dp(ws, ps, cnt, cap, V, keep, iv, take, neg)
     return best, cnt
 
 
