@@ -673,11 +673,12 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             # a fresh probe's (a warm start from other capacities can leave them worse: more
             # columns in each pool)
             # (skipped when the probes at C already started from the fastest times and ran until
-            # their step size was spent: a fresh probe would repeat them)
+            # their step size was spent: a fresh probe would repeat them; short once branch and
+            # price is in use, whose own duals soon replace them)
             old = states.get(C) or {}
             if not (old.get("from_mins") and old.get("converged") and "u_best" in old):
-                proven, found = lprobe(C, min((0.1 if lbs >= C else 0.05) * time_limit, 0.3 * budget),
-                                       fresh=True)
+                share = 0.03 if "bp" in lp_pool.values() else 0.1 if lbs >= C else 0.05
+                proven, found = lprobe(C, min(share * time_limit, 0.3 * budget), fresh=True)
                 if proven or take(found):
                     return True
             cands = [s for s in (old, states.get(C) or {}) if "u_best" in s]

@@ -29,7 +29,6 @@ from robocell.balancing._rcmax_fast import knapsack_dp
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
 ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
 DIVE_FIX = 0.9      # the dive fixes every task whose best pair value is at least this
-DIVE_JUMPS = 2      # ... and gives up after this many jumps back from dead ends
 PURGE_AT = 6000     # more LP columns than this at a node: keep the PURGE_KEEP best (and the basis)
 PURGE_KEEP = 3000
 
@@ -284,8 +283,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     vals = np.zeros(m)
     V = np.zeros(C + 1)
     keep = np.zeros((n, C + 1), dtype=np.bool_)
-    stack = []   # the branchings of the current node: [j, r, on, excluded columns, tried both,
-    #              pair value when made (the dive's backjumping)]
+    stack = []   # the branchings of the current node: [j, r, on, excluded columns, tried both]
 
     def node():
         """Column generation at the node: 'infeasible', 'cover' (assignment) or ('branch', j, r, x)."""
@@ -362,7 +360,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
 
     def dive_picks(info):
         """Branchings of the dive: every free task whose best pair value is >= DIVE_FIX on its
-        robot, or else the largest fractional pair; each (task, robot, on, pair value)."""
+        robot, or else the largest fractional pair; each (task, robot, on)."""
         X = info[3].copy()
         X[assigned >= 0, :] = -1.0
         best_r = X.argmax(axis=1)
@@ -370,27 +368,23 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         picks = np.flatnonzero(best_x >= DIVE_FIX)
         if not len(picks):
             picks = [int(np.argmax(np.where(best_x < 1 - 1e-6, best_x, -1.0)))]
-        return [(int(j), int(best_r[j]), True, float(best_x[j])) for j in picks]
+        return [(int(j), int(best_r[j]), True) for j in picks]
 
     def proof_picks(info):
         """Ryan-Foster branching on the pair closest to 1/2, the side it leans to first."""
         j, r, on, _ = info
-        return [(j, r, on, 0.0)]
+        return [(j, r, on)]
 
     def undo_to(k):
         """Undo the branchings stack[k:]."""
         while len(stack) > k:
-            j, r, on, ex, _, _ = stack.pop()
+            j, r, on, ex, _ = stack.pop()
             unfix(j, r, on, ex)
 
-    def search(end, picks, jump=False):
+    def search(end, picks, dive=False):
         """Depth-first branch and price until `end`: ('cover', assignment), ('infeasible', None)
-        when the tree is exhausted (a proof), ('time', None) with every branching undone.
-        jump (the dive): from a dead end, back to the least sure branching not yet reversed
-        (lowest pair value), the ones below it dropped; incomplete, so it proves nothing and
-        returns ('time', None) when no branching is left to reverse or after DIVE_JUMPS
-        jumps (an infeasible C leaves the dive only by its dead ends)."""
-        jumps = 0
+        when the tree is exhausted (a proof), ('time', None) with every branching undone. The
+        dive stops at its first dead end instead (('time', None): it proves nothing)."""
         while True:
             if time.perf_counter() >= end:
                 kind = "time"
@@ -404,27 +398,25 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             if kind == "cover":
                 return "cover", info
             if kind == "branch":
-                for j, r, on, sure in picks(info):
-                    stack.append([j, r, on, fix(j, r, on), False, sure])
+                for j, r, on in picks(info):
+                    stack.append([j, r, on, fix(j, r, on), False])
                 stats["bp_depth"] = max(stats.get("bp_depth", 0), len(stack))
                 continue
-            # infeasible node: reverse the deepest branching whose other side is untried (or,
-            # jump, the least sure one)
+            # infeasible node: reverse the deepest branching whose other side is untried
             stats["bp_pruned"] = stats.get("bp_pruned", 0) + 1
             open_ = [k for k, e in enumerate(stack) if not e[4]]
-            jumps += jump
-            if not open_ or jumps > DIVE_JUMPS:
+            if dive or not open_:
                 undo_to(0)
-                return ("time", None) if jump else ("infeasible", None)
-            k = min(open_, key=lambda k: stack[k][5]) if jump else open_[-1]
+                return ("time", None) if dive else ("infeasible", None)
+            k = open_[-1]
             j, r, on = stack[k][:3]
             undo_to(k)
-            stack.append([j, r, not on, fix(j, r, not on), True, 1.0])
+            stack.append([j, r, not on, fix(j, r, not on), True])
 
     # the root's column generation (both searches need it), then a dive for a schedule: depth
-    # first, fixing the pairs the LP is nearly sure of (dive_picks), from a dead end back to the
-    # least sure fixing, for dive_share of the time left; then the search for a proof
-    # (proof_picks) from the root again (the columns stay)
+    # first, fixing the pairs the LP is nearly sure of (dive_picks), until a schedule, a dead end
+    # or dive_share of the time left; then the search for a proof (proof_picks) from the root
+    # again (the columns stay)
     stats["bp_nodes"] += 1
     kind, info = node()
     if kind in ("cover", "infeasible"):
@@ -433,9 +425,9 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         return result(None, False)
     if dive_share > 0:
         dive_end = time.perf_counter() + dive_share * (deadline - time.perf_counter())
-        for j, r, on, sure in dive_picks(info):
-            stack.append([j, r, on, fix(j, r, on), False, sure])
-        kind, info = search(dive_end, dive_picks, jump=True)
+        for j, r, on in dive_picks(info):
+            stack.append([j, r, on, fix(j, r, on), False])
+        kind, info = search(dive_end, dive_picks, dive=True)
         stats["bp_dive_nodes"] = stats["bp_nodes"]
         if kind == "cover":
             stats["bp_found_by"] = "dive"
