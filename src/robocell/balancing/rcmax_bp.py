@@ -102,7 +102,7 @@ def _certificate(T, C, assigned, allowed, pii):
     for j in range(n):
         total += pii[j]
     V = np.zeros(C + 1, dtype=np.int64)
-    keep = np.zeros((n, C + 1), dtype=np.bool_)
+    keep = np.empty((n, C + 1), dtype=np.bool_)    # (written before it is read)
     ws = np.empty(n, dtype=np.int64)
     ps = np.empty(n, dtype=np.int64)
     js = np.empty(n, dtype=np.int64)
