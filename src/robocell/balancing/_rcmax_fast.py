@@ -306,6 +306,19 @@ def reach_intervals(ws, cnt, cap, iv):
     return nv
 
 
+@njit(cache=True, inline="always")
+def _dp_cells(V, row, w, p, hi, lo):
+    """One item (weight w, profit p) into the knapsack table V at the cells hi, hi - 1, ..., lo
+    (lo >= w; downwards, so each item counts once); row[c]: the item is in the best set at c."""
+    for c in range(hi, lo - 1, -1):
+        cand = V[c - w] + p
+        if cand > V[c]:
+            V[c] = cand
+            row[c] = True
+        else:
+            row[c] = False
+
+
 @njit(cache=True)
 def knapsack_dp(ws, ps, cnt, cap, V, keep, iv, take, neg, table=False):
     """0-1 knapsack of the items (ws[:cnt], ps[:cnt]) in capacity cap by dynamic programming;
@@ -322,34 +335,15 @@ def knapsack_dp(ws, ps, cnt, cap, V, keep, iv, take, neg, table=False):
     if 2 * reach > cap + 1:
         V[:cap + 1] = 0
         for q in range(cnt):
-            w = ws[q]
-            p = ps[q]
-            row = keep[q]
-            for c in range(cap, w - 1, -1):
-                cand = V[c - w] + p
-                if cand > V[c]:
-                    V[c] = cand
-                    row[c] = True
-                else:
-                    row[c] = False
+            _dp_cells(V, keep[q], ws[q], ps[q], cap, ws[q])
         best = V[cap]
         bc = cap
     else:
         V[:cap + 1] = neg
         V[0] = 0
         for q in range(cnt):
-            w = ws[q]
-            p = ps[q]
-            row = keep[q]
             for t in range(nv - 1, -1, -1):
-                a = max(iv[t, 0], w)
-                for c in range(iv[t, 1], a - 1, -1):
-                    cand = V[c - w] + p
-                    if cand > V[c]:
-                        V[c] = cand
-                        row[c] = True
-                    else:
-                        row[c] = False
+                _dp_cells(V, keep[q], ws[q], ps[q], iv[t, 1], max(iv[t, 0], ws[q]))
         best = V[0]
         bc = 0
         for t in range(nv):
