@@ -320,6 +320,15 @@ def _dp_cells(V, row, w, p, hi, lo):
 
 
 @njit(cache=True)
+def knapsack_buffers(p):
+    """Work arrays of knapsack_dp for up to len(p) items with profits like p: weights, profits,
+    task numbers, reach intervals, the chosen set."""
+    n = len(p)
+    return (np.empty(n, dtype=np.int64), np.empty_like(p), np.empty(n, dtype=np.int64),
+            np.empty((n + 1, 2), dtype=np.int64), np.zeros(n, dtype=np.bool_))
+
+
+@njit(cache=True)
 def knapsack_dp(ws, ps, cnt, cap, V, keep, iv, take, neg, table=False):
     """0-1 knapsack of the items (ws[:cnt], ps[:cnt]) in capacity cap by dynamic programming;
     keep[q, c] records whether item q is in the best set at c. Sets take[:cnt] to an optimal
@@ -373,11 +382,7 @@ def _knapsack_all(T, C, u, x, V, keep):
     Returns sum of the robots' knapsack values."""
     n, m = T.shape
     total = 0.0
-    ws = np.empty(n, dtype=np.int64)
-    ps = np.empty(n)
-    js = np.empty(n, dtype=np.int64)
-    iv = np.empty((n + 1, 2), dtype=np.int64)
-    take = np.zeros(n, dtype=np.bool_)
+    ws, ps, js, iv, take = knapsack_buffers(u)
     for i in range(m):
         Vi = V[i]
         cnt = 0

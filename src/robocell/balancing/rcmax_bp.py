@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
-from robocell.balancing._rcmax_fast import knapsack_dp
+from robocell.balancing._rcmax_fast import knapsack_buffers, knapsack_dp
 
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
 ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
@@ -73,11 +73,7 @@ def _price(T, C, assigned, allowed, pi, cols, vals, V, keep):
     or not allowed are out. Fills cols[r] (the best column) and vals[r] (its value pi(S));
     vals[r] = -1 when the assigned tasks alone exceed C."""
     n, m = T.shape
-    ws = np.empty(n, dtype=np.int64)
-    ps = np.empty(n)
-    js = np.empty(n, dtype=np.int64)
-    iv = np.empty((n + 1, 2), dtype=np.int64)
-    take = np.zeros(n, dtype=np.bool_)
+    ws, ps, js, iv, take = knapsack_buffers(pi)
     for r in range(m):
         cap, bval = _robot_at_node(T, C, assigned, pi, r)
         for j in range(n):
@@ -103,11 +99,7 @@ def _certificate(T, C, assigned, allowed, pii):
         total += pii[j]
     V = np.zeros(C + 1, dtype=np.int64)
     keep = np.empty((n, C + 1), dtype=np.bool_)    # (written before it is read)
-    ws = np.empty(n, dtype=np.int64)
-    ps = np.empty(n, dtype=np.int64)
-    js = np.empty(n, dtype=np.int64)
-    iv = np.empty((n + 1, 2), dtype=np.int64)
-    take = np.zeros(n, dtype=np.bool_)
+    ws, ps, js, iv, take = knapsack_buffers(pii)
     neg = -(1 << 62)
     kp = 0
     for r in range(m):
@@ -381,12 +373,15 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             j, r, on, ex, _ = stack.pop()
             unfix(j, r, on, ex)
 
-    def search(end, picks, dive=False):
+    def search(end, picks, dive=False, first=None):
         """Depth-first branch and price until `end`: ('cover', assignment), ('infeasible', None)
         when the tree is exhausted (a proof), ('time', None) with every branching undone. The
-        dive stops at its first dead end instead (('time', None): it proves nothing)."""
+        dive stops at its first dead end instead (('time', None): it proves nothing). first: the
+        current node's (kind, info) when its column generation is done already."""
         while True:
-            if time.perf_counter() >= end:
+            if first is not None:
+                (kind, info), first = first, None
+            elif time.perf_counter() >= end:
                 kind = "time"
             else:
                 stats["bp_nodes"] += 1
@@ -418,19 +413,16 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     # or dive_share of the time left; then the search for a proof (proof_picks) from the root
     # again (the columns stay)
     stats["bp_nodes"] += 1
-    kind, info = node()
-    if kind in ("cover", "infeasible"):
-        return result(info, kind == "infeasible")
-    if kind == "time":
-        return result(None, False)
+    root = node()
+    if root[0] != "branch":
+        return result(root[1], root[0] == "infeasible")
     if dive_share > 0:
         dive_end = time.perf_counter() + dive_share * (deadline - time.perf_counter())
-        for j, r, on in dive_picks(info):
-            stack.append([j, r, on, fix(j, r, on), False])
-        kind, info = search(dive_end, dive_picks, dive=True)
+        kind, info = search(dive_end, dive_picks, dive=True, first=root)
         stats["bp_dive_nodes"] = stats["bp_nodes"]
         if kind == "cover":
             stats["bp_found_by"] = "dive"
             return result(info, False)
-    kind, info = search(deadline, proof_picks)
+        root = None      # the dive's columns changed the root's LP: solved again
+    kind, info = search(deadline, proof_picks, first=root)
     return result(info, kind == "infeasible")
