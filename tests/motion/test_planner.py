@@ -222,3 +222,18 @@ def test_refined_detour_faster_in_builtin_station():
     assert m.duration >= ptp_lower_bound(models["R3"].qd_max, models["R3"].qdd_max,
                                          q0[None], q1[None])[0, 0]
     assert _certified_polyline(w, "R3", m, w.clearance_env)
+
+
+def test_restarts_keep_the_fastest_certified_detour(world):
+    """restarts=K plans with seeds seed..seed+K-1 and keeps the shortest PTP duration: never
+    slower than any single attempt, equal to the best of them, certified, deterministic; a free
+    straight motion makes no restart."""
+    single = [plan_motion(world, "A", Q0, Q1, clearance=C, seed=s) for s in range(2, 6)]
+    m = plan_motion(world, "A", Q0, Q1, clearance=C, seed=2, restarts=4)
+    assert m.duration == pytest.approx(min(x.duration for x in single), abs=1e-9)
+    assert m.duration <= single[0].duration + 1e-12
+    assert _certified_polyline(world, "A", m, C)
+    again = plan_motion(world, "A", Q0, Q1, clearance=C, seed=2, restarts=4)
+    np.testing.assert_array_equal(again.waypoints, m.waypoints)
+    q1 = Q0 + np.array([-0.3, 0.0, 0.0, 0.2, 0, 0.5])
+    assert plan_motion(world, "A", Q0, q1, clearance=C, restarts=4).method == "straight"

@@ -162,10 +162,49 @@ def test_planned_motion_is_one_segment_per_piece():
         t0 += s.duration
 
 
+def test_detour_stage_never_makes_the_cycle_longer(optimized):
+    """The chosen programs' detours re-planned with restarts: the stage is recorded, the cycle
+    after it is no longer than before, and rebalancing starts from it."""
+    stage = next(s for s in optimized.plan["stages"] if s["name"] == "detours")
+    assert stage["restarts"] >= 1 and 0 <= stage["robots_changed"] <= len(optimized.plan["robots"])
+    assert stage["cycle_after"] <= stage["cycle_before"] + 1e-9
+    reb = next(s for s in optimized.plan["stages"] if s["name"] == "rebalancing")
+    assert reb["cycle_before"] == pytest.approx(stage["cycle_after"])
+
+
+def test_forget_detours_drops_only_planned_motions(optimized):
+    """forget_detours removes the planned (OMPL) motions between the stops of the routes, both
+    ways round, and keeps the straight ones."""
+    import copy
+    from robocell.pipeline.context import forget_detours, get_motion
+    ctx = copy.copy(optimized.context)
+    ctx.motion_cache = dict(ctx.motion_cache)
+    routes = {r: list(p.route) for r, p in optimized.coordinated.programs.items()}
+    kinds = {}     # unordered stop pair -> planned?
+    for r, route in routes.items():
+        home = np.asarray(ctx.station.robot(r).q_home, float)
+        stops = [home] + [np.asarray(q, float) for _, q in route] + [home]
+        for a, b in zip(stops[:-1], stops[1:]):
+            key = (r, *sorted((np.round(a, 9).tobytes(), np.round(b, 9).tobytes())))
+            kinds[key] = get_motion(ctx, r, a, b).method != "straight"
+    dropped = forget_detours(ctx, routes)
+    assert {(k[0], *sorted(k[1:])) for k in dropped} == {k for k, v in kinds.items() if v}
+    for (r, ka, kb), planned in kinds.items():
+        cached = [ctx.motion_cache.get((r, ka, kb)), ctx.motion_cache.get((r, kb, ka))]
+        if planned:
+            assert cached == [None, None]
+        else:
+            assert any(c is not None and c.method == "straight" for c in cached)
+    assert forget_detours(ctx, routes) == {}
+    ctx.motion_cache.update(dropped)     # put back: the same motions again
+    for key, m in dropped.items():
+        assert ctx.motion_cache[key] is m
+
+
 def test_rebalancing_stage_never_makes_the_cycle_longer(optimized):
     stage = next(s for s in optimized.plan["stages"] if s["name"] == "rebalancing")
     assert stage["cycle_after"] <= stage["cycle_before"] + 1e-9
-    assert optimized.plan["cycle_time"] <= stage["cycle_after"] + 1e-6
+    assert optimized.plan["cycle_time"] <= stage["cycle_after"] + 1e-4   # (the stage log rounds to 0.1 ms)
 
 
 def test_rebalance_estimates_match_the_routes(optimized):

@@ -254,7 +254,7 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
                 self_clearance: float = 0.0, timing: str = "ptp", planner: str = "rrtconnect",
                 time_limit: float = 5.0, seed: int = 0, tol: float = DEFAULT_TOL, jerk=None,
                 max_range: float = 0.5, data=None, avoid=(), robot_clearance: float | None = None,
-                refine: bool = True) -> Motion:
+                refine: bool = True, restarts: int = 1) -> Motion:
     """Collision-free, certified motion of `robot` from q0 to q1 (rad); see the module docstring.
 
     clearance: to the environment (m, default the station's); self_clearance between its links;
@@ -265,7 +265,10 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
     shortcut randomness; max_range: RRT step (rad); jerk: per-axis jerk limits for PTP (rad/s^3);
     avoid: other robots standing still during the motion, [(robot name, configuration)], kept at
     `robot_clearance` (default the station's robot-robot clearance) like obstacles;
-    refine: with "ptp" timing, shorten the planned duration after the shortcut (refine_ptp).
+    refine: with "ptp" timing, shorten the planned duration after the shortcut (refine_ptp);
+    restarts: when the straight motion is not free, plan that many times (seeds seed, seed + 1,
+    ...: OMPL's random trees find detours of quite different durations) and keep the path of the
+    shortest PTP duration; a restart that finds no path or fails the certificate is skipped.
     """
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}; choose one of {', '.join(PLANNERS)}")
@@ -293,20 +296,32 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
         return static_motion(robot, q0)
     if chk.segment_ok(q0, q1):
         return ptp_motion(robot, model, [q0, q1], jerk=jerk, num_queries=chk.num_queries)
-    W, status = _ompl_plan(chk, model, q0, q1, planner, time_limit, seed, max_range)
-    if W is None:
+    best, status = None, ""
+    for s in range(int(seed), int(seed) + max(1, int(restarts))):
+        W, status = _ompl_plan(chk, model, q0, q1, planner, time_limit, s, max_range)
+        if W is None:
+            if best is None:
+                break      # no path at all: restarts are for shorter paths, not for finding one
+            continue
+        rng = np.random.default_rng(s)
+        W = shortcut(chk, W, rng)
+        candidates = [W]
+        if refine and timing == "ptp":
+            candidates.insert(0, refine_ptp(chk, model, W, rng, jerk=jerk))
+        for W in candidates:   # final certificate (the shortcut path if the refined one fails it)
+            if all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):
+                break
+        else:
+            continue
+        # the fastest of the restarts (PTP time: the robot stops at every via point)
+        t = float(ptp_times(model, W[:-1], W[1:], jerk=jerk).sum())
+        if best is None or t < best[0] - 1e-9:
+            best = (t, W)
+    if best is None:
         raise NoPathError(f"no collision-free motion found for {where} by {planner} within "
-                          f"{time_limit} s (OMPL: {status}); raise time_limit or check the cell")
-    rng = np.random.default_rng(seed)
-    W = shortcut(chk, W, rng)
-    candidates = [W]
-    if refine and timing == "ptp":
-        candidates.insert(0, refine_ptp(chk, model, W, rng, jerk=jerk))
-    for W in candidates:   # final certificate (the shortcut path if the refined one fails it)
-        if all(chk.segment_ok(W[k], W[k + 1]) for k in range(len(W) - 1)):
-            break
-    else:
-        raise NoPathError(f"planned path for {where} failed its final certification")
+                          f"{time_limit} s (OMPL: {status}) in {max(1, int(restarts))} "
+                          f"attempt(s); raise time_limit or check the cell")
+    W = best[1]
     if timing in ("auto", "toppra") and len(W) > 2:
         try:
             traj, duration, path, ss = toppra_timing(W, model.qd_max, model.qdd_max)

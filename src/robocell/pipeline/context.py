@@ -33,6 +33,7 @@ class Context:
     num_pair_checks: int = 0
     num_distance_queries: int = 0
     budget: Budget = field(default_factory=Budget)   # work limits; which time caps cut a search
+    motion_restarts: int = 1    # OMPL plans per detour, the fastest kept (plan_motion restarts)
 
 # ----------------------------------------------------------------------------------------------
 # motion-time lower bounds (synchronized trapezoidal PTP) for the routing graph
@@ -110,7 +111,8 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
         if back is not None:   # the same certified path backwards (keeps segment keys symmetric)
             m = reverse_motion(ctx.models[robot], back)
         else:
-            m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed)
+            m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed,
+                            restarts=ctx.motion_restarts)
             w = np.asarray(m.waypoints)
             pieces = [(w[k], w[k + 1]) for k in range(len(w) - 1)]
             if any(blocked_at_home(ctx, robot, pieces, o.name)
@@ -122,11 +124,31 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
                          if o.name != robot]
                 try:
                     m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1),
-                                    seed=ctx.seed, avoid=homes)
+                                    seed=ctx.seed, avoid=homes, restarts=ctx.motion_restarts)
                 except NoPathError:
                     pass
         ctx.motion_cache[key] = m
     return m
+
+
+def forget_detours(ctx: Context, routes: dict) -> dict:
+    """Drop from the motion cache the planned (not straight) motions between consecutive stops of
+    the routes, both ways round, so that the next get_motion plans them again (with
+    ctx.motion_restarts). Returns the dropped entries (cache key -> motion), to put back with
+    ctx.motion_cache.update when the new motions are not wanted."""
+    dropped = {}
+    for robot, route in routes.items():
+        home = np.asarray(ctx.station.robot(robot).q_home, float)
+        stops = [home] + [np.asarray(q, float) for _, q in route] + [home]
+        for a, b in zip(stops[:-1], stops[1:]):
+            ka, kb = np.round(a, 9).tobytes(), np.round(b, 9).tobytes()
+            m = ctx.motion_cache.get((robot, ka, kb)) or ctx.motion_cache.get((robot, kb, ka))
+            if m is None or m.method == "straight":
+                continue
+            for key in ((robot, ka, kb), (robot, kb, ka)):
+                if key in ctx.motion_cache:
+                    dropped[key] = ctx.motion_cache.pop(key)
+    return dropped
 
 
 def blocked_at_home(ctx: Context, robot: str, pieces, other: str) -> bool:

@@ -25,9 +25,9 @@ from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conf
                                       task_conflict_sets)
 from robocell.pipeline.baseline import run_baseline
 from robocell.pipeline.budget import (DIRECTIONS_WITHIN, LP_BOUND_CAP, MAX_FEEDBACK,
-                                      PARTITION_MARGINS, REBALANCE_TRIALS, SOFT_SLACK,
-                                      direction_trials, routing_rounds)
-from robocell.pipeline.context import Context, StageLog, build_graphs
+                                      MOTION_RESTARTS, PARTITION_MARGINS, REBALANCE_TRIALS,
+                                      SOFT_SLACK, direction_trials, routing_rounds)
+from robocell.pipeline.context import Context, StageLog, build_graphs, build_program, forget_detours
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
 from robocell.pipeline.planjson import build_plan
@@ -218,17 +218,31 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     if best is None:
         raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
             t.get("error", "") for t in tried))
+    with stage("detours of the best candidate re-planned"):
+        t0 = time.perf_counter()
+        before_polish = best.cycle_time
+        best, n_detours = _polished(ctx, graphs, best, coord_budget)
+        t_polish = time.perf_counter() - t0
     with stage("rebalancing on planned programs"):
         t0 = time.perf_counter()
         before = best.cycle_time
         best, n_trials = _rebalanced(ctx, graphs, best, coord_budget, conflict_sets[0])
         t_rebalance = time.perf_counter() - t0
+    with stage("detours of the rebalanced programs re-planned"):
+        t0 = time.perf_counter()
+        before_polish2 = best.cycle_time
+        best, n_detours2 = _polished(ctx, graphs, best, coord_budget)
+        t_polish += time.perf_counter() - t0
     log.add("motions", t_mot, num_motions=len(ctx.motion_cache))
     log.add("coordination", t_coord, status=best.status, iterations=best.iterations,
             rounds=best.rounds, checked_pairs=best.num_checked, segment_pairs=best.num_segment_pairs,
             candidates=tried, chosen=best.candidate)
+    log.add("detours", t_polish, robots_changed=n_detours, restarts=MOTION_RESTARTS,
+            cycle_before=round(before_polish, 4), cycle_after=round(before, 4),
+            robots_changed_after_rebalancing=n_detours2,
+            cycle_after_rebalancing=round(best.cycle_time, 4))
     log.add("rebalancing", t_rebalance, trials=n_trials, cycle_before=round(before, 4),
-            cycle_after=round(best.cycle_time, 4))
+            cycle_after=round(before_polish2, 4))
 
     with stage("synchronization"):
         t0 = time.perf_counter()
@@ -274,6 +288,43 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
     plan = build_plan(ctx, best, baseline, rob, log, lower_bound=lower_bound, bounds=bounds,
                       routing=first, seconds=time.perf_counter() - t_all)
     return Optimized(plan, best, baseline, ctx)
+
+
+def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
+    """The best candidate with its detours (the motions OMPL planned) planned again with
+    MOTION_RESTARTS seeds and the fastest kept (the first seed gives the path it has, so no
+    motion gets slower), one robot at a time, longest program first: the robot's program is
+    rebuilt on its route and coordinated with the others', and kept unless the cycle gets
+    longer (a faster detour may pass where another robot works: then the old motions are put
+    back). The candidate loop plans with one seed: restarts there would cost their time on every
+    candidate. Returns (Coordinated, number of robots whose programs changed)."""
+    changed = 0
+    for r in sorted(best.programs, key=lambda r: -sum(best.programs[r].durations)):
+        route = list(best.programs[r].route)
+        dropped = forget_detours(ctx, {r: route})
+        if not dropped or MOTION_RESTARTS <= 1:
+            continue
+        ctx.motion_restarts = MOTION_RESTARTS
+        try:
+            prog = build_program(ctx, r, route)
+        finally:
+            ctx.motion_restarts = 1
+        co = None
+        if sum(prog.durations) < sum(best.programs[r].durations) - 1e-9:
+            try:
+                co = coordinate_programs(ctx, {**best.programs, r: prog},
+                                         time_limit=max(1.0, coord_budget / 8), exact_sync=False)
+            except CoordinationFailed:
+                co = None
+        if co is not None and co.cycle_time < best.cycle_time + 1e-9:
+            # (a tie is kept too: a shorter program leaves rebalancing room on that robot)
+            co.candidate = best.candidate
+            best = co
+            changed += 1
+        else:
+            forget_detours(ctx, {r: route})
+            ctx.motion_cache.update(dropped)
+    return best, changed
 
 
 def _rebalanced(ctx, graphs, best: Coordinated, coord_budget: float, conflicts):
