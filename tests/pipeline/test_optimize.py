@@ -179,6 +179,7 @@ def test_forget_detours_drops_only_planned_motions(optimized):
     from robocell.pipeline.context import forget_detours, get_motion
     ctx = copy.copy(optimized.context)
     ctx.motion_cache = dict(ctx.motion_cache)
+    ctx.restarted = set()      # (the pipeline's detour stage marked its motions as re-planned)
     routes = {r: list(p.route) for r, p in optimized.coordinated.programs.items()}
     kinds = {}     # unordered stop pair -> planned?
     for r, route in routes.items():
@@ -187,6 +188,7 @@ def test_forget_detours_drops_only_planned_motions(optimized):
         for a, b in zip(stops[:-1], stops[1:]):
             key = (r, *sorted((np.round(a, 9).tobytes(), np.round(b, 9).tobytes())))
             kinds[key] = get_motion(ctx, r, a, b).method != "straight"
+    assert any(kinds.values()) and not all(kinds.values())    # both kinds on this station
     dropped = forget_detours(ctx, routes)
     assert {(k[0], *sorted(k[1:])) for k in dropped} == {k for k, v in kinds.items() if v}
     for (r, ka, kb), planned in kinds.items():
@@ -199,6 +201,8 @@ def test_forget_detours_drops_only_planned_motions(optimized):
     ctx.motion_cache.update(dropped)     # put back: the same motions again
     for key, m in dropped.items():
         assert ctx.motion_cache[key] is m
+    ctx.restarted = set(dropped)         # motions planned with restarts already stay
+    assert forget_detours(ctx, routes) == {}
 
 
 def test_rebalancing_stage_never_makes_the_cycle_longer(optimized):

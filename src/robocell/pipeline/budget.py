@@ -30,7 +30,7 @@ def direction_trials(num_segments: int) -> int:
 
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
 PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partitioning conflicts)
-MOTION_RESTARTS = 8         # OMPL plans per detour of the chosen programs (seeds seed..seed+7), fastest kept
+MOTION_RESTARTS = 16        # OMPL plans per detour of the chosen programs (seeds seed..seed+15), fastest kept
 REBALANCE_TRIALS = 8         # planned-and-coordinated task moves after the candidate loop
 MAX_FEEDBACK = 4             # candidates from coordination waits fed back into balancing
 SOFT_SLACK = 0.1             # soft-partitioned candidates: loads <= 1.1 x the R||Cmax optimum

@@ -34,6 +34,7 @@ class Context:
     num_distance_queries: int = 0
     budget: Budget = field(default_factory=Budget)   # work limits; which time caps cut a search
     motion_restarts: int = 1    # OMPL plans per detour, the fastest kept (plan_motion restarts)
+    restarted: set = field(default_factory=set)   # motion cache keys planned with restarts > 1
 
 # ----------------------------------------------------------------------------------------------
 # motion-time lower bounds (synchronized trapezoidal PTP) for the routing graph
@@ -128,14 +129,17 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
                 except NoPathError:
                     pass
         ctx.motion_cache[key] = m
+        if ctx.motion_restarts > 1:
+            ctx.restarted.add(key)
     return m
 
 
 def forget_detours(ctx: Context, routes: dict) -> dict:
     """Drop from the motion cache the planned (not straight) motions between consecutive stops of
     the routes, both ways round, so that the next get_motion plans them again (with
-    ctx.motion_restarts). Returns the dropped entries (cache key -> motion), to put back with
-    ctx.motion_cache.update when the new motions are not wanted."""
+    ctx.motion_restarts). Motions planned with restarts already (ctx.restarted) stay. Returns the
+    dropped entries (cache key -> motion), to put back with ctx.motion_cache.update when the new
+    motions are not wanted."""
     dropped = {}
     for robot, route in routes.items():
         home = np.asarray(ctx.station.robot(robot).q_home, float)
@@ -143,7 +147,8 @@ def forget_detours(ctx: Context, routes: dict) -> dict:
         for a, b in zip(stops[:-1], stops[1:]):
             ka, kb = np.round(a, 9).tobytes(), np.round(b, 9).tobytes()
             m = ctx.motion_cache.get((robot, ka, kb)) or ctx.motion_cache.get((robot, kb, ka))
-            if m is None or m.method == "straight":
+            if (m is None or m.method == "straight" or (robot, ka, kb) in ctx.restarted
+                    or (robot, kb, ka) in ctx.restarted):
                 continue
             for key in ((robot, ka, kb), (robot, kb, ka)):
                 if key in ctx.motion_cache:

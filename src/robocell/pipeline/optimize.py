@@ -296,8 +296,9 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
     motion gets slower), one robot at a time, longest program first: the robot's program is
     rebuilt on its route and coordinated with the others', and kept unless the cycle gets
     longer (a faster detour may pass where another robot works: then the old motions are put
-    back). The candidate loop plans with one seed: restarts there would cost their time on every
-    candidate. Returns (Coordinated, number of robots whose programs changed)."""
+    back). Detours planned with restarts already are not planned again. The candidate loop plans
+    with one seed: restarts there would cost their time on every candidate. Returns
+    (Coordinated, number of robots whose programs changed)."""
     changed = 0
     for r in sorted(best.programs, key=lambda r: -sum(best.programs[r].durations)):
         route = list(best.programs[r].route)
@@ -322,7 +323,10 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
             best = co
             changed += 1
         else:
-            forget_detours(ctx, {r: route})
+            for rb, ka, kb in dropped:        # the old motions back (either way round)
+                for key in ((rb, ka, kb), (rb, kb, ka)):
+                    ctx.motion_cache.pop(key, None)
+                    ctx.restarted.discard(key)
             ctx.motion_cache.update(dropped)
     return best, changed
 
@@ -332,7 +336,10 @@ def _rebalanced(ctx, graphs, best: Coordinated, coord_budget: float, conflicts):
     (pipeline.rebalance), with the robustness completion; the candidate itself when that does
     not shorten the cycle."""
     from robocell.pipeline.rebalance import rebalance
-    deadline = time.perf_counter() + coord_budget
+    # the cap against runaway work is twice the coordination budget: the 8 trials take 45-60 s
+    # on stud-welding-4r on the 2-core reference machine, and a cap that cuts them makes the plan
+    # depend on the machine's load
+    deadline = time.perf_counter() + 2 * coord_budget
     first = coordinate_programs(ctx, best.programs, time_limit=max(1.0, coord_budget / 8),
                                 exact_sync=False, complete=False)
     first.candidate = best.candidate
