@@ -11,7 +11,8 @@ plan_motion(world, robot, q0, q1):
    then, with PTP timing, refine_ptp: via-point removals, slides (partial shortcuts) and moves that
    lower the PTP duration (the sum of the per-piece times: the robot stops at every via point),
    each new piece certified, bounded by a number of segment checks; every final piece is
-   certified once more;
+   certified once more; with restarts=K, steps 3-4 run for seeds seed .. seed+K-1 and the path
+   of the shortest PTP duration is kept;
 5. timing: PTP on each segment (stop at via points; default), or on request TOPP-RA on a spline
    through the waypoints when that spline is certified too (its chords with the clearance inflated
    by the bound on the chord deviation); otherwise PTP.
@@ -296,13 +297,14 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
         return static_motion(robot, q0)
     if chk.segment_ok(q0, q1):
         return ptp_motion(robot, model, [q0, q1], jerk=jerk, num_queries=chk.num_queries)
-    best, status = None, ""
+    best, status, found = None, "", False
     for s in range(int(seed), int(seed) + max(1, int(restarts))):
         W, status = _ompl_plan(chk, model, q0, q1, planner, time_limit, s, max_range)
         if W is None:
-            if best is None:
+            if not found:
                 break      # no path at all: restarts are for shorter paths, not for finding one
             continue
+        found = True
         rng = np.random.default_rng(s)
         W = shortcut(chk, W, rng)
         candidates = [W]
@@ -317,10 +319,11 @@ def plan_motion(world, robot: str, q0, q1, *, clearance: float | None = None,
         t = float(ptp_times(model, W[:-1], W[1:], jerk=jerk).sum())
         if best is None or t < best[0] - 1e-9:
             best = (t, W)
-    if best is None:
+    if not found:
         raise NoPathError(f"no collision-free motion found for {where} by {planner} within "
-                          f"{time_limit} s (OMPL: {status}) in {max(1, int(restarts))} "
-                          f"attempt(s); raise time_limit or check the cell")
+                          f"{time_limit} s (OMPL: {status}); raise time_limit or check the cell")
+    if best is None:
+        raise NoPathError(f"planned path for {where} failed its final certification")
     W = best[1]
     if timing in ("auto", "toppra") and len(W) > 2:
         try:
