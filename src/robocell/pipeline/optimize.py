@@ -300,7 +300,11 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
     with one seed: restarts there would cost their time on every candidate. Returns
     (Coordinated, number of robots whose programs changed)."""
     changed = 0
+    deadline = time.perf_counter() + coord_budget    # a cap (a station with many detours)
     for r in sorted(best.programs, key=lambda r: -sum(best.programs[r].durations)):
+        if time.perf_counter() > deadline:
+            ctx.budget.hit("detours (cut by the time cap)")
+            break
         route = list(best.programs[r].route)
         dropped = forget_detours(ctx, {r: route})
         if not dropped or MOTION_RESTARTS <= 1:
