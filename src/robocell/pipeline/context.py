@@ -33,7 +33,6 @@ class Context:
     num_pair_checks: int = 0
     num_distance_queries: int = 0
     budget: Budget = field(default_factory=Budget)   # work limits; which time caps cut a search
-    motion_restarts: int = 1    # OMPL plans per detour, the fastest kept (plan_motion restarts)
     restarted: set = field(default_factory=set)   # motion cache keys planned with restarts > 1
 
 # ----------------------------------------------------------------------------------------------
@@ -102,18 +101,33 @@ def build_graphs(ctx: Context) -> dict[str, RobotGraph]:
 # ----------------------------------------------------------------------------------------------
 # motions
 
-def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
+def motion_keys(robot: str, q0, q1) -> tuple:
+    """The motion cache's keys of the motion q0 -> q1 of `robot`: (this way, the other way)."""
+    a, b = np.round(q0, 9).tobytes(), np.round(q1, 9).tobytes()
+    return (robot, a, b), (robot, b, a)
+
+
+def cached_motion(ctx: Context, robot: str, q0, q1):
+    """The cached motion between q0 and q1 either way round (its path may run q1 -> q0), or None."""
+    fwd, back = motion_keys(robot, q0, q1)
+    return ctx.motion_cache.get(fwd) or ctx.motion_cache.get(back)
+
+
+def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restarts: int = 1):
+    """The certified motion q0 -> q1 (cached; the reverse of a cached q1 -> q0 when there is
+    one). restarts: OMPL plans for a detour, the fastest kept (plan_motion); a motion planned
+    with restarts > 1 is marked in ctx.restarted."""
     from robocell.motion import plan_motion
     from robocell.motion import reverse_motion
-    key = (robot, np.round(q0, 9).tobytes(), np.round(q1, 9).tobytes())
+    key, rkey = motion_keys(robot, q0, q1)
     m = ctx.motion_cache.get(key)
     if m is None:
-        back = ctx.motion_cache.get((robot, key[2], key[1]))
+        back = ctx.motion_cache.get(rkey)
         if back is not None:   # the same certified path backwards (keeps segment keys symmetric)
             m = reverse_motion(ctx.models[robot], back)
         else:
             m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed,
-                            restarts=ctx.motion_restarts)
+                            restarts=restarts)
             w = np.asarray(m.waypoints)
             pieces = [(w[k], w[k + 1]) for k in range(len(w) - 1)]
             if any(blocked_at_home(ctx, robot, pieces, o.name)
@@ -125,35 +139,43 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray):
                          if o.name != robot]
                 try:
                     m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1),
-                                    seed=ctx.seed, avoid=homes, restarts=ctx.motion_restarts)
+                                    seed=ctx.seed, avoid=homes, restarts=restarts)
                 except NoPathError:
                     pass
         ctx.motion_cache[key] = m
-        if ctx.motion_restarts > 1:
+        if restarts > 1:
             ctx.restarted.add(key)
     return m
 
 
 def forget_detours(ctx: Context, routes: dict) -> dict:
     """Drop from the motion cache the planned (not straight) motions between consecutive stops of
-    the routes, both ways round, so that the next get_motion plans them again (with
-    ctx.motion_restarts). Motions planned with restarts already (ctx.restarted) stay. Returns the
-    dropped entries (cache key -> motion), to put back with ctx.motion_cache.update when the new
-    motions are not wanted."""
+    the routes, both ways round, so that the next get_motion plans them again. Motions planned
+    with restarts already (ctx.restarted) stay. Returns the dropped entries (cache key ->
+    motion), for put_back_motions when the new motions are not wanted."""
     dropped = {}
     for robot, route in routes.items():
         home = np.asarray(ctx.station.robot(robot).q_home, float)
         stops = [home] + [np.asarray(q, float) for _, q in route] + [home]
         for a, b in zip(stops[:-1], stops[1:]):
-            ka, kb = np.round(a, 9).tobytes(), np.round(b, 9).tobytes()
-            m = ctx.motion_cache.get((robot, ka, kb)) or ctx.motion_cache.get((robot, kb, ka))
-            if (m is None or m.method == "straight" or (robot, ka, kb) in ctx.restarted
-                    or (robot, kb, ka) in ctx.restarted):
+            keys = motion_keys(robot, a, b)
+            m = cached_motion(ctx, robot, a, b)
+            if m is None or m.method == "straight" or any(k in ctx.restarted for k in keys):
                 continue
-            for key in ((robot, ka, kb), (robot, kb, ka)):
+            for key in keys:
                 if key in ctx.motion_cache:
                     dropped[key] = ctx.motion_cache.pop(key)
     return dropped
+
+
+def put_back_motions(ctx: Context, dropped: dict) -> None:
+    """Undo forget_detours: the motions planned since in place of the dropped ones (either way
+    round) leave the cache, and the dropped ones return."""
+    for robot, ka, kb in dropped:
+        for key in ((robot, ka, kb), (robot, kb, ka)):
+            ctx.motion_cache.pop(key, None)
+            ctx.restarted.discard(key)
+    ctx.motion_cache.update(dropped)
 
 
 def blocked_at_home(ctx: Context, robot: str, pieces, other: str) -> bool:
@@ -187,11 +209,11 @@ def motion_segments(m, split: bool = True) -> list[Segment]:
 
 
 def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]], *,
-                  split: bool = True) -> RobotProgram:
+                  split: bool = True, restarts: int = 1) -> RobotProgram:
     """The robot's program as segments: a short hold at home (HOLD_TIME), then motion / process pairs
     for the route (a planned motion is one segment per piece between its via-points, see
     motion_segments; split=False keeps a motion one segment), the motion back home and a hold at
-    home again.
+    home again. restarts: for the motions not cached yet (get_motion).
 
     The holds make the robot standing at home (before it starts, after it is done) a segment of
     its own, so that the coordination checks "standing at home while the other robot moves"
@@ -203,10 +225,10 @@ def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]],
     segs = [Segment("motion", HOLD_TIME, home, home, motion=hold)]
     q = home
     for task_name, qt in route:
-        segs += motion_segments(get_motion(ctx, robot, q, qt), split)
+        segs += motion_segments(get_motion(ctx, robot, q, qt, restarts), split)
         p = ctx.station.task(task_name).time_for(robot)
         segs.append(Segment("process", max(float(p), HOLD_TIME), qt, qt, task=task_name))
         q = qt
-    segs += motion_segments(get_motion(ctx, robot, q, home), split)
+    segs += motion_segments(get_motion(ctx, robot, q, home, restarts), split)
     segs.append(Segment("motion", HOLD_TIME, home, home, motion=hold))
     return RobotProgram(robot, home, tuple((t, np.asarray(c)) for t, c in route), tuple(segs))

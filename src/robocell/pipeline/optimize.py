@@ -27,7 +27,8 @@ from robocell.pipeline.baseline import run_baseline
 from robocell.pipeline.budget import (DIRECTIONS_WITHIN, LP_BOUND_CAP, MAX_FEEDBACK,
                                       MOTION_RESTARTS, PARTITION_MARGINS, REBALANCE_TRIALS,
                                       SOFT_SLACK, direction_trials, routing_rounds)
-from robocell.pipeline.context import Context, StageLog, build_graphs, build_program, forget_detours
+from robocell.pipeline.context import (Context, StageLog, build_graphs, build_program,
+                                      forget_detours, put_back_motions)
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
 from robocell.pipeline.planjson import build_plan
@@ -300,6 +301,8 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
     with one seed: restarts there would cost their time on every candidate. Returns
     (Coordinated, number of robots whose programs changed)."""
     changed = 0
+    if MOTION_RESTARTS <= 1:
+        return best, changed
     deadline = time.perf_counter() + coord_budget    # a cap (a station with many detours)
     for r in sorted(best.programs, key=lambda r: -sum(best.programs[r].durations)):
         if time.perf_counter() > deadline:
@@ -307,13 +310,9 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
             break
         route = list(best.programs[r].route)
         dropped = forget_detours(ctx, {r: route})
-        if not dropped or MOTION_RESTARTS <= 1:
+        if not dropped:
             continue
-        ctx.motion_restarts = MOTION_RESTARTS
-        try:
-            prog = build_program(ctx, r, route)
-        finally:
-            ctx.motion_restarts = 1
+        prog = build_program(ctx, r, route, restarts=MOTION_RESTARTS)
         co = None
         if sum(prog.durations) < sum(best.programs[r].durations) - 1e-9:
             try:
@@ -327,11 +326,7 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
             best = co
             changed += 1
         else:
-            for rb, ka, kb in dropped:        # the old motions back (either way round)
-                for key in ((rb, ka, kb), (rb, kb, ka)):
-                    ctx.motion_cache.pop(key, None)
-                    ctx.restarted.discard(key)
-            ctx.motion_cache.update(dropped)
+            put_back_motions(ctx, dropped)
     return best, changed
 
 

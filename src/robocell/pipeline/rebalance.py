@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from robocell.pipeline.context import Context, ptp_times
+from robocell.pipeline.context import Context, cached_motion, ptp_times
 
 
 def _arc_time(ctx: Context, robot: str, qa, qb) -> float:
     """The planned motion time when the motion is planned (either way round), else its lower
     bound (synchronized PTP)."""
-    a, b = np.round(qa, 9).tobytes(), np.round(qb, 9).tobytes()
-    m = ctx.motion_cache.get((robot, a, b)) or ctx.motion_cache.get((robot, b, a))
+    m = cached_motion(ctx, robot, qa, qb)
     if m is not None:
         return float(m.duration)
     return float(ptp_times(ctx.models[robot], np.asarray(qa)[None], np.asarray(qb)[None])[0, 0])
