@@ -80,6 +80,9 @@ ROOT_FIX_MIN_DROP = 200   # ... deleting edges when at least that many go
 VK_LAZY_LATE = True       # from round VK_LAZY_FROM on, the x(v : K) <= y_v rows lazily
 VK_LAZY_FROM = 40
 MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
+MIP_SUBMIP_HEURISTICS = False  # ... and its sub-MIP heuristics (RINS, RENS, root reduced cost):
+                               # with the lns tour as incumbent they mostly found integer points
+                               # with subtours below it, each a restart (35si175: 57-58 s -> 36 s)
 
 
 def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
@@ -533,6 +536,10 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     h.cbMipImprovingSolution.subscribe(on_solution)
     h.cbMipInterrupt.subscribe(on_interrupt)
     h.setOptionValue("mip_heuristic_effort", MIP_HEURISTIC_EFFORT if hs is not None else 0.05)
+    if hs is not None and not MIP_SUBMIP_HEURISTICS:
+        for opt in ("mip_heuristic_run_rins", "mip_heuristic_run_rens",
+                    "mip_heuristic_run_root_reduced_cost"):
+            h.setOptionValue(opt, False)
     h.setOptionValue("mip_rel_gap", 0.0)      # default 1e-4 would stop short of a proof
     if verbose:
         h.setOptionValue("output_flag", True)
