@@ -27,7 +27,8 @@ up to ROOT_EXTEND while the bound's recent climb extrapolates to the hint (40d19
 gap by itself after about 90 rounds). When the (integer-rounded) LP bound reaches
 the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
 binding cuts, the heuristic tour as incumbent (edges and nodes whose LP reduced cost exceeds
-UB - LB fixed at 0), and cuts at integer solutions with several cycles: HiGHS is interrupted at
+UB - LB fixed at 0; HiGHS's sub-MIP heuristics off, MIP_SUBMIP_HEURISTICS), and cuts at integer
+solutions with several cycles: HiGHS is interrupted at
 such an improving solution (its callbacks cannot reject it), which is cut off by cluster-union and
 cluster-pair cuts, and the MILP is solved again with the incumbent, until one cycle remains (then
 optimal) or time runs out (the last dual bound is still a valid lower bound).
