@@ -18,6 +18,15 @@ class Status(str, Enum):
     NO_SOLUTION = "no_solution"  # stopped (limit) before finding any solution
 
 
+def above_bound(value: float | None, bound: float | None) -> float | None:
+    """The one definition of the gap in robocell: how far `value` (a cycle time, an objective) is
+    above its proven lower `bound`, as a fraction of the bound: (value - bound) / bound, shown as
+    "x % above the lower bound". None when either is missing or the bound is not positive."""
+    if value is None or bound is None or not bound > 0:
+        return None
+    return max(0.0, (float(value) - float(bound)) / float(bound))
+
+
 @dataclass(frozen=True)
 class SolveResult:
     problem: str                 # "tsp", "gtsp", "rcmax", "coordination", ...
@@ -32,9 +41,11 @@ class SolveResult:
 
     @property
     def gap(self) -> float | None:
-        if self.objective is None or self.bound is None or self.objective == 0:
+        """How far the objective is above the proven bound, as a fraction of the bound
+        (above_bound); None without both."""
+        if self.objective is None or self.bound is None:
             return None
-        return max(0.0, (self.objective - self.bound) / abs(self.objective))
+        return above_bound(self.objective, self.bound)
 
     def summary(self) -> str:
         obj = "-" if self.objective is None else f"{self.objective:.6g}"

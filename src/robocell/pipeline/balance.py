@@ -201,16 +201,20 @@ def conflicts_from_waits(ctx: Context, co: "Coordinated", *, min_wait: float = 0
 def precedence_conflicts(ctx: Context, problem) -> list:
     """The station's same-robot / different-robot precedences as hard R||Cmax conflicts
     (task i by robot r, task j by robot s): same_robot=True forbids every r != s, False every
-    r == s."""
+    r == s. Only pairs of options that exist (robot r can do task i and s can do j): a robot that
+    cannot do a task has no option to forbid."""
     tasks = list(ctx.station.task_names)
     robots = list(problem.robots)
+    can = np.isfinite(balancing_times(problem))       # (tasks, robots)
     out = []
     for p in ctx.station.precedences:
         if p.same_robot is None:
             continue
         i, j = tasks.index(p.before), tasks.index(p.after)
-        for r in robots:
-            for s in robots:
+        for ri, r in enumerate(robots):
+            for si, s in enumerate(robots):
+                if not (can[i, ri] and can[j, si]):
+                    continue
                 if (r != s) == bool(p.same_robot):
                     out.append((i, r, j, s))
     return out

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robocell.pipeline.context import Context, build_program
+from robocell.pipeline.context import ArcNotFound, Context, build_program
 from robocell.pipeline.coordinate import candidate_pairs, make_oracle
 
 
@@ -118,7 +118,13 @@ def run_baseline(ctx: Context, graphs) -> dict:
     req = ctx.station.requirements
     routes = baseline_routes(ctx, graphs)
     # a cell programmer interlocks whole motions (no waiting at the via-points of a motion)
-    programs = {r: build_program(ctx, r, routes[r], split=False) for r in ctx.station.robot_names}
+    try:
+        programs = {r: build_program(ctx, r, routes[r], split=False)
+                    for r in ctx.station.robot_names}
+    except ArcNotFound as exc:   # its nearest-neighbour order needs a motion no planner found
+        return {"cycle_time": None, "method": BASELINE_METHOD, "num_zones": 0, "deadlock": False,
+                "programs": {}, "makespan_no_interlocks": None,
+                "error": f"no baseline: {exc}"}
     cands = candidate_pairs(ctx, programs)
     oracle = make_oracle(ctx, programs)
     cells: dict = {}

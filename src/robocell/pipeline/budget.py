@@ -30,6 +30,9 @@ def direction_trials(num_segments: int) -> int:
 
 DIRECTIONS_WITHIN = 1.15     # route-direction feedback for candidates within 15 % of the best
 PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partitioning conflicts)
+# planner efforts for a motion whose straight path collides: (OMPL planner, seconds, seed
+# offset), tried in turn until one finds a path; a motion none finds is an arc of infinite cost
+MOTION_EFFORTS = (("rrtconnect", 5.0, 0), ("rrtconnect", 10.0, 7919), ("prm", 10.0, 104729))
 MOTION_RESTARTS = 16        # OMPL plans per detour of the chosen programs (seeds seed..seed+15), fastest kept
 REBALANCE_TRIALS = 8         # planned-and-coordinated task moves after the candidate loop
 MAX_FEEDBACK = 4             # candidates from coordination waits fed back into balancing

@@ -6,7 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from robocell.pipeline.budget import Budget
+from robocell.errors import NoPathError
+from robocell.pipeline.budget import MOTION_EFFORTS, Budget
 from robocell.pipeline.segments import RobotProgram, Segment
 from robocell.station.model import Station
 
@@ -34,6 +35,20 @@ class Context:
     num_distance_queries: int = 0
     budget: Budget = field(default_factory=Budget)   # work limits; which time caps cut a search
     restarted: set = field(default_factory=set)   # motion cache keys planned with restarts > 1
+    no_path: dict = field(default_factory=dict)   # motion cache key -> why no motion was found
+
+
+class ArcNotFound(NoPathError):
+    """No collision-free motion was found for one arc of a robot's route (between two stops:
+    tasks or the robot's home), after the planner's escalating efforts (MOTION_EFFORTS). The
+    arc is remembered (Context.no_path) as one of infinite cost: sequencing plans around it."""
+
+    def __init__(self, robot: str, from_task: str | None, to_task: str | None, detail: str):
+        self.robot, self.from_task, self.to_task, self.detail = robot, from_task, to_task, detail
+        a = f"task {from_task}" if from_task else "its home"
+        b = f"task {to_task}" if to_task else "its home"
+        super().__init__(f"robot {robot} has no collision-free motion from {a} to {b} "
+                         f"({detail})")
 
 # ----------------------------------------------------------------------------------------------
 # motion-time lower bounds (synchronized trapezoidal PTP) for the routing graph
@@ -116,25 +131,26 @@ def cached_motion(ctx: Context, robot: str, q0, q1):
 def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restarts: int = 1):
     """The certified motion q0 -> q1 (cached; the reverse of a cached q1 -> q0 when there is
     one). restarts: OMPL plans for a detour, the fastest kept (plan_motion); a motion planned
-    with restarts > 1 is marked in ctx.restarted."""
+    with restarts > 1 is marked in ctx.restarted. A motion no planner found raises NoPathError
+    (also when asked again: ctx.no_path)."""
     from robocell.motion import plan_motion
     from robocell.motion import reverse_motion
     key, rkey = motion_keys(robot, q0, q1)
     m = ctx.motion_cache.get(key)
     if m is None:
         back = ctx.motion_cache.get(rkey)
+        if key in ctx.no_path or rkey in ctx.no_path:
+            raise NoPathError(ctx.no_path.get(key) or ctx.no_path.get(rkey))
         if back is not None:   # the same certified path backwards (keeps segment keys symmetric)
             m = reverse_motion(ctx.models[robot], back)
         else:
-            m = plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1), seed=ctx.seed,
-                            restarts=restarts)
+            m = _plan_with_effort(ctx, robot, q0, q1, restarts, key)
             w = np.asarray(m.waypoints)
             pieces = [(w[k], w[k + 1]) for k in range(len(w) - 1)]
             if any(blocked_at_home(ctx, robot, pieces, o.name)
                    for o in ctx.station.robots if o.name != robot):
                 # another robot standing at its home is in the way: robots start and end their
                 # cycle at home, so plan around the other robots at home when a path exists
-                from robocell.errors import NoPathError
                 homes = [(o.name, np.asarray(o.q_home, float)) for o in ctx.station.robots
                          if o.name != robot]
                 try:
@@ -146,6 +162,28 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restart
         if restarts > 1:
             ctx.restarted.add(key)
     return m
+
+
+def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
+    """plan_motion with escalating effort (MOTION_EFFORTS: planner, seconds, seed offset) until
+    one finds a path; when none does, the arc is remembered in ctx.no_path and NoPathError
+    raised (the caller names the tasks)."""
+    from robocell.motion import plan_motion
+    why = ""
+    for planner, seconds, offset in MOTION_EFFORTS:
+        try:
+            return plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1),
+                               seed=ctx.seed + offset, restarts=restarts, planner=planner,
+                               time_limit=seconds)
+        except NoPathError as exc:
+            why = str(exc)
+            if "joint limits" in why or "violates the clearance" in why or "standing" in why:
+                # an end configuration is at fault: more effort cannot help
+                ctx.no_path[key] = why.split(": ", 1)[-1]
+                raise NoPathError(ctx.no_path[key]) from None
+    tried = ", ".join(f"{p} {s:g} s" for p, s, _ in MOTION_EFFORTS)
+    ctx.no_path[key] = f"no path found by OMPL {tried}"
+    raise NoPathError(ctx.no_path[key])
 
 
 def forget_detours(ctx: Context, routes: dict) -> dict:
@@ -223,12 +261,19 @@ def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]],
     home = np.asarray(setup.q_home, dtype=float)
     hold = static_motion(robot, home)
     segs = [Segment("motion", HOLD_TIME, home, home, motion=hold)]
-    q = home
+
+    def motion(q0, q1, a, b):
+        try:
+            return motion_segments(get_motion(ctx, robot, q0, q1, restarts), split)
+        except NoPathError as exc:
+            raise ArcNotFound(robot, a, b, str(exc)) from None
+
+    q, prev = home, None
     for task_name, qt in route:
-        segs += motion_segments(get_motion(ctx, robot, q, qt, restarts), split)
+        segs += motion(q, qt, prev, task_name)
         p = ctx.station.task(task_name).time_for(robot)
         segs.append(Segment("process", max(float(p), HOLD_TIME), qt, qt, task=task_name))
-        q = qt
-    segs += motion_segments(get_motion(ctx, robot, q, home, restarts), split)
+        q, prev = qt, task_name
+    segs += motion(q, home, prev, None)
     segs.append(Segment("motion", HOLD_TIME, home, home, motion=hold))
     return RobotProgram(robot, home, tuple((t, np.asarray(c)) for t, c in route), tuple(segs))

@@ -10,7 +10,7 @@ import numpy as np
 
 from robocell.errors import RobocellError
 from robocell.pipeline.segments import RobotProgram, Segment
-from robocell.pipeline.context import Context, build_program
+from robocell.pipeline.context import ArcNotFound, Context, build_program
 from robocell.pipeline.sequence import blocked_motions
 
 
@@ -310,7 +310,10 @@ def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coor
                 trial_routes = dict(routes)
                 trial_routes[r] = variant
                 trial = dict(programs)
-                trial[r] = build_program(ctx, r, variant)
+                try:
+                    trial[r] = build_program(ctx, r, variant)
+                except ArcNotFound:
+                    continue
                 if blocked_motions(ctx, trial[r]):
                     continue
                 trials += 1

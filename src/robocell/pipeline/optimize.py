@@ -27,8 +27,8 @@ from robocell.pipeline.baseline import run_baseline
 from robocell.pipeline.budget import (DIRECTIONS_WITHIN, LP_BOUND_CAP, MAX_FEEDBACK,
                                       MOTION_RESTARTS, PARTITION_MARGINS, REBALANCE_TRIALS,
                                       SOFT_SLACK, direction_trials, routing_rounds)
-from robocell.pipeline.context import (Context, StageLog, build_graphs, build_program,
-                                      forget_detours, put_back_motions)
+from robocell.pipeline.context import (ArcNotFound, Context, StageLog, build_graphs,
+                                      build_program, forget_detours, put_back_motions)
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
                                           coordinate_programs, improve_directions)
 from robocell.pipeline.planjson import build_plan
@@ -165,7 +165,15 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                 continue
             seen.add(sig)
             t0 = time.perf_counter()
-            programs = plan_programs(ctx, graphs, routes)
+            try:
+                programs = plan_programs(ctx, graphs, routes)
+            except ArcNotFound as exc:
+                tried.append({"candidate": cand.name, "error": str(exc), "arc": {
+                    "robot": exc.robot, "from_task": exc.from_task, "to_task": exc.to_task,
+                    "detail": exc.detail}})
+                t_mot += time.perf_counter() - t0
+                advance()
+                continue
             t_mot += time.perf_counter() - t0
             t0 = time.perf_counter()
             per = coord_budget / (2 + MAX_FEEDBACK)
@@ -217,8 +225,8 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
                         candidates.append(_Candidate(f"feedback{feedback + 1}", sol, extra,
                                                      base.soft))
     if best is None:
-        raise RobocellError("no routing candidate could be coordinated: " + "; ".join(
-            t.get("error", "") for t in tried))
+        from robocell.pipeline.diagnose import NoPlanError, home_blocking, no_plan_message
+        raise NoPlanError(no_plan_message(tried, home_blocking(station, world, taskplan)))
     with stage("detours of the best candidate re-planned"):
         t0 = time.perf_counter()
         before_polish = best.cycle_time
@@ -312,7 +320,11 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
         dropped = forget_detours(ctx, {r: route})
         if not dropped:
             continue
-        prog = build_program(ctx, r, route, restarts=MOTION_RESTARTS)
+        try:
+            prog = build_program(ctx, r, route, restarts=MOTION_RESTARTS)
+        except ArcNotFound:      # (restarts plan with other seeds: one may miss a path)
+            put_back_motions(ctx, dropped)
+            continue
         co = None
         if sum(prog.durations) < sum(best.programs[r].durations) - 1e-9:
             try:

@@ -3,6 +3,7 @@ src/robocell/export/plan.schema.json)."""
 from __future__ import annotations
 
 from robocell import __version__
+from robocell.result import above_bound
 from robocell.pipeline.segments import RobotProgram
 from robocell.pipeline.context import Context, StageLog
 from robocell.pipeline.coordinate import Coordinated
@@ -77,6 +78,9 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
         "cycle_time": _r(co.cycle_time),
         "schedule_makespan": _r(co.makespan),
         "lower_bound": _r(lower_bound),
+        # (cycle - bound) / bound, the one definition of the gap (robocell.result.above_bound)
+        "above_lower_bound": None if above_bound(co.cycle_time, lower_bound) is None
+        else round(above_bound(co.cycle_time, lower_bound), 6),
         "bounds": {"routing": _r(lower_bound),
                    **{f"routing_{k}": _r(b) for k, b in (bounds or {}).items() if b is not None},
                    "routing_objective": _r(routing.objective),
@@ -84,7 +88,8 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
                    "coordination_status": co.status},
         "baseline": None if baseline is None else {
             "cycle_time": _r(baseline["cycle_time"]), "method": baseline["method"],
-            "num_zones": baseline["num_zones"], "deadlock": baseline["deadlock"]},
+            "num_zones": baseline["num_zones"], "deadlock": baseline["deadlock"],
+            **({"error": baseline["error"]} if baseline.get("error") else {})},
         "robots": robots,
         "zones": zones,
         "sync_points": [p.to_json() for p in sync.points],

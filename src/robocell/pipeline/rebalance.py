@@ -71,6 +71,7 @@ def rebalance(ctx: Context, graphs, current, *, max_trials: int, deadline: float
     from robocell.pipeline.coordinate import (CoordinationFailed, coordinate_programs,
                                               improve_directions)
     from robocell.pipeline.sequence import plan_programs
+    from robocell.pipeline.context import ArcNotFound
     st = ctx.station
     tindex = {t: k for k, t in enumerate(st.task_names)}
     partners = {}          # (task index, robot) -> [(task index, robot)] in conflict with it
@@ -105,7 +106,10 @@ def rebalance(ctx: Context, graphs, current, *, max_trials: int, deadline: float
             if not same_robot_rules_hold(ctx, {**routes, **new}):
                 continue
             trials += 1
-            planned = plan_programs(ctx, graphs, new, robots=list(new))
+            try:
+                planned = plan_programs(ctx, graphs, new, robots=list(new))
+            except ArcNotFound:
+                continue
             trial = {**programs, **planned}
             if max(sum(trial[r].durations) for r in new) >= bar:
                 continue

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from robocell.progress import stage
+from robocell.result import above_bound
 
 
 @dataclass
@@ -28,7 +29,8 @@ def summarize(plan: dict, out_dir: Path) -> str:
     base = (plan.get("baseline") or {}).get("cycle_time")
     lines = [f"station {plan['station']}: cycle time {ct:.2f} s ({plan['status']} coordination)"]
     if lb:
-        lines.append(f"  lower bound {lb:.2f} s (gap {100 * (ct - lb) / ct:.1f} %)")
+        lines.append(f"  lower bound {lb:.2f} s: the cycle is {100 * above_bound(ct, lb):.1f} % "
+                     "above it")
     if base:
         lines.append(f"  baseline {base:.2f} s -> {100 * (base - ct) / base:.1f} % shorter")
     c = plan["counts"]

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from robocell.pipeline.segments import RobotProgram
-from robocell.pipeline.context import HOLD_TIME, Context, blocked_at_home, build_program
+from robocell.pipeline.context import (HOLD_TIME, ArcNotFound, Context, blocked_at_home,
+                                      build_program)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -29,6 +30,8 @@ def resequence(ctx: Context, graphs, robot: str, route, *, time_limit: float):
                 C[a_i, b_i] = m.duration
             if (robot, key[1], key[2]) in ctx.blocked:
                 C[a_i, b_i] += BLOCKED_PENALTY
+            if key in ctx.no_path or (robot, key[2], key[1]) in ctx.no_path:
+                C[a_i, b_i] = NO_PATH_COST
     tindex = {t: k + 1 for k, t in enumerate(tasks)}
     prec = [(tindex[p.before], tindex[p.after]) for p in ctx.station.precedences
             if p.before in tindex and p.after in tindex]
@@ -44,6 +47,8 @@ def _program_cost(ctx: Context, prog: RobotProgram) -> float:
 
 
 BLOCKED_PENALTY = 1000.0   # s added to a motion that another robot standing at home blocks
+NO_PATH_COST = 1e6         # s: an arc no motion planner found (infinite; finite for the solvers)
+MAX_ARC_ROUNDS = 8         # re-sequencing rounds around arcs without a motion, per program
 
 
 def blocked_motions(ctx: Context, prog: RobotProgram) -> list:
@@ -76,8 +81,8 @@ def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0,
     station (a robot without a route stays at home), or for `robots` only."""
     programs = {}
     for r in (ctx.station.robot_names if robots is None else robots):
-        route = routes.get(r, [])
-        prog = build_program(ctx, r, route)
+        route, prog = program_around_missing_arcs(ctx, graphs, r, routes.get(r, []),
+                                                  resequence_time=resequence_time)
         for _ in range(max_rounds):
             if len(route) < 2:
                 break
@@ -88,10 +93,33 @@ def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0,
             if [t for t, _ in new_route] == [t for t, _ in route] and all(
                     np.allclose(a, b) for (_, a), (_, b) in zip(new_route, route)):
                 break
-            new_prog = build_program(ctx, r, new_route)
+            try:
+                new_prog = build_program(ctx, r, new_route)
+            except ArcNotFound:
+                continue            # remembered (ctx.no_path): the next round plans around it
             if _program_cost(ctx, new_prog) < _program_cost(ctx, prog) - 1e-9:
                 route, prog = new_route, new_prog
             else:
                 break
         programs[r] = prog
     return programs
+
+
+def program_around_missing_arcs(ctx: Context, graphs, robot: str, route, *,
+                                resequence_time: float = 1.0):
+    """(route, program) of `robot`: its program on `route`; when a motion between two stops is
+    not found (ArcNotFound), that arc gets infinite cost and the route is re-sequenced (other
+    order, other configurations of the same tasks) and planned again, up to MAX_ARC_ROUNDS times.
+    Raises the last ArcNotFound when no order of the route's tasks avoids the missing arcs."""
+    for _ in range(MAX_ARC_ROUNDS):
+        try:
+            return route, build_program(ctx, robot, route)
+        except ArcNotFound as exc:
+            last = exc
+        if not route:
+            raise last
+        new_route, res = resequence(ctx, graphs, robot, route, time_limit=resequence_time)
+        if res.objective is None or res.objective >= NO_PATH_COST:
+            raise last          # every order of these tasks needs an arc without a motion
+        route = new_route
+    raise last

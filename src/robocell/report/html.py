@@ -15,6 +15,7 @@ from pathlib import Path
 
 
 from robocell.report import plots
+from robocell.result import above_bound
 
 PROGRAM_SUFFIXES = (".mod", ".modx", ".prg", ".src", ".dat", ".ls", ".jbi", ".script", ".txt", ".csv")
 MAX_PROGRAM_CHARS = 60_000
@@ -79,8 +80,9 @@ def summary_rows(plan: dict) -> list[tuple[str, str]]:
     rows = [("Cycle time (executed, sync delays included)", _fmt(ct)),
             ("Makespan of the coordination schedule (no sync delays)", _fmt(plan.get("schedule_makespan"))),
             ("Lower bound on the optimal cycle time", _fmt(lb))]
-    if ct and lb is not None:
-        rows.append(("Gap to the lower bound", f"{100 * (ct - lb) / ct:.1f} %"))
+    if ct and above_bound(ct, lb) is not None:
+        rows.append(("Above the lower bound: (cycle − bound) / bound",
+                     f"{100 * above_bound(ct, lb):.1f} %"))
     names = {"routing_rcmax": "R‖Cmax on cheapest arcs", "routing_lp": "LP over the routes",
              "routing_lp_rcmax": "R‖Cmax on the LP's route bounds",
              "routing_exact": "exact routing optimum"}

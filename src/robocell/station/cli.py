@@ -143,6 +143,9 @@ def cmd_check(args) -> int:
                       max_configs=args.max_configs or DEFAULT_MAX_CONFIGS, raise_unreachable=False)
     print(reach_table(station, plan))
     print(plan.summary())
+    from robocell.pipeline.diagnose import home_blocking
+    for block in home_blocking(station, world, plan):
+        print(f"warning: {block.message()}", file=sys.stderr)
     none = [i for i in range(len(plan.tasks)) if not plan.reachable[i].any()]
     if none:
         from robocell.taskplan.plan import unreachable_message

@@ -1,0 +1,91 @@
+"""A motion the planner does not find is an arc of infinite cost, not the end of the run.
+
+The arcs are marked as the planner marks them after its escalating efforts fail
+(Context.no_path); sequencing must plan around them, and a route that cannot avoid them raises
+ArcNotFound naming the robot and both tasks."""
+import numpy as np
+import pytest
+
+from robocell.geometry import CollisionWorld
+from robocell.kinematics import build_robot_model
+from robocell.pipeline.context import ArcNotFound, Context, build_graphs, motion_keys
+from robocell.pipeline.diagnose import home_blocking, no_plan_message
+from robocell.pipeline.sequence import plan_programs, program_around_missing_arcs
+from robocell.station import load_station
+from robocell.station.builtin import builtin_document
+from robocell.station.io import station_from_dict
+from robocell.taskplan import plan_tasks
+
+
+@pytest.fixture(scope="module")
+def cell():
+    st = load_station("cell-2r")
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    world = CollisionWorld(st, models)
+    plan = plan_tasks(st, models, seed=0)
+    return st, models, world, plan
+
+
+def fresh(cell):
+    st, models, world, plan = cell
+    ctx = Context(st, models, world, plan, 0)
+    return ctx, build_graphs(ctx)
+
+
+def _arcs(route, home):
+    stops = [home] + [q for _, q in route] + [home]
+    return list(zip(stops[:-1], stops[1:]))
+
+
+def test_route_is_resequenced_around_a_missing_arc(cell):
+    ctx, graphs = fresh(cell)
+    st = ctx.station
+    tasks = [t for t in st.task_names if len(ctx.taskplan.configs_for(t, "R1"))][:3]
+    route = [(t, ctx.taskplan.configs_for(t, "R1")[0]) for t in tasks]
+    # the first motion of the route has no path, both ways round
+    home = np.asarray(st.robot("R1").q_home, float)
+    key, _ = motion_keys("R1", route[0][1], route[1][1])
+    ctx.no_path[key] = "no path found (test)"
+    new_route, prog = program_around_missing_arcs(ctx, graphs, "R1", route)
+    assert sorted(t for t, _ in new_route) == sorted(tasks)
+    for a, b in _arcs(new_route, home):
+        fwd, back = motion_keys("R1", a, b)
+        assert fwd not in ctx.no_path and back not in ctx.no_path
+    assert [s.task for s in prog.segments if s.kind == "process"] == [t for t, _ in new_route]
+
+
+def test_unavoidable_missing_arc_names_robot_and_tasks(cell):
+    ctx, graphs = fresh(cell)
+    st = ctx.station
+    tasks = [t for t in st.task_names if len(ctx.taskplan.configs_for(t, "R1"))][:2]
+    route = [(t, ctx.taskplan.configs_for(t, "R1")[0]) for t in tasks]
+    # no motion at all into or out of any configuration of the second task
+    g = graphs["R1"]
+    target = [q for q, t in zip(g.configs, g.node_task) if t == tasks[1]]
+    for q in target:
+        for p in g.configs:
+            ctx.no_path[motion_keys("R1", p, q)[0]] = "no path found (test)"
+    with pytest.raises(ArcNotFound) as info:
+        plan_programs(ctx, graphs, {"R1": route}, robots=["R1"])
+    exc = info.value
+    assert exc.robot == "R1" and tasks[1] in (exc.from_task, exc.to_task)
+    assert "R1" in str(exc) and tasks[1] in str(exc)
+    msg = no_plan_message([{"candidate": "routing", "error": str(exc), "arc": {
+        "robot": exc.robot, "from_task": exc.from_task, "to_task": exc.to_task,
+        "detail": exc.detail}}], [])
+    assert tasks[1] in msg and "R1" in msg and "allow another robot" in msg
+
+
+def test_home_blocking_found_when_a_home_reaches_into_the_work_area(cell):
+    st, models, world, plan = cell
+    assert home_blocking(st, world, plan) == []       # the built-in has no such task
+    doc = builtin_document("cell-2r")
+    doc["robots"][1]["home_deg"] = [0, 34.3, -19.0, 0, 27.3, 0]   # R2 leans over the bracket
+    st2 = station_from_dict(doc)
+    models2 = {r.name: build_robot_model(r) for r in st2.robots}
+    world2 = CollisionWorld(st2, models2)
+    blocks = home_blocking(st2, world2, plan_tasks(st2, models2, seed=0))
+    assert "B02" in [b.task for b in blocks]
+    b = next(b for b in blocks if b.task == "B02")
+    assert b.by == {"R1": {"R2"}}
+    assert "R2" in b.message() and "move that home" in b.message()
