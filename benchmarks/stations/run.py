@@ -158,20 +158,20 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(RESULTS / "stations.md"))
     ap.add_argument("--append", action="store_true", help="keep the rows already in the .json")
     args = ap.parse_args(argv)
-    entries = list(CORPUS)
+    entries = list(CORPUS)             # (name, robots, tasks, seed)
     if args.names:
         wanted = args.names.split(",")
-        entries = [e for e in entries if e.name in wanted]
+        entries = [e for e in entries if e[0] in wanted]
     elif args.group != "all":
-        entries = [e for e in entries if (e.robots <= 4) == (args.group == "small")]
+        entries = [e for e in entries if (e[1] <= 4) == (args.group == "small")]
     out = Path(args.out)
     rows = json.loads(out.with_suffix(".json").read_text()) if args.append and \
         out.with_suffix(".json").exists() else []
     done = {r["name"] for r in rows}
-    for e in entries:
-        if e.name in done:
+    for name, *_ in entries:
+        if name in done:
             continue
-        row = run_station(e.name, corpus_station(e.name), Path(args.work), args.time_limit, args.seed)
+        row = run_station(name, corpus_station(name), Path(args.work), args.time_limit, args.seed)
         rows.append(row)
         print(json.dumps(row), flush=True)
         write_table(rows, out, args)

@@ -89,3 +89,18 @@ def test_home_blocking_found_when_a_home_reaches_into_the_work_area(cell):
     b = next(b for b in blocks if b.task == "B02")
     assert b.by == {"R1": {"R2"}}
     assert "R2" in b.message() and "move that home" in b.message()
+
+
+def test_same_robot_flag_no_robot_can_keep_is_named(cell):
+    from robocell.pipeline.diagnose import precedence_problems
+    st, models, world, plan = cell
+    one = [t for t in st.task_names if len(plan.robots_for(t)) == 1]
+    other = [t for t in st.task_names if plan.robots_for(t) and
+             not set(plan.robots_for(t)) & set(plan.robots_for(one[0]))]
+    if not other:
+        pytest.skip("cell-2r has no pair of tasks without a common robot")
+    doc = builtin_document("cell-2r")
+    doc["precedences"] = [{"before": one[0], "after": other[0], "same_robot": True}]
+    st2 = station_from_dict(doc)
+    msgs = precedence_problems(st2, plan)
+    assert len(msgs) == 1 and one[0] in msgs[0] and other[0] in msgs[0]

@@ -69,6 +69,28 @@ def home_blocking(station, world, taskplan) -> list[HomeBlock]:
     return out
 
 
+def precedence_problems(station, taskplan) -> list[str]:
+    """same_robot flags that no assignment can keep, given which robots reach which tasks: a
+    same-robot pair that no one robot reaches both of, a different-robot pair that only one and
+    the same robot reaches."""
+    out = []
+    for p in station.precedences:
+        if p.same_robot is None:
+            continue
+        ra, rb = set(taskplan.robots_for(p.before)), set(taskplan.robots_for(p.after))
+        if not ra or not rb:
+            continue                    # reported as unreachable tasks
+        if p.same_robot and not ra & rb:
+            out.append(f"precedence {p.before} -> {p.after} asks for the same robot, but no robot "
+                       f"reaches both ({p.before}: {', '.join(sorted(ra))}; {p.after}: "
+                       f"{', '.join(sorted(rb))}): set same_robot to null or allow a common robot")
+        if p.same_robot is False and len(ra | rb) == 1:
+            out.append(f"precedence {p.before} -> {p.after} asks for different robots, but only "
+                       f"{next(iter(ra))} reaches them: set same_robot to null or allow "
+                       f"another robot")
+    return out
+
+
 def no_plan_message(tried: list[dict], blocks: list[HomeBlock], *, max_items: int = 5) -> str:
     """One explanation of a run without a plan, from the candidates' failures (the `tried`
     entries of optimize: {"candidate", "error", and for a missing motion "arc": {"robot",

@@ -69,6 +69,10 @@ def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
         world = CollisionWorld(station, models)
         taskplan = plan_tasks(station, models, seed=seed)
         ctx = Context(station, models, world, taskplan, seed)
+        from robocell.pipeline.diagnose import NoPlanError, precedence_problems
+        problems = precedence_problems(station, taskplan)
+        if problems:
+            raise NoPlanError("no plan exists: " + "; ".join(problems))
         log.add("taskplan", time.perf_counter() - t0, configurations=int(sum(
             len(v) for v in taskplan.configs.values())))
 

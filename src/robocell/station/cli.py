@@ -143,13 +143,16 @@ def cmd_check(args) -> int:
                       max_configs=args.max_configs or DEFAULT_MAX_CONFIGS, raise_unreachable=False)
     print(reach_table(station, plan))
     print(plan.summary())
-    from robocell.pipeline.diagnose import home_blocking
+    from robocell.pipeline.diagnose import NoPlanError, home_blocking, precedence_problems
     for block in home_blocking(station, world, plan):
         print(f"warning: {block.message()}", file=sys.stderr)
+    problems = precedence_problems(station, plan)
     none = [i for i in range(len(plan.tasks)) if not plan.reachable[i].any()]
     if none:
         from robocell.taskplan.plan import unreachable_message
         raise UnreachableError(unreachable_message(plan, none))
+    if problems:
+        raise NoPlanError("no plan exists: " + "; ".join(problems))
     single = [plan.tasks[i] for i in range(len(plan.tasks)) if plan.reachable[i].sum() == 1]
     if single:
         print(f"note: {len(single)} task(s) reachable by one robot only: {', '.join(single)}",
