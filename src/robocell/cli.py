@@ -23,6 +23,7 @@ COMMAND_MODULES = [
     "robocell.export.cli",        # programs, simulate
     "robocell.report.cli",        # report
     "robocell.viewer.cli",        # view
+    "robocell.testing.cli",       # generate-station
 ]
 SOLVE_MODULES = [
     "robocell.sequencing.cli",    # tsp, atsp, gtsp, sop
