@@ -26,11 +26,25 @@ class StationError(RobocellError, ValueError):
         head = ": ".join(parts)
         text = f"{head}: {message}" if head else message
         if value is not None:
-            text += f" (got {value!r})"
+            text += f" (got {_short(value)})"
         if fix:
             text += f"; {fix}"
         super().__init__(text)
         self.file, self.key, self.value, self.fix = file, key, value, fix
+        self.message = message
+
+
+def _short(value, limit: int = 120) -> str:
+    """repr of a value on one line, bounded: nested lists and mappings are cut (never a huge
+    expanded document or a multi-line numpy array), the text to `limit` characters."""
+    import reprlib
+    if hasattr(value, "tolist"):        # numpy arrays and scalars
+        value = value.tolist()
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict, r.maxset = 3, 8, 8, 6, 6
+    r.maxstring, r.maxother, r.maxlong = limit, limit, 40
+    text = " ".join(r.repr(value).split())
+    return text if len(text) <= limit else text[: limit - 4] + " ..."
 
 
 class UnreachableError(RobocellError):

@@ -193,7 +193,7 @@ def test_bad_input_one_clear_error(doc, example_dir, label, mutate, key, words):
 
 
 @pytest.mark.parametrize("content,line,words", [
-    ("name,x,y,z,nx,ny,nz\nA,1,2,3,0,0,1\nB,1,2,x,0,0,1\n", "line 3", "not a number (got 'x')"),
+    ("name,x,y,z,nx,ny,nz\nA,1,2,3,0,0,1\nB,1,2,x,0,0,1\n", "line 3", "column z: not a number;"),
     ("A,1,2,3,0,0\n", "line 1", "expected 7 or 8 columns"),
     ("# c\nA,1,2,3,0,0,0,1\n", "line 2", "zero length"),
     ("A,1,2,3,0,0,1,-2\n", "line 1", "greater than 0"),

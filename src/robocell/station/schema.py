@@ -18,17 +18,50 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 SCHEMA_PATH = Path(__file__).with_name("station.schema.json")
 
-Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
-Vec4 = Annotated[list[float], Field(min_length=4, max_length=4)]
-Vec6 = Annotated[list[float], Field(min_length=6, max_length=6)]
-Range2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+# Limits of sane values (every number must also be finite: NaN and infinity are refused).
+MAX_COORD = 100.0        # m: positions lie within +-100 m of the world origin
+MAX_LENGTH = 200.0       # m: sizes, radii, lengths, stand-off distances
+MAX_DIRECTION = 1e6      # components of direction vectors (need not be unit length)
+MAX_ANGLE = 100.0        # rad: angles and joint values (about 16 turns)
+MAX_ANGLE_DEG = 6000.0   # deg: the same in degrees
+MAX_CLEARANCE = 1.0      # m: required clearances
+MAX_TIME = 1e5           # s: process and synchronization times
+MAX_SCALE = 1e3          # factor of mesh vertices and CSV positions
+MAX_NAME = 100           # characters of a name
+
+Coord = Annotated[float, Field(ge=-MAX_COORD, le=MAX_COORD)]
+Direction = Annotated[float, Field(ge=-MAX_DIRECTION, le=MAX_DIRECTION)]
+Angle = Annotated[float, Field(ge=-MAX_ANGLE, le=MAX_ANGLE)]
+AngleDeg = Annotated[float, Field(ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)]
+Vec3 = Annotated[list[Coord], Field(min_length=3, max_length=3)]
+Dir3 = Annotated[list[Direction], Field(min_length=3, max_length=3)]
+Rot3 = Annotated[list[Angle], Field(min_length=3, max_length=3)]
+Rot3Deg = Annotated[list[AngleDeg], Field(min_length=3, max_length=3)]
+Vec4 = Annotated[list[Direction], Field(min_length=4, max_length=4)]
+Vec6 = Annotated[list[Angle], Field(min_length=6, max_length=6)]
+Vec6Deg = Annotated[list[AngleDeg], Field(min_length=6, max_length=6)]
+Range2 = Annotated[list[Angle], Field(min_length=2, max_length=2)]
+Range2Deg = Annotated[list[AngleDeg], Field(min_length=2, max_length=2)]
 PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegFloat = Annotated[float, Field(ge=0)]
-Name = Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.\-]+$")]
+Length = Annotated[float, Field(gt=0, le=MAX_LENGTH)]
+NonNegLength = Annotated[float, Field(ge=0, le=MAX_LENGTH)]
+Time = Annotated[float, Field(gt=0, le=MAX_TIME)]
+NonNegTime = Annotated[float, Field(ge=0, le=MAX_TIME)]
+Clearance = Annotated[float, Field(ge=0, le=MAX_CLEARANCE)]
+Scale = Annotated[float, Field(gt=0, le=MAX_SCALE)]
+Step = Annotated[float, Field(gt=0, le=MAX_ANGLE)]
+StepDeg = Annotated[float, Field(gt=0, le=MAX_ANGLE_DEG)]
+ConeAngle = Annotated[float, Field(ge=0, le=1.5707963267948966)]      # at most 90 deg
+ConeAngleDeg = Annotated[float, Field(ge=0, le=90.0)]
+NonNegStep = Annotated[float, Field(ge=0, le=MAX_ANGLE)]
+NonNegStepDeg = Annotated[float, Field(ge=0, le=MAX_ANGLE_DEG)]
+Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME, pattern=r"^[A-Za-z0-9_.\-]+$")]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=False)
+    # strict: a boolean or a string is not a number ("0.02" and true are refused); finite numbers
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
 def _one_of(obj, a: str, b: str, *, required: bool = False):
@@ -46,8 +79,8 @@ class PoseFile(_Strict):
     quat_wxyz: unit quaternion (w, x, y, z).
     """
     xyz: Vec3 = Field(default_factory=lambda: [0.0, 0.0, 0.0], description="translation, m")
-    rpy: Vec3 | None = Field(None, description="roll, pitch, yaw about fixed x, y, z, rad")
-    rpy_deg: Vec3 | None = Field(None, description="roll, pitch, yaw about fixed x, y, z, degrees")
+    rpy: Rot3 | None = Field(None, description="roll, pitch, yaw about fixed x, y, z, rad")
+    rpy_deg: Rot3Deg | None = Field(None, description="roll, pitch, yaw about fixed x, y, z, degrees")
     quat_wxyz: Vec4 | None = Field(None, description="unit quaternion w, x, y, z")
 
     @model_validator(mode="after")
@@ -55,6 +88,9 @@ class PoseFile(_Strict):
         given = [k for k in ("rpy", "rpy_deg", "quat_wxyz") if getattr(self, k) is not None]
         if len(given) > 1:
             raise ValueError(f"give one rotation form, not {' and '.join(given)}")
+        if self.quat_wxyz is not None and sum(v * v for v in self.quat_wxyz) < 1e-12:
+            raise ValueError("quat_wxyz is the zero quaternion, which is no rotation; give a unit "
+                             "quaternion w, x, y, z (identity: [1, 0, 0, 0])")
         return self
 
 
@@ -66,25 +102,25 @@ class _ShapeBase(_Strict):
 
 class BoxFile(_ShapeBase):
     kind: Literal["box"]
-    size: Annotated[list[PositiveFloat], Field(min_length=3, max_length=3)] = Field(
+    size: Annotated[list[Length], Field(min_length=3, max_length=3)] = Field(
         description="full lengths x, y, z in m, centred on the pose")
 
 
 class CylinderFile(_ShapeBase):
     kind: Literal["cylinder", "capsule"]
-    radius: PositiveFloat = Field(description="m")
-    length: PositiveFloat = Field(description="m, along the local z axis, centred on the pose")
+    radius: Length = Field(description="m")
+    length: Length = Field(description="m, along the local z axis, centred on the pose")
 
 
 class SphereFile(_ShapeBase):
     kind: Literal["sphere"]
-    radius: PositiveFloat = Field(description="m")
+    radius: Length = Field(description="m")
 
 
 class MeshFile(_ShapeBase):
     kind: Literal["mesh"]
     file: str = Field(description="STL, OBJ or GLB file, relative to the station file")
-    scale: PositiveFloat = Field(1.0, description="factor applied to the mesh vertices (0.001 for mm)")
+    scale: Scale = Field(1.0, description="factor applied to the mesh vertices (0.001 for mm)")
 
 
 ShapeFile = Annotated[Union[BoxFile, CylinderFile, SphereFile, MeshFile], Field(discriminator="kind")]
@@ -105,15 +141,15 @@ class RobotFile(_Strict):
     tool: Union[str, ToolFile, None] = Field(
         None, description="name of an entry in `tools`, or an inline tool; none = bare flange")
     q_min: Vec6 | None = Field(None, description="rad")
-    q_min_deg: Vec6 | None = None
+    q_min_deg: Vec6Deg | None = None
     q_max: Vec6 | None = Field(None, description="rad")
-    q_max_deg: Vec6 | None = None
+    q_max_deg: Vec6Deg | None = None
     qd_max: Vec6 | None = Field(None, description="rad/s")
-    qd_max_deg: Vec6 | None = None
+    qd_max_deg: Vec6Deg | None = None
     qdd_max: Vec6 | None = Field(None, description="rad/s^2")
-    qdd_max_deg: Vec6 | None = None
+    qdd_max_deg: Vec6Deg | None = None
     home: Vec6 | None = Field(None, description="home configuration, rad (default: catalog home)")
-    home_deg: Vec6 | None = None
+    home_deg: Vec6Deg | None = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -122,7 +158,7 @@ class RobotFile(_Strict):
         return self
 
 
-ProcessTime = Union[PositiveFloat, dict[str, PositiveFloat]]
+ProcessTime = Union[Time, dict[str, Time]]
 
 
 class TaskFile(_Strict):
@@ -135,25 +171,26 @@ class TaskFile(_Strict):
     kind: Literal["weld", "seal", "inspect"] = "weld"
     position: Vec3 | None = Field(None, description="TCP position, m (world)")
     feature: Vec3 | None = Field(None, description="inspection: feature point looked at, m (world)")
-    approach: Vec3 | None = Field(None, description="tool approach direction (into the surface)")
-    normal: Vec3 | None = Field(None, description="outward surface normal (approach = -normal)")
-    x_axis: Vec3 | None = Field(
+    approach: Dir3 | None = Field(None, description="tool approach direction (into the surface)")
+    normal: Dir3 | None = Field(None, description="outward surface normal (approach = -normal)")
+    x_axis: Dir3 | None = Field(
         None, description="reference for the task x axis (projected onto the plane normal to the "
                           "approach; default world x, or world y when the approach is nearly x)")
     frame: PoseFile | None = Field(None, description="full task frame (z = approach)")
     rot_range: Range2 | None = Field(None, description="rotation about the tool z axis, rad [lo, hi]")
-    rot_range_deg: Range2 | None = None
-    rot_step: PositiveFloat | None = Field(None, description="rad")
-    rot_step_deg: PositiveFloat | None = None
+    rot_range_deg: Range2Deg | None = None
+    rot_step: Step | None = Field(None, description="rad")
+    rot_step_deg: StepDeg | None = None
     process_time: ProcessTime | None = Field(
         None, description="s; a number, or robot name -> s with '*' for any other robot")
-    allowed_robots: list[Name] | None = Field(None, description="default: every robot")
+    allowed_robots: Annotated[list[Name], Field(min_length=1)] | None = Field(
+        None, description="default: every robot")
     group: str | None = None
-    standoff: NonNegFloat = Field(0.0, description="inspection: camera distance to the feature, m")
-    cone_angle: NonNegFloat | None = Field(None, description="inspection: view cone half-angle, rad")
-    cone_angle_deg: NonNegFloat | None = None
-    cone_step: NonNegFloat | None = Field(None, description="inspection: tilt sampling step, rad")
-    cone_step_deg: NonNegFloat | None = None
+    standoff: NonNegLength = Field(0.0, description="inspection: camera distance to the feature, m")
+    cone_angle: ConeAngle | None = Field(None, description="inspection: view cone half-angle, rad")
+    cone_angle_deg: ConeAngleDeg | None = None
+    cone_step: NonNegStep | None = Field(None, description="inspection: tilt sampling step, rad")
+    cone_step_deg: NonNegStepDeg | None = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -181,17 +218,17 @@ class TaskDefaults(_Strict):
     """Values applied to every task of a CSV file (and to inline tasks that omit them)."""
     kind: Literal["weld", "seal", "inspect"] | None = None
     rot_range: Range2 | None = None
-    rot_range_deg: Range2 | None = None
-    rot_step: PositiveFloat | None = None
-    rot_step_deg: PositiveFloat | None = None
+    rot_range_deg: Range2Deg | None = None
+    rot_step: Step | None = None
+    rot_step_deg: StepDeg | None = None
     process_time: ProcessTime | None = None
-    allowed_robots: list[Name] | None = None
+    allowed_robots: Annotated[list[Name], Field(min_length=1)] | None = None
     group: str | None = None
-    standoff: NonNegFloat | None = None
-    cone_angle: NonNegFloat | None = None
-    cone_angle_deg: NonNegFloat | None = None
-    cone_step: NonNegFloat | None = None
-    cone_step_deg: NonNegFloat | None = None
+    standoff: NonNegLength | None = None
+    cone_angle: ConeAngle | None = None
+    cone_angle_deg: ConeAngleDeg | None = None
+    cone_step: NonNegStep | None = None
+    cone_step_deg: NonNegStepDeg | None = None
 
     @model_validator(mode="after")
     def _check(self):
@@ -207,7 +244,7 @@ class TaskCsvFile(_Strict):
     vector: Literal["approach", "normal"] = Field(
         "approach", description="meaning of nx,ny,nz: tool approach direction, or outward surface "
                                 "normal (approach = -normal)")
-    scale: PositiveFloat = Field(1.0, description="factor applied to x,y,z (0.001 for mm)")
+    scale: Scale = Field(1.0, description="factor applied to x,y,z (0.001 for mm)")
     defaults: TaskDefaults = Field(default_factory=TaskDefaults)
 
 
@@ -218,10 +255,10 @@ class PrecedenceFile(_Strict):
 
 
 class RequirementsFile(_Strict):
-    clearance_robot_robot: NonNegFloat = Field(0.02, description="m")
-    clearance_robot_env: NonNegFloat = Field(0.01, description="m")
-    sync_stop_time: NonNegFloat = Field(0.15, description="s, stop + restart of a waiting robot")
-    sync_comm_time: NonNegFloat = Field(0.05, description="s, PLC communication per sync point")
+    clearance_robot_robot: Clearance = Field(0.02, description="m")
+    clearance_robot_env: Clearance = Field(0.01, description="m")
+    sync_stop_time: NonNegTime = Field(0.15, description="s, stop + restart of a waiting robot")
+    sync_comm_time: NonNegTime = Field(0.05, description="s, PLC communication per sync point")
 
 
 class StationFile(_Strict):
