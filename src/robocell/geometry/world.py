@@ -350,6 +350,30 @@ class CollisionWorld:
         d = self._data(data)
         return float(self._env_cap_lb(rg, q, d.robot_data[robot], d, cap=upto).min(initial=np.inf))
 
+    def env_closest(self, robot: str, q, data=None) -> tuple[float, str, str]:
+        """(distance m, link, shape name) of the robot part nearest to the environment at q, for
+        messages: link is "link k" (k = 1..6), or "tool" for a tool capsule. ("", "") when the
+        environment is empty. Coal queries over every shape: a diagnostic, not for hot loops."""
+        rg = self._robots[robot]
+        d = self._data(data)
+        per = self._env_cap_lb(rg, q, d.robot_data[robot], d)
+        if not len(self._env) or not np.isfinite(per.min(initial=np.inf)):
+            return float(per.min(initial=np.inf)), "", ""
+        i = int(np.argmin(per))
+        T_caps = self._cap_frames(rg, q, d.robot_data[robot])
+        Tc = coal.Transform3s(T_caps[i][:3, :3].copy(), T_caps[i][:3, 3].copy())
+        best, name = np.inf, ""
+        for sh in self._env:
+            d.result.clear()
+            dist = coal.distance(rg.geoms[i], Tc, sh.geom, sh.T, d.request, d.result)
+            if dist < best:
+                best, name = dist, sh.name
+        cap = rg.model.capsules[i]
+        cname = getattr(cap, "name", "") or ""
+        link = (f"tool shape {cname[5:]}" if cname.startswith("tool:") else
+                f"link {int(rg.cap_link[i])}")
+        return float(per[i]), link, name
+
     def self_distance(self, robot: str, q, data=None) -> float:
         """Minimum distance (m) between non-adjacent links of one robot (+inf if no pair)."""
         rg = self._robots[robot]

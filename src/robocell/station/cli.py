@@ -24,6 +24,8 @@ def register(commands) -> None:
     p.add_argument("--max-configs", type=int, default=None, metavar="K",
                    help="configurations kept per (task, robot) (default 8)")
     p.add_argument("--no-reach", action="store_true", help="validate only, skip task planning")
+    p.add_argument("--verbose", action="store_true",
+                   help="list every unreachable task with the reason of every robot")
     p.set_defaults(func=cmd_check)
 
 
@@ -103,16 +105,20 @@ def reach_table(station, plan) -> str:
 
 
 def home_problems(station, world) -> list[str]:
-    """Clearance violations of the home configurations (environment, self, robot-robot)."""
+    """Clearance violations of the home configurations (environment, self, robot-robot). The
+    environment clearance is the one task planning uses (`required_env_clearance`)."""
+    from robocell.taskplan.plan import DEFAULT_SELF_CLEARANCE, required_env_clearance
     req = station.requirements
+    env_req = required_env_clearance(req)
     out = []
     data = world.create_data()
     for r in station.robots:
         d = world.env_distance(r.name, r.q_home, data)
-        if d < req.clearance_robot_env:
-            out.append(f"home of {r.name} is {d:.3f} m from the environment "
-                       f"(required {req.clearance_robot_env} m)")
-        if world.self_distance(r.name, r.q_home, data) <= 0:
+        if d < env_req:
+            _, link, shape = world.env_closest(r.name, r.q_home, data)
+            out.append(f"home of {r.name}: {link} is {d:.4f} m from shape '{shape}' "
+                       f"(required {env_req:.4f} m)")
+        if world.self_distance(r.name, r.q_home, data) < DEFAULT_SELF_CLEARANCE:
             out.append(f"home of {r.name} self-collides")
     robots = station.robots
     for i, a in enumerate(robots):
@@ -121,6 +127,44 @@ def home_problems(station, world) -> list[str]:
             if d < req.clearance_robot_robot:
                 out.append(f"homes of {a.name} and {b.name} are {d:.3f} m apart "
                            f"(required {req.clearance_robot_robot} m)")
+    return out
+
+
+def base_problems(station, world) -> None:
+    """Raise a StationError when the base links of two robots overlap (they do not move)."""
+    from robocell.errors import StationError
+    data = world.create_data()
+    robots = station.robots
+    for i, a in enumerate(robots):
+        A = world.capsules(a.name, a.q_home, data)
+        for j, b in enumerate(robots[i + 1:], start=i + 1):
+            B = world.capsules(b.name, b.q_home, data)
+            ia, ib = A[3] == 0, B[3] == 0
+            if not ia.any() or not ib.any():
+                continue
+            from robocell.geometry.capsules import capsule_distance_matrix
+            d = float(capsule_distance_matrix(A[0][ia], A[1][ia], A[2][ia], B[0][ib], B[1][ib],
+                                              B[2][ib]).min())
+            if d < 0:
+                raise StationError(f"the bases of robots {a.name} and {b.name} overlap by "
+                                   f"{-d:.3f} m", file=station.source, key=f"robots[{j}].base",
+                                   fix=f"move {b.name} (or {a.name}) apart")
+
+
+def robot_problems(station, plan, world) -> list[str]:
+    """Robots that lost every configuration of every task they are allowed to do, with the
+    closest miss (for a collision: the link and the shape that are too close)."""
+    out = []
+    for j, r in enumerate(plan.robots):
+        allowed = [t for t in plan.tasks if (t, r) not in plan.misses
+                   or plan.misses[(t, r)].reason != "not_allowed"]
+        if not allowed or plan.reachable[:, j].any():
+            continue
+        misses = [(t, plan.misses[(t, r)]) for t in allowed]
+        coll = [(t, m) for t, m in misses if m.reason == "collision"]
+        t, m = min(coll or misses, key=lambda tm: tm[1].value)
+        out.append(f"robot {r} has no configuration for any of its {len(allowed)} tasks "
+                   f"({len(coll)} by collision); e.g. {t}: {m.detail}")
     return out
 
 
@@ -137,16 +181,26 @@ def cmd_check(args) -> int:
     from robocell.kinematics import build_robot_model
     models = {r.name: build_robot_model(r) for r in station.robots}
     world = CollisionWorld(station, models)
+    base_problems(station, world)
     for line in home_problems(station, world):
         print(f"warning: {line}", file=sys.stderr)
     plan = plan_tasks(station, models, world=world,
                       max_configs=args.max_configs or DEFAULT_MAX_CONFIGS, raise_unreachable=False)
     print(reach_table(station, plan))
     print(plan.summary())
+    lost = robot_problems(station, plan, world)
+    for line in lost:
+        print(f"error: {line}", file=sys.stderr)
     none = [i for i in range(len(plan.tasks)) if not plan.reachable[i].any()]
     if none:
         from robocell.taskplan.plan import unreachable_message
+        if args.verbose:
+            print(unreachable_message(plan, none, full=True), file=sys.stderr)
         raise UnreachableError(unreachable_message(plan, none))
+    if lost:
+        raise UnreachableError(f"{len(lost)} robot(s) without any configuration: "
+                               + ", ".join(line.split()[1] for line in lost)
+                               + "; move the robot or the shape named above")
     single = [plan.tasks[i] for i in range(len(plan.tasks)) if plan.reachable[i].sum() == 1]
     if single:
         print(f"note: {len(single)} task(s) reachable by one robot only: {', '.join(single)}",

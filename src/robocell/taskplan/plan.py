@@ -47,6 +47,12 @@ DEFAULT_MARGIN = 1e-3            # m above the required clearance (the certified
 REASONS = ("out_of_reach", "joint_limits", "collision", "not_allowed")
 
 
+def required_env_clearance(requirements, margin: float = DEFAULT_MARGIN) -> float:
+    """The one robot-environment clearance (m) a configuration must keep, for the task
+    configurations and the homes alike: `clearance_robot_env` + the certified checks' margin."""
+    return float(requirements.clearance_robot_env) + margin
+
+
 @dataclass(frozen=True)
 class Miss:
     """Why a robot cannot perform a task, with the closest miss.
@@ -285,7 +291,7 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
         from robocell.geometry import CollisionWorld
         world = CollisionWorld(station, models)
     data = world.create_data()
-    clearance = station.requirements.clearance_robot_env + margin
+    clearance = required_env_clearance(station.requirements, margin)
     tasks = station.tasks
     robots = station.robot_names
     reachable = np.zeros((len(tasks), len(robots)), dtype=bool)
@@ -313,7 +319,7 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
                 Q = dedup(np.concatenate(sols, axis=0), dedup_tol)
                 num_cand[key] = len(Q)
                 kept, kept_d = [], []
-                best_margin, best_env, best_self = -np.inf, -np.inf, -np.inf
+                best_margin, best_env, best_self, best_q = -np.inf, -np.inf, -np.inf, None
                 seen = {}   # geometry repeats for joint values 2*pi apart: check it once
                 for idx in diverse_order(Q, setup.q_home, setup.qd_max):
                     q = Q[idx]
@@ -333,15 +339,19 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
                     else:
                         worst = min(d_env - clearance, d_self - self_clearance)
                         if worst > best_margin:
-                            best_margin, best_env, best_self = worst, d_env, d_self
+                            best_margin, best_env, best_self, best_q = worst, d_env, d_self, q
                 if kept:
                     reachable[i, j] = True
                     configs[key] = np.array(kept)
                     clear[key] = np.array(kept_d)
                 else:
-                    what = (f"environment distance {best_env:.4f} m (required {clearance:.4f} m)"
-                            if best_env - clearance <= best_self - self_clearance else
-                            f"self distance {best_self:.4f} m (required {self_clearance:.4f} m)")
+                    if best_env - clearance <= best_self - self_clearance:
+                        _, link, shape = world.env_closest(setup.name, best_q, data)
+                        near = f"{link} {best_env:.4f} m from shape '{shape}'" if shape else \
+                            f"environment distance {best_env:.4f} m"
+                        what = f"{near} (required {clearance:.4f} m)"
+                    else:
+                        what = f"self distance {best_self:.4f} m (required {self_clearance:.4f} m)"
                     misses[key] = Miss("collision", float(-best_margin),
                                        f"all {len(Q)} configurations within the joint limits "
                                        f"collide; the best has {what}")
@@ -358,15 +368,55 @@ def plan_tasks(station: Station, models: dict | None = None, *, seed: int = 0,
     return plan
 
 
-def unreachable_message(plan: TaskPlan, rows: list[int]) -> str:
-    parts = []
-    for i in rows:
+_REASON_RANK = {"collision": 0, "joint_limits": 1, "out_of_reach": 2, "not_allowed": 3}
+UNREACHABLE_SHOWN = 3
+
+
+def closest_robot(plan: TaskPlan, task: str) -> tuple[str, "Miss"] | None:
+    """The robot that came closest to a task no robot reaches: a collision beats a joint limit
+    beats out of reach; then the smaller miss."""
+    best = None
+    for r in plan.robots:
+        m = plan.misses.get((task, r))
+        if m is None or m.reason == "not_allowed":
+            continue
+        k = (_REASON_RANK[m.reason], m.value)
+        if best is None or k < best[0]:
+            best = (k, r, m)
+    return None if best is None else (best[1], best[2])
+
+
+def _miss_text(m: "Miss") -> str:
+    unit = {"collision": "m of clearance missing", "joint_limits": "rad beyond a joint limit",
+            "out_of_reach": "m out of reach"}.get(m.reason, "")
+    return f"{m.reason.replace('_', ' ')}, {m.value:.4f} {unit}".rstrip(", ")
+
+
+def unreachable_message(plan: TaskPlan, rows: list[int], *, full: bool = False) -> str:
+    """One line: how many tasks no robot reaches, the first few with the closest robot and its
+    miss (`full=True`: every task with the reason of every robot, as `check --verbose`)."""
+    if full:
+        parts = []
+        for i in rows:
+            t = plan.tasks[i]
+            why = "; ".join(f"{r}: {plan.misses[(t, r)].reason.replace('_', ' ')} "
+                            f"({plan.misses[(t, r)].detail})" for r in plan.robots)
+            parts.append(f"{t} [{why}]")
+        return (f"{len(rows)} task(s) of {plan.station} reachable by no robot: " + " | ".join(parts)
+                + "; move the robots or the tasks, widen rot_range, or relax the clearance")
+    shown = []
+    for n, i in enumerate(rows[:UNREACHABLE_SHOWN]):
         t = plan.tasks[i]
-        why = "; ".join(f"{r}: {plan.misses[(t, r)].reason.replace('_', ' ')} "
-                        f"({plan.misses[(t, r)].detail})" for r in plan.robots)
-        parts.append(f"{t} [{why}]")
-    return (f"{len(rows)} task(s) of {plan.station} reachable by no robot: " + " | ".join(parts)
-            + "; move the robots or the tasks, widen rot_range, or relax the clearance")
+        c = closest_robot(plan, t)
+        if c is None:
+            shown.append(f"{t} (no robot allowed)")
+        else:   # the first with the closest robot's reason in full, the others in short
+            shown.append(f"{t} (closest: {c[0]}, {_miss_text(c[1])}"
+                         + (f": {c[1].detail})" if n == 0 else ")"))
+    more = f" and {len(rows) - UNREACHABLE_SHOWN} more" if len(rows) > UNREACHABLE_SHOWN else ""
+    return (f"{len(rows)} task(s) of {plan.station} reachable by no robot: " + ", ".join(shown)
+            + more + "; move the robots or the tasks, widen rot_range, or relax the clearance "
+            "(`robocell check --verbose` lists every task and robot)")
 
 
 def wrist_miss(model, frames: np.ndarray) -> np.ndarray | None:
