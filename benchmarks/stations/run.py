@@ -77,9 +77,14 @@ def confirm_cause(station_file: Path, message: str) -> str:
     st = load_station(str(station_file))
     models = {r.name: build_robot_model(r) for r in st.robots}
     world = CollisionWorld(st, models)
-    plan = plan_tasks(st, models, seed=0)
+    plan = plan_tasks(st, models, world=world, raise_unreachable=False)
     data = world.create_data()
     checked = []
+    m = re.search(r"reachable by no robot: (.*)", message)
+    if m:       # the named tasks: no configuration of any robot in the task plan
+        for task in re.findall(r"\b(\w+) \[", m.group(1)):
+            if task in st.task_names:
+                checked.append(not any(len(plan.configs_for(task, r)) for r in st.robot_names))
     for task in re.findall(r"task (\w+): every configuration", message):
         c = st.requirements.clearance_robot_robot
         ok = all(min((world.pair_distance(r, q, o.name, o.q_home, data)
