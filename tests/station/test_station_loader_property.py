@@ -61,7 +61,7 @@ def _mutated(draw):
     return doc
 
 
-@settings(max_examples=120, deadline=5000, suppress_health_check=[HealthCheck.too_slow],
+@settings(max_examples=300, deadline=5000, suppress_health_check=[HealthCheck.too_slow],
           derandomize=True)
 @given(doc=_mutated(), as_json=st.booleans())
 def test_loader_property(tmp_path_factory, doc, as_json):

@@ -227,3 +227,14 @@ def test_missing_process_time_key_path(tmp_path):
     d["tasks"][3]["process_time"] = {"R1": 1.0}
     msg = _refused(d, tmp_path, "tasks[3].process_time: no process time for robot R2")
     assert msg.count(d["tasks"][3]["name"]) == 0
+
+
+def test_sampling_counts_match_task_frames():
+    """The loader's work estimate counts exactly the frames task planning samples."""
+    from robocell.station.io import rotation_count, tilt_count
+    from robocell.taskplan.plan import rotation_samples, tilt_samples
+    for rr, step in (((0, 0), 0.5), ((-math.pi, math.pi), math.radians(45)),
+                     ((-1.0, 0.3), 0.07), ((0, 2 * math.pi), 0.001)):
+        assert rotation_count(rr, step) == len(rotation_samples(rr, step))
+    for ca, cs in ((0, 0), (math.radians(15), math.radians(7.5)), (0.7, 0.01), (1.5, 0.3)):
+        assert tilt_count(ca, cs) == len(tilt_samples(ca, cs))

@@ -16,6 +16,7 @@ _LAZY = {
     "rotation_samples": "robocell.taskplan.plan",
     "tilt_samples": "robocell.taskplan.plan",
     "task_frames": "robocell.taskplan.plan",
+    "required_env_clearance": "robocell.taskplan.plan",
     "find_conflicts": "robocell.taskplan.conflicts",
     "Conflict": "robocell.taskplan.conflicts",
 }
