@@ -124,7 +124,7 @@ def test_duplicate_keys_refused(tmp_path):
 
 # geometry check should catch --------------------------------------------------------------
 
-def test_geometry_bases(tmp_path):
+def test_geometry_bases(tmp_path, capsys):
     d = _doc()
     d["robots"][1]["base"] = copy.deepcopy(d["robots"][0]["base"])
     _refused(d, tmp_path, "robots R1 and R2 stand on the same base", "robots[0].base")
@@ -134,6 +134,14 @@ def test_geometry_bases(tmp_path):
     d = _doc()
     d["robots"][0]["base"]["xyz"] = [-0.3, 0.0, 0.8]           # on the table top: fine
     station_from_dict(d, file="s.yaml", base_dir=tmp_path)
+    d = _doc()
+    d["robots"][1]["base"]["xyz"] = [-1.05, 0.3, 0.0]          # base links overlap: check says so
+    f = tmp_path / "near.yaml"
+    f.write_text(yaml.safe_dump(d))
+    assert main(["check", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "robots[1].base: the bases of robots R1 and R2 overlap" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 # files -------------------------------------------------------------------------------------
@@ -238,3 +246,20 @@ def test_sampling_counts_match_task_frames():
         assert rotation_count(rr, step) == len(rotation_samples(rr, step))
     for ca, cs in ((0, 0), (math.radians(15), math.radians(7.5)), (0.7, 0.01), (1.5, 0.3)):
         assert tilt_count(ca, cs) == len(tilt_samples(ca, cs))
+
+
+def test_cli_bad_input_exit_2_one_line(tmp_path, capsys):
+    d = _doc()
+    d["tasks"][0]["position"][2] = math.nan
+    bad = tmp_path / "nan.json"
+    bad.write_text(json.dumps(d))
+    laughs = tmp_path / "laughs.yaml"
+    laughs.write_text("a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
+        f"{c}: &{c} [" + ", ".join([f"*{p}"] * 10) + "]\n"
+        for p, c in zip("abcdefghi", "bcdefghij")))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for target in (bad, laughs, tmp_path):
+        assert main(["check", str(target)]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
