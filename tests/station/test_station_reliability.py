@@ -124,7 +124,7 @@ def test_duplicate_keys_refused(tmp_path):
 
 # geometry check should catch --------------------------------------------------------------
 
-def test_geometry_bases(tmp_path):
+def test_geometry_bases(tmp_path, capsys):
     d = _doc()
     d["robots"][1]["base"] = copy.deepcopy(d["robots"][0]["base"])
     _refused(d, tmp_path, "robots R1 and R2 stand on the same base", "robots[0].base")
@@ -134,6 +134,14 @@ def test_geometry_bases(tmp_path):
     d = _doc()
     d["robots"][0]["base"]["xyz"] = [-0.3, 0.0, 0.8]           # on the table top: fine
     station_from_dict(d, file="s.yaml", base_dir=tmp_path)
+    d = _doc()
+    d["robots"][1]["base"]["xyz"] = [-1.05, 0.3, 0.0]          # base links overlap: check says so
+    f = tmp_path / "near.yaml"
+    f.write_text(yaml.safe_dump(d))
+    assert main(["check", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert "robots[1].base: the bases of robots R1 and R2 overlap" in err
+    assert len(err.strip().splitlines()) == 1
 
 
 # files -------------------------------------------------------------------------------------
@@ -227,3 +235,31 @@ def test_missing_process_time_key_path(tmp_path):
     d["tasks"][3]["process_time"] = {"R1": 1.0}
     msg = _refused(d, tmp_path, "tasks[3].process_time: no process time for robot R2")
     assert msg.count(d["tasks"][3]["name"]) == 0
+
+
+def test_sampling_counts_match_task_frames():
+    """The loader's work estimate counts exactly the frames task planning samples."""
+    from robocell.station.io import rotation_count, tilt_count
+    from robocell.taskplan.plan import rotation_samples, tilt_samples
+    for rr, step in (((0, 0), 0.5), ((-math.pi, math.pi), math.radians(45)),
+                     ((-1.0, 0.3), 0.07), ((0, 2 * math.pi), 0.001)):
+        assert rotation_count(rr, step) == len(rotation_samples(rr, step))
+    for ca, cs in ((0, 0), (math.radians(15), math.radians(7.5)), (0.7, 0.01), (1.5, 0.3)):
+        assert tilt_count(ca, cs) == len(tilt_samples(ca, cs))
+
+
+def test_cli_bad_input_exit_2_one_line(tmp_path, capsys):
+    d = _doc()
+    d["tasks"][0]["position"][2] = math.nan
+    bad = tmp_path / "nan.json"
+    bad.write_text(json.dumps(d))
+    laughs = tmp_path / "laughs.yaml"
+    laughs.write_text("a: &a [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n" + "".join(
+        f"{c}: &{c} [" + ", ".join([f"*{p}"] * 10) + "]\n"
+        for p, c in zip("abcdefghi", "bcdefghij")))
+    before = sorted(p.name for p in tmp_path.iterdir())
+    for target in (bad, laughs, tmp_path):
+        assert main(["check", str(target)]) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
