@@ -229,15 +229,57 @@ class _Arm:
             d = math.hypot(rho - self.p.a1, wb[2] - self.p.c1)
             if not (0.35 * self.shell <= d <= 0.88 * self.shell and F[2, 3] > 0.15):
                 continue
-            if geo is None:
-                return True
-            sh = self.T_base[:3, :3] @ np.array([self.p.a1 * wb[0] / rho, self.p.a1 * wb[1] / rho,
-                                                 self.p.c1]) + self.T_base[:3, 3]
-            t = np.linspace(0.0, 1.0, 14)[:, None]
-            line = np.vstack([sh + t * (wc - sh), wc + t * (F[:3, 3] - wc)])
-            if geo.clear(line, 0.04, skip=(host, f"pedestal_{self.name}", "floor")):
+            if geo is None or self._arm_clear(wb, rho, wc, F, geo, host):
                 return True
         return False
+
+    def _arm_clear(self, wb, rho, wc, F, geo, host) -> bool:
+        """An elbow-up (else elbow-down) arm in the plane of the wrist centre: shoulder -> elbow
+        -> wrist centre -> flange -> most of the tool, as thick segments, clear of `geo`."""
+        from robocell.kinematics.capsules import RADIUS_FACTORS
+        p, R = self.p, self.reach
+        L3 = math.hypot(p.a2, p.c3)
+        S = np.array([p.a1, p.c1])
+        Wp = np.array([rho, wb[2]])
+        dv = Wp - S
+        d = float(np.linalg.norm(dv))
+        cos_a = (p.c2 ** 2 + d ** 2 - L3 ** 2) / (2 * p.c2 * d)
+        if abs(cos_a) > 1:
+            return False
+        alpha = math.acos(cos_a)
+        u = np.array([wb[0] / rho, wb[1] / rho])
+        Rb, tb = self.T_base[:3, :3], self.T_base[:3, 3]
+
+        def world(rz):
+            return Rb @ np.array([rz[0] * u[0], rz[0] * u[1], rz[1]]) + tb
+
+        t = np.linspace(0.0, 1.0, 10)[:, None]
+        sh = world(S)
+        tool_end = F[:3, 3] + 0.6 * (self._tcp_point(F) - F[:3, 3])
+        skip = (f"pedestal_{self.name}", "floor")
+        if not geo.clear(wc + t * (F[:3, 3] - wc), RADIUS_FACTORS[5] * R, skip=skip):
+            return False
+        if not geo.clear(F[:3, 3] + t * (tool_end - F[:3, 3]), 0.05, skip=skip + (host,)):
+            return False
+        for sgn in (1, -1):
+            a = sgn * alpha
+            e_dir = np.array([dv[0] * math.cos(a) - dv[1] * math.sin(a),
+                              dv[0] * math.sin(a) + dv[1] * math.cos(a)]) / d
+            E = S + p.c2 * e_dir
+            th2 = math.atan2(e_dir[0], e_dir[1])
+            th3 = math.atan2(Wp[0] - E[0], Wp[1] - E[1]) - th2 - math.atan2(p.a2, p.c3)
+            q = self.p.q_of_paper([math.atan2(wb[1], wb[0]), th2, th3, 0, 0, 0])
+            q = (q + np.pi) % (2 * np.pi) - np.pi
+            if np.any(q[:3] < self.spec.q_min[:3]) or np.any(q[:3] > self.spec.q_max[:3]):
+                continue
+            el = world(E)
+            if geo.clear(sh + t * (el - sh), RADIUS_FACTORS[2] * R, skip=skip) and \
+                    geo.clear(el + t * (wc - el), RADIUS_FACTORS[4] * R, skip=skip):
+                return True
+        return False
+
+    def _tcp_point(self, F) -> np.ndarray:
+        return (F @ self.T_tcp)[:3, 3]
 
     def skeleton(self, q) -> tuple[np.ndarray, np.ndarray]:
         """Points (k, 3) along the arm and tool in the world, with radii (k,)."""
