@@ -41,8 +41,9 @@ MAX_TASKS = 400
 
 # catalog robots used (reach m in the comments); sources with guessed offsets are left out
 LARGE = ["kuka_kr150_r3100_2", "kuka_kr210_r3100_2", "abb_irb6640_185_280",
-         "abb_irb6700_200_260", "kuka_kr270_r2700", "abb_irb4600_40_255"]      # 2.7-3.4
-MEDIUM = ["fanuc_m20ia10l", "kuka_kr16_r2010_2", "kuka_kr50_r2100", "fanuc_m20ib25",
+         "abb_irb6700_200_260", "kuka_kr270_r2700"]  # 2.8-3.4 (abb_irb4600_40_255: reached
+#                                                 nothing in generated cells, left out)
+MEDIUM = ["fanuc_m20ia10l", "kuka_kr16_r2010_2", "fanuc_m20ib25",
           "kuka_kr20_r1810_2", "fanuc_m20ia"]                                  # 1.9-2.3
 SMALL = ["abb_irb2400", "fanuc_m16ib20", "kuka_kr16_r1610_2", "fanuc_m10ia7l"]  # 1.7-1.8
 
@@ -65,15 +66,15 @@ TOOLS = {
              "pose": {"xyz": [0.0, 0.0, 0.145]}},
         ],
     },
-    # spot (C-)gun: transformer on the flange, electrode arm offset 0.14 m, TCP 0.44 m out,
+    # spot (C-)gun: transformer on the flange, electrode arm offset 0.08 m, TCP 0.42 m out,
     # tilted 10 deg about the flange x axis
     "spot_gun": {
-        "tcp": {"xyz": [0.0, 0.14, 0.44], "rpy_deg": [-10, 0, 0]},
+        "tcp": {"xyz": [0.0, 0.08, 0.42], "rpy_deg": [-10, 0, 0]},
         "shapes": [
-            {"name": "transformer", "kind": "cylinder", "radius": 0.07, "length": 0.16,
-             "pose": {"xyz": [0.0, 0.0, 0.15]}},
-            {"name": "arm", "kind": "cylinder", "radius": 0.03, "length": 0.14,
-             "pose": {"xyz": [0.0, 0.13, 0.30]}},
+            {"name": "transformer", "kind": "cylinder", "radius": 0.06, "length": 0.14,
+             "pose": {"xyz": [0.0, 0.0, 0.13]}},
+            {"name": "arm", "kind": "cylinder", "radius": 0.03, "length": 0.10,
+             "pose": {"xyz": [0.0, 0.07, 0.30]}},
         ],
     },
 }
@@ -82,7 +83,7 @@ STUD_TIMES = (1.2, 1.5, 1.8, 2.2, 2.6)
 SPOT_TIMES = (2.0, 2.4, 2.8, 3.2)
 
 # paper (OPW) angles, deg: the same geometry for every maker (robocell.kinematics.opw)
-HOME_TUCKED = [(0, -45, 125, 0, 100, 0), (0, -35, 115, 0, 100, 0), (0, -55, 140, 0, 90, 0),
+HOME_TUCKED = [(0, -35, 115, 0, 100, 0), (0, -45, 125, 0, 100, 0), (0, -55, 140, 0, 90, 0),
                (0, -25, 100, 0, 110, 0)]
 HOME_BLOCKING = [(0, 15, 75, 0, 95, 0), (0, 5, 80, 0, 100, 0), (0, 20, 85, 0, 80, 0),
                  (0, -5, 75, 0, 110, 0)]
@@ -170,14 +171,35 @@ class _Geo:
         self.boxes.append({"name": name, "role": role, "c": np.asarray(center, float),
                            "h": np.asarray(size, float) / 2})
 
+    def _arrays(self):
+        if getattr(self, "_n", -1) != len(self.boxes):
+            self._n = len(self.boxes)
+            self._C = np.array([b["c"] for b in self.boxes])
+            self._H = np.array([b["h"] for b in self.boxes])
+            self._index = {b["name"]: i for i, b in enumerate(self.boxes)}
+        return self._C, self._H
+
     def clear(self, pts, margin, skip=()) -> bool:
+        """True when every point is at least `margin` from every box but those in `skip`."""
+        C, H = self._arrays()
+        keep = np.ones(len(C), bool)
+        for name in skip:
+            i = self._index.get(name)
+            if i is not None:
+                keep[i] = False
         pts = np.atleast_2d(pts)
-        for b in self.boxes:
-            if b["name"] in skip:
-                continue
-            if np.any(_box_distance(pts, b) < margin):
-                return False
-        return True
+        mmax = float(np.max(margin))
+        lo = pts.min(axis=0) - mmax
+        hi = pts.max(axis=0) + mmax
+        keep &= np.all(C + H > lo, axis=1) & np.all(C - H < hi, axis=1)  # bounding-box cull
+        if not keep.any():
+            return True
+        d = np.abs(pts[:, None, :] - C[None, keep]) - H[None, keep]
+        dist = np.linalg.norm(np.maximum(d, 0.0), axis=-1)
+        margin = np.asarray(margin, float)
+        if margin.ndim:
+            margin = margin[:, None]
+        return bool(np.all(dist >= margin))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -312,11 +334,8 @@ class _Arm:
 
 def _home_clear(arm, q, geo, placed, margin=0.06) -> bool:
     pts, rad = arm.skeleton(q)
-    for b in geo.boxes:
-        if b["name"] == f"pedestal_{arm.name}":
-            continue
-        if np.any(_box_distance(pts, b) < rad + margin):
-            return False
+    if not geo.clear(pts, rad + margin, skip=(f"pedestal_{arm.name}",)):
+        return False
     for opts, orad in placed:
         d = np.linalg.norm(pts[:, None, :] - opts[None, :, :], axis=-1)
         if np.any(d < rad[:, None] + orad[None, :] + 0.08):
