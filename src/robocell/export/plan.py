@@ -23,6 +23,19 @@ class PlanError(RobocellError, ValueError):
     """A plan that does not match plan.schema.json (or is inconsistent)."""
 
 
+def station_label(plan: dict) -> str:
+    """The station's name for titles and program headers: plan["station_name"] when recorded,
+    else the built-in name, else the station file's name without folder and suffix (never the
+    absolute path that plan["station"] holds so that report, viewer and verify find the file)."""
+    name = plan.get("station_name")
+    if name:
+        return str(name)
+    ref = str(plan.get("station") or "")
+    if "/" in ref or "\\" in ref or ref.lower().endswith((".yaml", ".yml", ".json")):
+        return Path(ref).stem or ref
+    return ref
+
+
 def schema_path() -> Path:
     """Path of the shipped JSON Schema of plan.json."""
     return Path(__file__).with_name("plan.schema.json")

@@ -113,6 +113,11 @@ def _deg(q):
 # --------------------------------------------------------------------------------------------
 # ABB RAPID
 
+def _station_label(plan):
+    from robocell.export.plan import station_label
+    return station_label(plan)
+
+
 def rapid_module(plan, name, *, tool: str = "tool0", home_speed: str = "v500") -> str:
     """ABB RAPID module of one robot (MoveAbsJ with \\T:= planned time, SetDO/WaitDI)."""
     r = _robot(plan, name)
@@ -120,7 +125,7 @@ def rapid_module(plan, name, *, tool: str = "tool0", home_speed: str = "v500") -
     steps = program_steps(plan, name)
     lines = [f"MODULE {mod}",
              f"  ! robocell {plan.get('robocell_version', '')} program of robot {name} "
-             f"({r.get('model', '')}), station {plan.get('station', '')}",
+             f"({r.get('model', '')}), station {_station_label(plan)}",
              "  ! joint targets in degrees; every move is timed (\\T:=) and ends exactly (fine).",
              "  ! interlocks: SetDO do_<signal>, 1 after a segment; WaitDI di_<signal>, 1 before one;",
              "  ! the PLC copies each do_ signal to the waiting robot's di_ input (interlocks.csv)",
@@ -245,7 +250,7 @@ def krl_program(plan, name, *, io_base: int = IO_BASE) -> str:
     steps = program_steps(plan, name)
     lines = ["&ACCESS RVP", "&REL 1", f"DEF {prog}( )",
              f"; robocell {plan.get('robocell_version', '')} program of robot {name} "
-             f"({r.get('model', '')}), station {plan.get('station', '')}",
+             f"({r.get('model', '')}), station {_station_label(plan)}",
              "; axis values in degrees; planned time of each move in its comment (T=... s)",
              "; interlocks: $OUT[n] = TRUE after a segment, WAIT FOR $IN[n] before one; the PLC",
              "; copies $OUT[n] of the setting robot to $IN[n] of the waiting one (interlocks.csv)"]

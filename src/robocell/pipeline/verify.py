@@ -15,7 +15,14 @@ line (linear interpolation in joint space between the rows of `trajectory`) and 
 - joint limits and joint speeds between trajectory rows;
 - interlocks: every wait is for a signal that some robot sets; the event graph (program order +
   signals) has no cycle (no deadlock); every zone's order is implied by it (so the order holds
-  whatever the timing); the schedule's times respect the signals.
+  whatever the timing); the schedule's times respect the signals;
+- the headline figures (what `robocell report` and the summary show) are recomputed from the
+  segments, trajectories and signals: `cycle_time` (the latest end of any robot's program, which
+  its trajectory must reach too), `schedule_makespan` (at least the earliest schedule under the
+  program order and the signals without delays, and equal to it when the coordination is
+  optimal), `lower_bound` (the best of the recorded `bounds`, and not above the cycle time), `counts` and `sync` (tasks, robots, zones,
+  synchronization points), tasks' and waits' times (those of their segments), the segments on the
+  trajectory, the robustness statistics (from the recorded cycle times).
 
 Returns a list of violations (strings); empty means the plan is verified.
 """
@@ -98,6 +105,7 @@ def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: flo
     if rep.violations:
         return rep
 
+    _check_headlines(rep, plan, trajs)
     _check_limits(rep, models, trajs, speed_tol)
     _check_tasks(rep, station, models, robots_plan, trajs, pos_tol, ang_tol)
     _check_interlocks(rep, plan)
@@ -106,6 +114,200 @@ def verify(station: Station, plan: dict, *, models=None, world=None, min_dt: flo
 
 
 # ---------------------------------------------------------------------------------------------
+
+HEADLINE_TOL = 1e-4     # s: plan.json rounds times to 1 us, trajectories to 1 ns
+
+
+def _num(x):
+    """A finite float, or None (a missing or non-numeric value)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return None
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def _differs(a, b, tol=HEADLINE_TOL) -> bool:
+    return not abs(a - b) <= tol
+
+
+def _earliest_makespan(robots: dict, sync_points: list) -> float | None:
+    """Makespan of the earliest schedule under program order and the signals, no delays: the
+    longest path through the segment durations (None when the signals form a cycle)."""
+    durs = {n: [float(s["duration"]) for s in r.get("segments", [])] for n, r in robots.items()}
+    preds: dict[tuple, list] = {}
+    for sp in sync_points:
+        a, ka, b, kb = sp.get("set_by"), sp.get("after_segment"), sp.get("waited_by"), sp.get("before_segment")
+        if a in durs and b in durs and isinstance(ka, int) and isinstance(kb, int) \
+                and 0 <= ka < len(durs[a]) and 0 <= kb < len(durs[b]):
+            preds.setdefault((b, kb), []).append((a, ka))
+    start: dict[tuple, float] = {}
+    state: dict[tuple, int] = {}
+
+    def visit(node):         # iterative DFS: start(node) = max(end of predecessors)
+        stack = [node]
+        while stack:
+            u = stack[-1]
+            if u in start:
+                stack.pop()
+                continue
+            r, k = u
+            deps = ([(r, k - 1)] if k > 0 else []) + preds.get(u, [])
+            todo = [d for d in deps if d not in start]
+            if todo:
+                if state.get(u) == 1:
+                    return False
+                state[u] = 1
+                for d in todo:
+                    if state.get(d) == 1:
+                        return False
+                    stack.append(d)
+                continue
+            start[u] = max((start[d] + durs[d[0]][d[1]] for d in deps), default=0.0)
+            state[u] = 2
+            stack.pop()
+        return True
+
+    end = 0.0
+    for n, d in durs.items():
+        if d:
+            if not visit((n, len(d) - 1)):
+                return None
+            end = max(end, start[(n, len(d) - 1)] + d[-1])
+    return end
+
+
+def check_headlines(plan: dict) -> list[str]:
+    """The headline checks alone (no station, no geometry): the violations, [] when the figures
+    are those of the programs. Used by the report for its banner."""
+    rep = VerifyReport()
+    trajs = {}
+    for r in plan.get("robots", []):
+        try:
+            trajs[r["name"]] = _Traj(r["trajectory"])
+        except (ValueError, KeyError, TypeError):
+            rep.add(f"{r.get('name')}: no trajectory")
+    _check_headlines(rep, plan, trajs)
+    return rep.violations
+
+
+def _check_headlines(rep, plan, trajs):
+    """The figures a reader sees first, recomputed from the programs (see the module docstring)."""
+    robots = {r["name"]: r for r in plan.get("robots", [])}
+    ends = {}
+    for name, r in robots.items():
+        segs = r.get("segments", [])
+        if not segs:
+            rep.add(f"{name}: no segments")
+            continue
+        try:
+            ends[name] = max(float(s["start"]) + float(s["duration"]) for s in segs)
+        except (KeyError, TypeError, ValueError):
+            rep.add(f"{name}: a segment without a numeric start or duration")
+            continue
+        tr = trajs.get(name)
+        if tr is not None and _differs(float(tr.t[-1]), ends[name], 1e-3):
+            rep.add(f"{name}: the trajectory ends at {tr.t[-1]:.4f} s, the program at "
+                    f"{ends[name]:.4f} s")
+        if tr is not None:
+            for s in segs:
+                for t, key in ((float(s["start"]), "q_start"), (float(s["start"]) + float(s["duration"]), "q_end")):
+                    q = s.get(key)
+                    if q is not None and np.abs(tr.at(t) - np.asarray(q, dtype=float)).max() > 1e-5:
+                        rep.add(f"{name}: segment {s.get('index')} is not on the trajectory "
+                                f"({key} at t={t:.3f} s)")
+                        break
+                else:
+                    continue
+                break
+        by_index = {s.get("index"): s for s in segs}
+        for t in r.get("tasks", []):
+            s = by_index.get(t.get("segment"))
+            if s is None:
+                continue
+            if _num(t.get("start")) is None or _differs(float(t["start"]), float(s["start"])):
+                rep.add(f"task {t.get('name')!r}: start {t.get('start')} is not that of its "
+                        f"segment {s.get('index')} ({s['start']})")
+            pt = t.get("process_time")
+            if pt is not None and (_num(pt) is None or _differs(float(pt), float(s["duration"]))):
+                rep.add(f"task {t.get('name')!r}: process time {pt} is not the duration of its "
+                        f"segment {s.get('index')} ({s['duration']})")
+        prev_end = 0.0
+        gaps = {}
+        for k, s in enumerate(segs):
+            if float(s["start"]) > prev_end + 1e-6:
+                gaps[k] = float(s["start"]) - prev_end
+            prev_end = float(s["start"]) + float(s["duration"])
+        for w in r.get("waits", []):
+            k = w.get("before_segment")
+            d = _num(w.get("duration"))
+            if d is None or k not in gaps or _differs(d, gaps[k], 1e-3):
+                rep.add(f"{name}: wait before segment {k} of {w.get('duration')} s is not in the "
+                        f"program (gap {gaps.get(k, 0.0):.4f} s)")
+    if not ends:
+        return
+    cycle = max(ends.values())
+    ct = _num(plan.get("cycle_time"))
+    if ct is None or _differs(ct, cycle):
+        rep.add(f"cycle_time {plan.get('cycle_time')} is not the end of the programs "
+                f"({cycle:.6f} s)")
+    ms = _num(plan.get("schedule_makespan"))
+    if "schedule_makespan" in plan:
+        earliest = _earliest_makespan(robots, plan.get("sync_points", []))
+        if ms is None:
+            rep.add(f"schedule_makespan {plan.get('schedule_makespan')!r} is not a number")
+        elif earliest is not None and ms < earliest - HEADLINE_TOL:
+            rep.add(f"schedule_makespan {ms} is below {earliest:.6f} s, the earliest schedule under "
+                    f"the program order and the signals (without delays)")
+        elif earliest is not None and plan.get("status") == "optimal" \
+                and ms > earliest * (1 + 1e-4) + HEADLINE_TOL:
+            # that schedule keeps every zone order, so an optimal coordination is no longer
+            rep.add(f"schedule_makespan {ms} is above {earliest:.6f} s, the earliest schedule under "
+                    f"the program order and the signals, which an optimal coordination cannot exceed")
+    lb = _num(plan.get("lower_bound"))
+    if plan.get("lower_bound") is not None:
+        if lb is None:
+            rep.add(f"lower_bound {plan.get('lower_bound')!r} is not a number")
+        else:
+            if lb > cycle + HEADLINE_TOL:
+                rep.add(f"lower_bound {lb} is above the plan's own cycle time ({cycle:.6f} s)")
+            bounds = plan.get("bounds")
+            if isinstance(bounds, dict):
+                recorded = {k: _num(v) for k, v in bounds.items() if k.startswith("routing_")
+                            and k not in ("routing_objective", "routing_status")}
+                recorded = {k: v for k, v in recorded.items() if v is not None}
+                best = max(recorded.values()) if recorded else _num(bounds.get("routing"))
+                if best is not None and _differs(lb, best):
+                    rep.add(f"lower_bound {lb} is not the best recorded bound ({best} = max of "
+                            f"{', '.join(sorted(recorded)) or 'routing'})")
+                if _num(bounds.get("routing")) is not None and _differs(lb, float(bounds["routing"])):
+                    rep.add(f"lower_bound {lb} differs from bounds.routing {bounds['routing']}")
+    num_tasks = sum(len(r.get("tasks", [])) for r in robots.values())
+    actual = {"tasks": num_tasks, "robots": len(robots), "zones": len(plan.get("zones", [])),
+              "sync_points": len(plan.get("sync_points", []))}
+    for key, value in (plan.get("counts") or {}).items():
+        if key in actual and value != actual[key]:
+            rep.add(f"counts.{key} is {value!r}, the plan has {actual[key]}")
+    sync = plan.get("sync") or {}
+    for key, what in (("num_points", "sync_points"), ("num_zones", "zones")):
+        if key in sync and sync[key] != actual[what]:
+            rep.add(f"sync.{key} is {sync[key]!r}, the plan has {actual[what]}")
+    for pname, pol in ((plan.get("robustness") or {}).get("policies") or {}).items():
+        times = [x for x in pol.get("cycle_times") or [] if x is not None]
+        st = pol.get("stats") or {}
+        if not times:
+            continue
+        arr = np.asarray(times, dtype=float)
+        nulls = sum(1 for x in pol.get("cycle_times") or [] if x is None)
+        if "deadlocks" in pol and pol["deadlocks"] != nulls:
+            rep.add(f"robustness.policies.{pname}.deadlocks is {pol['deadlocks']!r}, the recorded "
+                    f"cycle times have {nulls} deadlocked runs")
+        for key, val in (("mean", arr.mean()), ("min", arr.min()), ("max", arr.max()),
+                         ("finished", len(times))):
+            v = _num(st.get(key))
+            if key in st and (v is None or _differs(v, float(val), 1e-5 * max(1.0, abs(val)))):
+                rep.add(f"robustness.policies.{pname}.stats.{key} is {st.get(key)!r}, the recorded "
+                        f"cycle times give {val:.6g}")
+
 
 def _check_limits(rep, models, trajs, speed_tol):
     for name, tr in trajs.items():

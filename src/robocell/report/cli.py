@@ -11,6 +11,9 @@ def register(commands) -> None:
                    help="station name or file (default: the one recorded in plan.json)")
     p.add_argument("--example", action="store_true",
                    help="first write an example plan.json (3 schematic robots) into DIR")
+    p.add_argument("--no-verify", action="store_true",
+                   help="skip the full independent verify (the headline figures are still "
+                        "recomputed); a plan that fails gets a red banner and exit code 1")
     p.set_defaults(func=_run)
 
 
@@ -26,6 +29,11 @@ def _run(args) -> int:
     if args.station is not None:
         from robocell.station import load_station
         station = load_station(args.station)
-    path = write_report(plan, args.dir, station=station)
+    path = write_report(plan, args.dir, station=station, verify=not (args.no_verify or args.example))
     print(path)
+    if 'id="verify-failed"' in path.read_text(encoding="utf-8", errors="replace")[:200_000]:
+        import sys
+        print(f"robocell report: the plan fails verification; the report says so at the top "
+              f"(run `robocell verify STATION {args.dir}` for the details)", file=sys.stderr)
+        return 1
     return 0

@@ -101,11 +101,29 @@ def summary_rows(plan: dict) -> list[tuple[str, str]]:
     rows.append(("Robots", html.escape(", ".join(f"{r['name']} ({r.get('model', '?')})" for r in plan["robots"]))))
     rows.append(("Status of the coordination model", html.escape(str(plan.get("status", "–")))))
     if "limits_hit" in plan:
-        hits = plan["limits_hit"]
         rows.append((f"Reproducible with seed {plan.get('seed', '?')}",
-                     "yes (every search stopped on its work budget)" if not hits else
-                     html.escape("no: time caps cut " + "; ".join(hits))))
+                     html.escape(reproducibility(plan))))
     return rows
+
+
+def reproducibility(plan: dict) -> str:
+    """'yes ...' or 'no: ...' with the reason: which time cap cut which search."""
+    hits = [str(h) for h in plan.get("limits_hit") or []]
+    if not hits:
+        return "yes: every search stopped on its work budget, not on the clock"
+    return ("no: the clock, not a work budget, ended " + "; ".join(hits)
+            + ", so a rerun with the same seed on a slower or busier machine may give another plan"
+            + " (a longer --time-limit lets these searches finish on their budgets)")
+
+
+def is_hold(segment: dict) -> bool:
+    """A motion segment that does not move (the short hold at home that starts and ends a
+    program, where a robot can wait for a signal): listed as a hold, not as a move."""
+    if segment.get("kind") != "motion" or segment.get("waypoints"):
+        return False
+    a, b = segment.get("q_start"), segment.get("q_end")
+    return a is not None and b is not None and len(a) == len(b) and all(
+        abs(float(x) - float(y)) <= 1e-9 for x, y in zip(a, b))
 
 
 def _segment_label(robot: dict, k: int) -> str:
@@ -114,6 +132,8 @@ def _segment_label(robot: dict, k: int) -> str:
         return f"process {s.get('task') or ''}".strip()
     prev = next((robot["segments"][i].get("task") for i in range(k - 1, -1, -1)
                  if robot["segments"][i]["kind"] == "process"), None)
+    if is_hold(s):
+        return f"hold at {prev or 'home'}"
     nxt = next((robot["segments"][i].get("task") for i in range(k + 1, len(robot["segments"]))
                 if robot["segments"][i]["kind"] == "process"), None)
     return f"move {prev or 'home'} → {nxt or 'home'}"
@@ -141,9 +161,9 @@ def program_listing(plan: dict, robot: dict) -> str:
                 lines.append(f"       WAIT_SIGNAL {e['signal']:<8} ! {why(e['signal'])}{planned}")
         if k in waits and not any(e["kind"] == "wait" and e["segment"] == k for e in robot.get("sync", [])):
             lines.append(f"       ! planned wait {waits[k]['duration']:.2f} s (no signal)")
-        op = "PROCESS" if s["kind"] == "process" else "MOVE_J "
-        lines.append(f"{k:4d}  {op} {_segment_label(robot, k):<28} ! t = {s['start']:7.2f} s, "
-                     f"{s['duration']:.2f} s")
+        op = "PROCESS" if s["kind"] == "process" else "HOLD   " if is_hold(s) else "MOVE_J "
+        dur = f"{s['duration'] * 1000:.0f} ms" if s["duration"] < 0.005 else f"{s['duration']:.2f} s"
+        lines.append(f"{k:4d}  {op} {_segment_label(robot, k):<28} ! t = {s['start']:7.2f} s, {dur}")
         for e in robot.get("sync", []):
             if e["kind"] == "signal" and e["segment"] == k:
                 lines.append(f"       SET_SIGNAL  {e['signal']:<8} ! {why(e['signal'])}")
@@ -228,13 +248,53 @@ pre{background:#f6f8fa;border:1px solid #e1e4e8;padding:8px;font-size:12px;overf
 .grid{display:flex;flex-wrap:wrap;gap:12px}
 .grid .figure{flex:1 1 520px;max-width:700px}
 .note{font-size:12px;color:#8a5a00}
+.banner{margin:14px 0;padding:10px 16px;border-radius:6px;font-size:14px}
+.banner.fail{background:#fde8e8;border:2px solid #c0392b;color:#7b1d14}
+.banner.ok{background:#e9f6ec;border:1px solid #6fbf73;color:#1e5b24;font-size:13px}
 details summary{cursor:pointer;font-weight:600;margin:4px 0}
 """
 
 
-def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
-    """The report as an HTML string (see write_report)."""
+def verification_banner(violations: list[str] | None, full: bool) -> str:
+    """The banner at the top of the report: red when the plan fails verification."""
+    if violations is None:
+        return ""
+    if violations:
+        items = "".join(f"<li>{html.escape(v)}</li>" for v in violations[:12])
+        more = f"<li>... and {len(violations) - 12} more</li>" if len(violations) > 12 else ""
+        return ('<div class="banner fail" id="verify-failed"><b>This plan FAILS verification</b> '
+                f"({len(violations)} violation(s)); its figures cannot be trusted. Run "
+                "<code>robocell verify STATION plan.json</code> for the details.<ul>"
+                f"{items}{more}</ul></div>")
+    what = ("clearance, tasks, precedences, limits, interlocks and the headline figures"
+            if full else "the headline figures (cycle time, makespan, bound, counts) recomputed "
+            "from the programs; run <code>robocell verify</code> for the full check")
+    return f'<div class="banner ok" id="verify-ok">Verified: {what}.</div>'
+
+
+def check_plan_figures(plan: dict, station=None, *, full: bool = False) -> tuple[list[str], bool]:
+    """(violations, full): the full independent verify when `full` and the station is known
+    and usable, else the headline figures only (cheap, no station); `full` says which ran."""
+    from robocell.errors import RobocellError
+    from robocell.pipeline.verify import check_headlines, verify
+    if full and station is not None:
+        try:
+            return list(verify(station, plan).violations), True
+        except RobocellError:      # e.g. a schematic station without kinematic models
+            pass
+    try:
+        return check_headlines(plan), False
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        return [f"the plan's figures cannot be recomputed ({type(exc).__name__}: {exc})"], False
+
+
+def render_report(plan: dict, station=None, out_dir: Path | None = None, *,
+                  violations: list[str] | None = None, full_verify: bool = False) -> str:
+    """The report as an HTML string (see write_report). `violations`: the verification result
+    shown in the banner (None: no banner)."""
+    from robocell.export.plan import station_label
     station, station_note = resolve_station(plan, station)
+    title = station.name if station is not None and getattr(station, "name", None) else station_label(plan)
     names = [r["name"] for r in plan["robots"]]
     parts = []
     notes = []
@@ -246,13 +306,23 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
     rows = [[f"{k}", v] for k, v in summary_rows(plan)]
     stages = plan.get("stages") or []
     def value(v):
+        if v is None:
+            return "–"
+        if isinstance(v, bool):
+            return "yes" if v else "no"
         if isinstance(v, float):
             return f"{v:.4g}"
+        if isinstance(v, dict):
+            return "(" + ", ".join(f"{str(k).replace('_', ' ')} {value(x)}" for k, x in v.items()) + ")"
         if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
-            # the coordination candidates: name and cycle time, or why they failed
-            return "; ".join(f"{x.get('candidate', '?')} "
-                             + (f"{x['cycle_time']:.2f} s" if "cycle_time" in x else "failed: "
-                                + str(x.get("error", ""))[:60]) for x in v)
+            if all("candidate" in x for x in v):
+                # the coordination candidates: name and cycle time, or why they failed
+                return "; ".join(f"{x.get('candidate', '?')} "
+                                 + (f"{x['cycle_time']:.2f} s" if "cycle_time" in x else "failed: "
+                                    + str(x.get("error", ""))[:60]) for x in v)
+            return "; ".join(value(x) for x in v)
+        if isinstance(v, (list, tuple)):
+            return ", ".join(value(x) for x in v) or "none"
         return str(v)
 
     def details(s):
@@ -385,10 +455,10 @@ def render_report(plan: dict, station=None, out_dir: Path | None = None) -> str:
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <meta http-equiv="Content-Security-Policy" content="default-src 'none'; style-src 'unsafe-inline'; img-src data:">
-<title>robocell report: {html.escape(str(plan.get('station')))}</title><style>{CSS}</style></head>
-<body><header><h1>robocell report — {html.escape(str(plan.get('station')))}</h1>
+<title>robocell report: {html.escape(str(title))}</title><style>{CSS}</style></head>
+<body><header><h1>robocell report — {html.escape(str(title))}{' — FAILS VERIFICATION' if violations else ''}</h1>
 <p>cycle time {_fmt(ct)} · {len(names)} robots · robocell {html.escape(str(plan.get('robocell_version', '')))} · {stamp}</p></header>
-<nav>{nav}</nav><main>{''.join(parts)}
+<nav>{nav}</nav><main>{verification_banner(violations, full_verify)}{''.join(parts)}
 <section id="notes"><h2>Notes</h2><ul>{foot or '<li>none</li>'}</ul></section></main></body></html>
 """
 
@@ -404,14 +474,21 @@ def _busiest_trio(plan, names):
     return best
 
 
-def write_report(plan: dict, out_dir, station=None) -> Path:
+def write_report(plan: dict, out_dir, station=None, *, verify: bool = False) -> Path:
     """Write `out_dir/report.html` (atomically) and return its path.
 
     `plan`: a dict with the plan.json layout. `station`: the Station the plan was made for; by default
-    it is loaded from plan["station"] (the station views are left out, with a note, if that fails)."""
+    it is loaded from plan["station"] (the station views are left out, with a note, if that fails).
+    The headline figures are always recomputed from the programs; `verify=True` runs the full
+    independent verify (robocell.pipeline.verify) when the station is known. A plan that fails
+    gets a red banner at the top."""
     from robocell.export.plan import atomic_write_text
     out_dir = Path(out_dir)
-    return atomic_write_text(out_dir / "report.html", render_report(plan, station, out_dir))
+    st, _ = resolve_station(plan, station) if verify else (station, "")
+    violations, full = check_plan_figures(plan, st, full=verify)
+    return atomic_write_text(out_dir / "report.html",
+                             render_report(plan, station if st is None else st, out_dir,
+                                           violations=violations, full_verify=full))
 
 
 def read_plan(path) -> dict:
@@ -419,13 +496,30 @@ def read_plan(path) -> dict:
     error when it is missing or invalid."""
     from robocell.errors import StationError
     from robocell.export.plan import read_plan as read_plan_file
+    from robocell.export.plan import PlanError
     p = Path(path)
     if p.is_dir():
         p = p / "plan.json"
     if not p.exists():
         raise StationError("no plan.json here", file=str(p),
                            fix="run `robocell optimize STATION --out DIR` first, or `robocell report DIR --example`")
-    return read_plan_file(p)
+    if p.is_dir():
+        raise StationError("is a folder, not a plan.json file", file=str(p), fix="give the plan file")
+    fix = "write the plan again with `robocell optimize STATION --out DIR`"
+    try:
+        return read_plan_file(p)
+    except PlanError as exc:     # unreadable input: exit 2, not the exit 1 of a violation
+        text = str(exc).removeprefix(f"{p}: ")
+        if len(text) > 300:
+            text = text[:297] + "..."
+        raise StationError(f"unreadable plan: {text}", file=str(p), fix=fix) from None
+    except UnicodeDecodeError:
+        raise StationError("unreadable plan: not UTF-8 text", file=str(p), fix=fix) from None
+    except RecursionError:
+        raise StationError("unreadable plan: nested too deeply", file=str(p), fix=fix) from None
+    except OSError as exc:
+        raise StationError(f"cannot read the plan ({exc.strerror})", file=str(p),
+                           fix="check the path and its permissions") from None
 
 
 def write_plan(plan: dict, out_dir) -> Path:
