@@ -40,11 +40,53 @@ def _load(name: str):
         raise
 
 
+MAX_SEED = 2**32 - 1
+MAX_TIME_LIMIT = 1e6     # s (11.6 days): a finite cap, so that no run is unbounded
+
+
+def seconds_arg(text: str) -> float:
+    """argparse type of --time-limit: finite seconds > 0 (inf, nan, 0 and negatives refused)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (0 < x <= MAX_TIME_LIMIT):     # also false for nan
+        raise argparse.ArgumentTypeError(f"{text!r}: give finite seconds > 0 (at most "
+                                         f"{MAX_TIME_LIMIT:.0e})")
+    return x
+
+
+def seed_arg(text: str) -> int:
+    """argparse type of --seed: an integer 0 .. 2**32 - 1."""
+    try:
+        x = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= x <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a seed from 0 to {MAX_SEED}")
+    return x
+
+
+def int_range_arg(lo: int, hi: int, what: str = "value"):
+    """argparse type: an integer lo .. hi."""
+    def parse(text: str) -> int:
+        try:
+            x = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= x <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r}: give {what} from {lo} to {hi}")
+        return x
+    parse.__name__ = what.replace(" ", "_")
+    return parse
+
+
 def add_solver_options(p: argparse.ArgumentParser, *, default_method: str | None = None) -> None:
     """The options every `robocell solve PROBLEM` shares."""
     p.add_argument("file", help="problem file")
-    p.add_argument("--time-limit", type=float, default=30.0, metavar="S", help="seconds (default 30)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--time-limit", type=seconds_arg, default=30.0, metavar="S",
+                   help="seconds > 0 (default 30)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.add_argument("--method", default=default_method, help="solver method name")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 

@@ -23,9 +23,11 @@ def register(commands) -> None:
                                         "perturbed uniformly by +-P; fixed order (the plan's "
                                         "synchronization) vs permissive FIFO (docs/sync.md).")
     s.add_argument("plan", metavar="PLAN", help="plan.json written by `robocell optimize`")
-    s.add_argument("--runs", type=int, default=1000, help="runs per policy (default 1000)")
+    from robocell.cli import int_range_arg, seed_arg
+    s.add_argument("--runs", type=int_range_arg(1, 100_000, "a number of runs"), default=1000,
+                   help="runs per policy (default 1000)")
     s.add_argument("--perturbation", type=float, default=0.1, help="P (default 0.1 = 10 %%)")
-    s.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    s.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     s.add_argument("--policy", action="append", choices=["fixed_order", "fifo", "timed"],
                    help="policy to simulate (repeat; default fixed_order and fifo)")
     s.add_argument("--json", action="store_true", help="print one JSON object")

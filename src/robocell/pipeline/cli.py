@@ -25,21 +25,42 @@ def register(commands) -> None:
     v.set_defaults(func=_verify)
 
 
+MAX_RUNS = 100_000
+
+
+def _fraction(text: str) -> float:
+    import argparse
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 <= x < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a fraction from 0 to below 1")
+    return x
+
+
 def _common(p):
-    p.add_argument("--time-limit", type=float, default=120.0, metavar="S",
-                   help="seconds for the optimization stages (default 120)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--runs", type=int, default=1000, help="perturbed runs of the robustness study")
-    p.add_argument("--perturbation", type=float, default=0.1,
+    from robocell.cli import int_range_arg, seconds_arg, seed_arg
+    p.add_argument("--time-limit", type=seconds_arg, default=120.0, metavar="S",
+                   help="seconds for the optimization stages, > 0 (default 120)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="random seed, 0 .. 2**32-1 (default 0)")
+    p.add_argument("--runs", type=int_range_arg(1, MAX_RUNS, "a number of runs"), default=1000,
+                   help=f"perturbed runs of the robustness study, 1 .. {MAX_RUNS} (default 1000)")
+    p.add_argument("--perturbation", type=_fraction, default=0.1,
                    help="relative motion-time variation of the robustness study (default 0.1)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an --out folder even if it holds files robocell did not write")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
 
 
 def _optimize(args) -> int:
-    from robocell.pipeline.run import run_optimize
+    from robocell.pipeline.run import run_optimize, terminate_as_interrupt
+    from robocell.progress import quiet
     from robocell.station import load_station
-    station = load_station(args.station)
-    out = run_optimize(station, Path(args.out), time_limit=args.time_limit, seed=args.seed,
-                       runs=args.runs, perturbation=args.perturbation)
+    with terminate_as_interrupt(), quiet(args.quiet):
+        station = load_station(args.station)
+        out = run_optimize(station, Path(args.out), time_limit=args.time_limit, seed=args.seed,
+                           runs=args.runs, perturbation=args.perturbation, force=args.force)
     print(out.summary)
     return 0
 

@@ -1,14 +1,22 @@
 """`run_optimize`: optimize a station and write its outputs (plan.json, programs/, report.html).
 
 Everything is written into a temporary folder beside DIR and moved into place at the end, so a
-failed run leaves no half-written output. An existing DIR is replaced only when the run succeeds,
-and only when it is empty or an earlier output folder (it has a plan.json).
+failed or interrupted run (Ctrl-C, SIGTERM) leaves no half-written output and no temporary folder.
+Before any work, DIR's parent is checked to be writable (the temporary folder is made there
+first). An existing DIR is replaced only when the run succeeds, and only when it is empty or an
+earlier output folder holding nothing but what robocell wrote (listed in its `.robocell-outputs`
+manifest; for older folders: plan.json, report.html, programs/); any other file in it makes the
+run refuse with exit 2 unless `force=True` (`--force`). Folders are made with the usual
+permissions (0777 minus the umask, like mkdir), not tempfile's 0700.
 """
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import tempfile
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +34,8 @@ def summarize(plan: dict, out_dir: Path) -> str:
     ct = plan["cycle_time"]
     lb = plan.get("lower_bound")
     base = (plan.get("baseline") or {}).get("cycle_time")
-    lines = [f"station {plan['station']}: cycle time {ct:.2f} s ({plan['status']} coordination)"]
+    from robocell.export.plan import station_label
+    lines = [f"station {station_label(plan)}: cycle time {ct:.2f} s ({plan['status']} coordination)"]
     if lb:
         lines.append(f"  lower bound {lb:.2f} s (gap {100 * (ct - lb) / ct:.1f} %)")
     if base:
@@ -49,6 +58,11 @@ def summarize(plan: dict, out_dir: Path) -> str:
     return "\n".join(lines)
 
 
+MANIFEST = ".robocell-outputs"
+_OLD_OUTPUTS = {"plan.json", "report.html"}       # written before the manifest existed
+_PROGRAM_SUFFIXES = {".mod", ".modx", ".prg", ".src", ".dat", ".ls", ".jbi", ".script", ".txt", ".csv"}
+
+
 def write_outputs(plan: dict, out_dir: Path, station=None) -> None:
     from robocell.export.plan import write_plan
     write_plan(plan, out_dir / "plan.json")
@@ -60,26 +74,109 @@ def write_outputs(plan: dict, out_dir: Path, station=None) -> None:
         write_report(plan, out_dir, station=station)
 
 
-def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int = 0,
-                 runs: int = 1000, perturbation: float = 0.1) -> RunOutput:
+def _written_files(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if not p.is_dir())
+
+
+def foreign_files(out_dir: Path) -> list[str]:
+    """Files in an existing output folder that robocell did not write (by its manifest, or for a
+    folder without one, anything but plan.json, report.html and programs/)."""
+    files = _written_files(out_dir)
+    manifest = out_dir / MANIFEST
+    if manifest.is_file():
+        try:
+            ours = set(manifest.read_text().splitlines()) | {MANIFEST}
+        except (OSError, UnicodeDecodeError):
+            ours = {MANIFEST}
+        return [f for f in files if f not in ours]
+    return [f for f in files if f not in _OLD_OUTPUTS and not (
+        f.startswith("programs" + os.sep) and Path(f).suffix.lower() in _PROGRAM_SUFFIXES)]
+
+
+def _check_out_dir(out_dir: Path, force: bool) -> None:
     from robocell.errors import StationError
+    if out_dir.exists() and not out_dir.is_dir():
+        raise StationError("exists and is not a folder", file=str(out_dir),
+                           fix="choose a new or empty folder for --out")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not force:
+        if not (out_dir / "plan.json").exists() and not (out_dir / MANIFEST).exists():
+            raise StationError("exists and is not an earlier robocell output folder (no plan.json)",
+                               file=str(out_dir), fix="choose a new or empty folder for --out, "
+                               "or pass --force to replace it with everything in it")
+        other = foreign_files(out_dir)
+        if other:
+            more = f" and {len(other) - 1} more" if len(other) > 1 else ""
+            raise StationError(f"holds files robocell did not write ({other[0]}{more}); replacing "
+                               "the folder would delete them", file=str(out_dir),
+                               fix="move them away, choose another --out, or pass --force")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _make_tmp(parent: Path, name: str) -> tuple[Path, list[Path]]:
+    """The temporary output folder in `parent` (made first: this checks that `parent` is
+    writable before any work), with normal folder permissions."""
+    from robocell.errors import StationError
+    created = []
+    try:
+        p = parent
+        missing = []
+        while not p.exists():
+            missing.append(p)
+            p = p.parent
+        for d in reversed(missing):
+            d.mkdir()
+            created.append(d)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{name}-", dir=parent))
+    except OSError as exc:
+        for d in reversed(created):
+            shutil.rmtree(d, ignore_errors=True)
+        raise StationError(f"cannot write the output folder here ({exc.strerror or exc})",
+                           file=str(parent), fix="choose a writable place for --out") from None
+    os.chmod(tmp, 0o777 & ~_umask())
+    return tmp, created          # (the parents made for it are removed again on failure)
+
+
+@contextmanager
+def terminate_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt while the block runs, so that the cleanup of a run (the
+    temporary folder) happens as on Ctrl-C. A no-op outside the main thread."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+    try:
+        old = signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):      # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int = 0,
+                 runs: int = 1000, perturbation: float = 0.1, force: bool = False) -> RunOutput:
     from robocell.pipeline.optimize import optimize
     out_dir = Path(out_dir)
-    if out_dir.exists() and (not out_dir.is_dir() or (
-            any(out_dir.iterdir()) and not (out_dir / "plan.json").exists())):
-        raise StationError("exists and is not an earlier robocell output folder (no plan.json)",
-                           file=str(out_dir), fix="choose a new or empty folder for --out")
+    _check_out_dir(out_dir, force)
     t0 = time.perf_counter()
-    result = optimize(station, time_limit=time_limit, seed=seed, runs=runs, perturbation=perturbation)
-    plan = result.plan
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
+    tmp, created = _make_tmp(out_dir.parent, out_dir.name)
     try:
+        result = optimize(station, time_limit=time_limit, seed=seed, runs=runs,
+                          perturbation=perturbation)
+        plan = result.plan
+        plan.setdefault("station_name", station.name)
         write_outputs(plan, tmp, station=station)
         plan["stages"].append({"name": "export", "seconds": round(time.perf_counter() - t0 - plan["seconds"], 3),
                                "status": "ok"})
-        from robocell.export.plan import write_plan
+        from robocell.export.plan import atomic_write_text, write_plan
         write_plan(plan, tmp / "plan.json")
+        atomic_write_text(tmp / MANIFEST, "\n".join(_written_files(tmp) + [MANIFEST]) + "\n")
+        _check_out_dir(out_dir, force)      # (a file may have been put there during the run)
         if out_dir.exists():
             old = out_dir.with_name(f".{out_dir.name}-old")
             shutil.rmtree(old, ignore_errors=True)
@@ -90,5 +187,7 @@ def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int
             tmp.rename(out_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for d in reversed(created):
+            shutil.rmtree(d, ignore_errors=True)
         raise
     return RunOutput(out_dir, plan, summarize(plan, out_dir))

@@ -9,7 +9,8 @@ def register(commands) -> None:
                    help="print one JSON object: joint vectors (rad) per task and robot")
     p.add_argument("--max-configs", type=int, default=None, metavar="K",
                    help="configurations kept per (task, robot) (default 8)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    from robocell.cli import seed_arg
+    p.add_argument("--seed", type=seed_arg, default=0, help="random seed (default 0)")
     p.set_defaults(func=cmd_taskplan)
 
 

@@ -70,9 +70,15 @@ class Viewer:
     def __init__(self, plan: dict, station=None, *, host: str = HOST, port: int = 8080,
                  voxel: float | None = None):
         viser = _require_viser()
+        if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+            from robocell.errors import StationError
+            raise StationError("port must be an integer from 1 to 65535", key="port", value=port,
+                               fix="e.g. --port 8080")
         self.replay = Replay(plan, station)
         self.plan = plan
         self.server = viser.ViserServer(host=host, port=port, label="robocell view", verbose=False)
+        # no share button: it opens a tunnel through an outside server, and the viewer stays local
+        self.server.gui.configure_theme(show_share_button=False)
         self.host, self.port = host, self.server.get_port()
         self.url = f"http://{self.host}:{self.port}"
         self.playing = False
@@ -196,7 +202,8 @@ class Viewer:
     def _add_gui(self):
         gui = self.server.gui
         dur = max(self.replay.duration, 1e-3)
-        gui.add_markdown(f"**robocell** · {self.plan.get('station')} · cycle time {dur:.2f} s")
+        from robocell.export.plan import station_label
+        gui.add_markdown(f"**robocell** · {station_label(self.plan)} · cycle time {dur:.2f} s")
         if self.num_missing_volumes:
             gui.add_markdown(f"_shared volumes of {self.num_missing_volumes} zones not computed "
                              f"(time budget {VOLUME_BUDGET:.0f} s)_")

@@ -9,7 +9,8 @@ def register(commands) -> None:
                             description="Serve a 3D replay of DIR/plan.json on http://127.0.0.1:PORT; "
                                         "Ctrl-C stops it.")
     p.add_argument("dir", metavar="DIR", help="directory with plan.json (written by `robocell optimize`)")
-    p.add_argument("--port", type=int, default=8080, help="port on 127.0.0.1 (default 8080; the next "
+    from robocell.cli import int_range_arg
+    p.add_argument("--port", type=int_range_arg(1, 65535, "a port"), default=8080, help="port on 127.0.0.1 (default 8080; the next "
                                                            "free one if taken)")
     p.add_argument("--station", default=None, help="station name or file (default: the one in plan.json)")
     p.add_argument("--example", action="store_true", help="first write an example plan.json into DIR")
