@@ -41,7 +41,16 @@ def _rcmax(args) -> int:
     _check_common(args, RCMAX_METHODS)
     prob = read_rcmax(args.file)
     res = solve_rcmax(prob, method=args.method, time_limit=args.time_limit, seed=args.seed)
-    return print_result(res, args.json)
+    return _exit(print_result(res, args.json), res)
+
+
+def _exit(code: int, res) -> int:
+    """0 with a solution; 1 (a real finding) when the problem is infeasible or no solution was
+    found in the time limit. Input errors are exit 2 (StationError, raised before)."""
+    from robocell.result import Status
+    if code == 0 and (res.status in (Status.INFEASIBLE, Status.NO_SOLUTION) or not res.solution):
+        return 1
+    return code
 
 
 def _mtsp(args) -> int:
@@ -54,13 +63,23 @@ def _mtsp(args) -> int:
     if args.robots < 1:
         raise StationError("need at least one robot", key="--robots", value=args.robots, fix="use M >= 1")
     pf = read_problem(args.file)
+    if pf.kind in ("gtsp", "sop") or not hasattr(pf.problem, "cost"):
+        what = {"gtsp": "clusters (GTSP_SET_SECTION)", "sop": "precedences (SOP)"}.get(
+            pf.kind, "no distance matrix (a coordinate file above the matrix limit)")
+        raise StationError(f"mtsp would ignore the file's {what}", file=args.file, key="TYPE",
+                           value=pf.header.get("TYPE"),
+                           fix=f"give a TSP or ATSP file, or use `robocell solve {pf.kind}`"
+                               if pf.kind in ("gtsp", "sop") else "give at most 6000 nodes")
+    if args.robots > pf.problem.cost.shape[0]:
+        raise StationError("more robots than nodes", key="--robots", value=args.robots,
+                           fix=f"use M <= {pf.problem.cost.shape[0]}")
     res = solve_mtsp(pf.problem.cost, args.robots, time_limit=args.time_limit, seed=args.seed,
                      method=args.method)
     routes = {k: [int(pf.labels[v]) for v in r] for k, r in res.solution.get("routes", {}).items()}
     out = SolveResult(res.problem, res.status, res.objective, res.bound, res.seconds,
                       {"routes": routes, "depot": int(pf.labels[0]),
                        "lengths": res.solution.get("lengths", {})}, res.method, res.limit, res.stats)
-    return print_result(out, args.json)
+    return _exit(print_result(out, args.json), res)
 
 
 def _routing(args) -> int:
@@ -71,7 +90,11 @@ def _routing(args) -> int:
     prob = read_routing(args.file)
     try:
         res = solve_routing(prob, method=args.method, time_limit=args.time_limit, seed=args.seed)
+    except StationError as exc:      # the input itself (e.g. precedences in a cycle)
+        if exc.file is None:
+            raise StationError(str(exc), file=args.file) from None
+        raise
     except ValueError as exc:  # e.g. ortools with precedences
         raise StationError(str(exc), file=args.file, key="--method", value=args.method,
                            fix="choose another method") from None
-    return print_result(res, args.json)
+    return _exit(print_result(res, args.json), res)

@@ -112,10 +112,17 @@ def solve_mtsp(cost: np.ndarray, num_robots: int, *, depot: int = 0, time_limit:
         sym = bool(np.allclose(c, c.T))
         lens0 = np.array([fast._route_len(c, depot, routes[r], cnt[r]) for r in range(m)])
         T0 = 0.01 * (lens0.max() + lens0.sum() / (10.0 * m))
+        # the bound first: the search stops as soon as it proves the tours optimal (gap 0)
+        lb0 = mtsp_lower_bound(c, num_robots, depot, upper_sum=float(lens0.sum()))
         budget = 0.8 * time_limit - (time.perf_counter() - t0)
         t1 = time.perf_counter()
         chunk, done, frac = 100, 0, 0.0
+        stats["stopped"] = "time"
         while True:
+            best = max(fast._route_len(c, depot, routes[r], cnt[r]) for r in range(m))
+            if best - lb0 <= 1e-9 * max(1.0, best):
+                stats["stopped"] = "bound"       # proven optimal: nothing left to search
+                break
             el = time.perf_counter() - t1
             if el >= budget:
                 break
@@ -131,6 +138,8 @@ def solve_mtsp(cost: np.ndarray, num_robots: int, *, depot: int = 0, time_limit:
     lengths = [_tour_len(c, depot, t) for t in tours]
     obj = max(lengths)
     lb = mtsp_lower_bound(c, num_robots, depot, upper_sum=sum(lengths))
+    if method != "ortools":
+        lb = max(lb, lb0)
     optimal = obj - lb <= 1e-9 * max(1.0, obj)
     routes_out = {str(k + 1): [int(v) for v in t] for k, t in enumerate(tours)}
     return SolveResult("mtsp", Status.OPTIMAL if optimal else Status.FEASIBLE, obj,

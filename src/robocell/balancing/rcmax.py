@@ -27,6 +27,7 @@ from robocell.files import read_input
 from robocell.result import SolveResult, Status, resolve_method
 
 Option = tuple[int, int, int]  # (task, robot, alternative)
+MAX_OPTIONS = 10_000_000       # (task, machine) times a file may give: bounds memory and work
 
 
 @dataclass(frozen=True)
@@ -130,35 +131,66 @@ class RcmaxProblem:
 def read_fanjul_ruiz(path: str | Path) -> RcmaxProblem:
     """Read a Fanjul-Peyro & Ruiz instance: ``n m 1`` / ``m`` / per job pairs ``machine p``."""
     path = Path(path)
-    text = read_input(path)
-    lines = [ln.split() for ln in text.splitlines() if ln.strip()]
+    text = read_input(path, errors="replace")
+    numbered = [(k + 1, ln.split()) for k, ln in enumerate(text.splitlines()) if ln.strip()]
+    lines = [tok for _, tok in numbered]
     try:
         n, m = int(lines[0][0]), int(lines[0][1])
     except (IndexError, ValueError):
         raise StationError("first line must be 'n m 1'", file=str(path), key="line 1",
-                           value=" ".join(lines[0]) if lines else "", fix="use the Fanjul-Ruiz format")
+                           value=" ".join(lines[0])[:60] if lines else "", fix="use the Fanjul-Ruiz format")
+    if n < 1 or m < 1:
+        raise StationError("need at least one job and one machine", file=str(path), key="line 1",
+                           value=f"{n} {m}", fix="the first line is 'jobs machines 1'")
+    if n * m > MAX_OPTIONS:
+        raise StationError(f"{n} jobs x {m} machines is beyond the limit of {MAX_OPTIONS} "
+                           "(job, machine) times", file=str(path), key="line 1", value=f"{n} {m}",
+                           fix="split the instance")
     if len(lines) < n + 2:
         raise StationError(f"expected {n} job lines after the header", file=str(path),
                            key=f"line {len(lines) + 1}", value=len(lines) - 2,
                            fix="the file is truncated")
     times = np.full((n, m), np.inf)
     for j in range(n):
-        tok = lines[2 + j]
+        lno, tok = numbered[2 + j]
         try:
             vals = [int(x) for x in tok]
         except ValueError:
             raise StationError("job line must hold integer pairs 'machine time'", file=str(path),
-                               key=f"line {j + 3}", value=" ".join(tok)[:60], fix="fix the line")
+                               key=f"line {lno}", value=" ".join(tok)[:60], fix="fix the line")
         if len(vals) != 2 * m:
             raise StationError(f"job line must hold {m} pairs 'machine time'", file=str(path),
-                               key=f"line {j + 3}", value=len(vals) // 2, fix="fix the line")
+                               key=f"line {lno}", value=len(vals) // 2, fix="fix the line")
         for k in range(m):
             mi, p = vals[2 * k], vals[2 * k + 1]
             if not 0 <= mi < m:
-                raise StationError("machine index out of range", file=str(path), key=f"line {j + 3}",
+                raise StationError("machine index out of range", file=str(path), key=f"line {lno}",
                                    value=mi, fix=f"use 0..{m - 1}")
+            if p < 0:
+                raise StationError(f"negative time for machine {mi}", file=str(path),
+                                   key=f"line {lno}", value=p, fix="times must be >= 0")
             times[j, mi] = p
     return RcmaxProblem(times, name=path.stem)
+
+
+def _check_times(path, times, alternatives=None) -> None:
+    """Finite times >= 0 (null = not allowed) and every task allowed on some machine: input
+    errors naming the entry (exit 2). An instance that is infeasible only through its conflicts
+    is a result (status infeasible, exit 1)."""
+    for i, row in enumerate(times):
+        for r, t in enumerate(row):
+            if np.isnan(t):
+                raise StationError("time is NaN", file=str(path), key=f"times[{i}][{r}]",
+                                   value="NaN", fix="give seconds >= 0, or null = not allowed")
+            if t < 0:
+                raise StationError("negative time", file=str(path), key=f"times[{i}][{r}]",
+                                   value=float(t), fix="times must be >= 0")
+    if alternatives is None:
+        for i, row in enumerate(times):
+            if not np.isfinite(row).any():
+                raise StationError("task has no allowed machine (every time is null)", file=str(path),
+                                   key=f"times[{i}]", fix="give the task a time on some machine")
+
 
 
 def read_rcmax(path: str | Path) -> RcmaxProblem:
@@ -175,15 +207,50 @@ def read_rcmax(path: str | Path) -> RcmaxProblem:
     if not isinstance(data, dict) or "times" not in data:
         raise StationError("missing key", file=str(path), key="times",
                            fix='give "times": [[t per robot] per task] (null = not allowed)')
+    rows = data["times"]
+    if not isinstance(rows, list) or not rows or not all(isinstance(r, list) for r in rows) \
+            or len({len(r) for r in rows}) != 1 or not rows[0]:
+        raise StationError("times must be a non-empty list of equally long rows", file=str(path),
+                           key="times", fix="e.g. [[1.0, null], [2.0, 3.0]]")
+    if len(rows) * len(rows[0]) > MAX_OPTIONS:
+        raise StationError(f"beyond the limit of {MAX_OPTIONS} (task, machine) times", file=str(path),
+                           key="times", value=f"{len(rows)} x {len(rows[0])}", fix="split the instance")
+    for i, row in enumerate(rows):
+        for r, t in enumerate(row):
+            if t is not None and (isinstance(t, bool) or not isinstance(t, (int, float))):
+                raise StationError("time must be a number or null", file=str(path),
+                                   key=f"times[{i}][{r}]", value=t, fix="seconds >= 0, null = not allowed")
+            if isinstance(t, float) and np.isinf(t):
+                raise StationError("time is infinite", file=str(path), key=f"times[{i}][{r}]",
+                                   value=t, fix="write null for a machine that may not do the task")
+    times = np.array([[np.inf if t is None else float(t) for t in row] for row in rows])
+    alts = data.get("alternatives")
+    _check_times(path, times, alts)
+    conflicts = data.get("conflicts", ())
+    if not isinstance(conflicts, list) and conflicts != ():
+        raise StationError("conflicts must be a list of pairs", file=str(path), key="conflicts",
+                           fix="e.g. [[[0, 1, 0], [3, 2, 0]]]")
     try:
-        times = np.array([[np.inf if t is None else float(t) for t in row] for row in data["times"]])
-    except (TypeError, ValueError):
-        raise StationError("times must be a list of rows of numbers or null", file=str(path),
-                           key="times", fix="e.g. [[1.0, null], [2.0, 3.0]]") from None
-    try:
-        return RcmaxProblem(times, alternatives=data.get("alternatives"),
-                            conflicts=tuple(data.get("conflicts", ())), name=path.stem)
+        if alts is not None:
+            n, m = times.shape
+            if not isinstance(alts, list) or len(alts) != n or not all(
+                    isinstance(a, list) and len(a) == m and all(isinstance(x, list) for x in a) for a in alts):
+                raise StationError("alternatives must be [task][machine] lists of times",
+                                   key="alternatives", fix=f"give {n} tasks x {m} lists (empty = not allowed)")
+            for i, a in enumerate(alts):
+                for r, lst in enumerate(a):
+                    for k, t in enumerate(lst):
+                        if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t) or t < 0:
+                            raise StationError("alternative time must be a finite number >= 0",
+                                               key=f"alternatives[{i}][{r}][{k}]", value=t,
+                                               fix="seconds >= 0")
+                if not any(a):
+                    raise StationError("task has no allowed machine (every alternative list is empty)",
+                                       key=f"alternatives[{i}]", fix="give the task a time on some machine")
+        return RcmaxProblem(times, alternatives=alts, conflicts=tuple(conflicts), name=path.stem)
     except StationError as exc:
+        if exc.file:
+            raise
         raise StationError(str(exc), file=str(path)) from None
 
 

@@ -52,7 +52,11 @@ class RoutingProblem:
                                value=(len(self.cost), len(self.start_node)), fix=f"give {R} of each")
         costs = []
         for r, c in enumerate(self.cost):
-            c = np.array(c, dtype=float)
+            try:
+                c = np.array(c, dtype=float)
+            except (TypeError, ValueError):
+                raise StationError("cost matrix must hold numbers (seconds)", key=f"cost[{r}]",
+                                   value=_first_bad(c), fix="give an (n_r, n_r) matrix of numbers >= 0") from None
             if c.ndim != 2 or c.shape[0] != c.shape[1] or c.shape[0] == 0:
                 raise StationError("cost matrix must be square", key=f"cost[{r}]",
                                    value=getattr(c, "shape", None), fix="give an (n_r, n_r) matrix")
@@ -61,7 +65,11 @@ class RoutingProblem:
                                    fix="use a large finite time for impossible motions")
             c.setflags(write=False)
             costs.append(c)
-        starts = [int(s) for s in self.start_node]
+        try:
+            starts = [int(s) for s in self.start_node]
+        except (TypeError, ValueError):
+            raise StationError("start node must be an integer", key="start_node",
+                               value=list(self.start_node), fix="give a node index per robot") from None
         for r, s in enumerate(starts):
             if not 0 <= s < len(costs[r]):
                 raise StationError("start node out of range", key=f"start_node[{r}]", value=s,
@@ -74,7 +82,15 @@ class RoutingProblem:
                                    value=len(row), fix=f"give {R} lists (empty = not allowed)")
             arow = []
             for r, nodes in enumerate(row):
-                nodes = [int(v) for v in nodes]
+                try:
+                    if isinstance(nodes, (str, bytes)) or any(isinstance(v, bool) or (
+                            isinstance(v, float) and v != int(v)) for v in nodes):
+                        raise ValueError
+                    nodes = [int(v) for v in nodes]
+                except (TypeError, ValueError, OverflowError):
+                    raise StationError("alternatives must be lists of node indices",
+                                       key=f"alternatives[{i}][{r}]", value=nodes,
+                                       fix="e.g. [3, 4]") from None
                 for v in nodes:
                     if not 0 <= v < len(costs[r]):
                         raise StationError("node index out of range", key=f"alternatives[{i}][{r}]",
@@ -84,18 +100,33 @@ class RoutingProblem:
                 raise StationError("task has no allowed robot", key=f"alternatives[{i}]",
                                    fix="give at least one robot a node for the task")
             alts.append(arow)
-        p = np.array(self.process_time, dtype=float).reshape(n, R) if n else np.zeros((0, R))
+        try:
+            p = np.array(self.process_time, dtype=float).reshape(n, R) if n else np.zeros((0, R))
+        except (TypeError, ValueError):
+            raise StationError("process times must be numbers, one per task and robot",
+                               key="process_time", fix="seconds >= 0") from None
         if np.any(~np.isfinite(p) & np.array([[bool(alts[i][r]) for r in range(R)] for i in range(n)]).reshape(n, R)) \
                 or np.any(p[np.isfinite(p)] < 0):
             raise StationError("process times must be finite and >= 0 for allowed (task, robot)",
                                key="process_time", fix="use seconds >= 0")
         precs = []
-        for a, b in self.precedences:
-            a, b = int(a), int(b)
+        for pr in self.precedences:
+            try:
+                a, b = pr
+                a, b = int(a), int(b)
+            except (TypeError, ValueError):
+                raise StationError("a precedence is a pair of tasks", key="precedences", value=pr,
+                                   fix='e.g. ["S01", "S02"]') from None
             if not (0 <= a < n and 0 <= b < n) or a == b:
                 raise StationError("precedence must name two different tasks", key="precedences",
                                    value=(a, b), fix=f"task indices are 0..{n - 1}")
             precs.append((a, b))
+        cycle = _precedence_cycle(n, precs)
+        if cycle:
+            names = self.task_names if self.task_names is not None and len(self.task_names) == n else None
+            shown = " -> ".join(str(names[t]) if names else str(t) for t in cycle + cycle[:1])
+            raise StationError(f"precedences form a cycle ({shown})", key="precedences",
+                               fix="remove one precedence of the cycle")
         p.setflags(write=False)
         object.__setattr__(self, "robots", robots)
         object.__setattr__(self, "start_node", starts)
@@ -131,6 +162,50 @@ class RoutingProblem:
         return float(total)
 
 
+def _first_bad(obj):
+    """The first entry of a nested list that is not a number (for error messages)."""
+    stack = [obj]
+    while stack:
+        x = stack.pop(0)
+        if isinstance(x, (list, tuple)):
+            stack = list(x) + stack
+        elif isinstance(x, bool) or not isinstance(x, (int, float)):
+            return x
+    return None
+
+
+def _precedence_cycle(n: int, precs) -> list[int]:
+    """The tasks of one precedence cycle, in order ([] when the precedences are acyclic)."""
+    succ = [[] for _ in range(n)]
+    for a, b in precs:
+        succ[a].append(b)
+    color = [0] * n
+    parent = [-1] * n
+    for s in range(n):
+        if color[s]:
+            continue
+        stack = [(s, 0)]
+        color[s] = 1
+        while stack:
+            u, k = stack[-1]
+            if k < len(succ[u]):
+                stack[-1] = (u, k + 1)
+                v = succ[u][k]
+                if color[v] == 0:
+                    color[v] = 1
+                    parent[v] = u
+                    stack.append((v, 0))
+                elif color[v] == 1:          # back arc u -> v closes a cycle v ... u
+                    cyc = [u]
+                    while cyc[-1] != v:
+                        cyc.append(parent[cyc[-1]])
+                    return cyc[::-1]
+            else:
+                color[u] = 2
+                stack.pop()
+    return []
+
+
 # ----------------------------------------------------------------------------------- JSON format
 def read_routing(path: str | Path) -> RoutingProblem:
     """Read the routing JSON format (docs/balancing.md)::
@@ -148,6 +223,9 @@ def read_routing(path: str | Path) -> RoutingProblem:
         return routing_from_dict(data)
     except StationError as exc:
         raise StationError(exc.args[0], file=str(path)) from None
+    except (TypeError, ValueError, AttributeError, KeyError, IndexError) as exc:
+        raise StationError(f"malformed routing file ({type(exc).__name__}: {str(exc)[:120]})",
+                           file=str(path), fix="see the format in docs/balancing.md") from None
 
 
 def routing_from_dict(data: dict) -> RoutingProblem:
@@ -161,20 +239,34 @@ def routing_from_dict(data: dict) -> RoutingProblem:
     tasks = need(data, "tasks", "")
     if not isinstance(robots, list) or not robots:
         raise StationError("robots must be a non-empty list", key="robots", fix="see docs/balancing.md")
+    if not isinstance(tasks, list):
+        raise StationError("tasks must be a list", key="tasks", fix="see docs/balancing.md")
     names = [str(need(r, "name", f"robots[{k}]")) for k, r in enumerate(robots)]
     idx = {nm: k for k, nm in enumerate(names)}
     costs = [need(r, "cost", f"robots[{k}]") for k, r in enumerate(robots)]
+    for k, c in enumerate(costs):
+        try:
+            np.array(c, dtype=float)
+        except (TypeError, ValueError):
+            raise StationError("cost matrix must hold numbers (seconds)", key=f"robots[{k}].cost",
+                               value=_first_bad(c), fix="give an (n, n) matrix of numbers >= 0") from None
     starts = [r.get("start", 0) for r in robots]
     tnames, alts, proc = [], [], []
     for i, t in enumerate(tasks):
         tnames.append(str(t.get("name", i)) if isinstance(t, dict) else str(i))
         a = need(t, "alternatives", f"tasks[{i}]")
+        if not isinstance(a, dict):
+            raise StationError("alternatives must map robot names to node lists",
+                               key=f"tasks[{i}].alternatives", value=a, fix='e.g. {"R1": [3, 4]}')
         pt = t.get("process_time", 0.0)
         row, prow = [[] for _ in names], [0.0] * len(names)
         for rn, nodes in a.items():
             if rn not in idx:
                 raise StationError("unknown robot", key=f"tasks[{i}].alternatives", value=rn,
                                    fix=f"use one of {names}")
+            if not isinstance(nodes, list):
+                raise StationError("nodes must be a list of node indices",
+                                   key=f"tasks[{i}].alternatives.{rn}", value=nodes, fix="e.g. [3, 4]")
             row[idx[rn]] = list(nodes)
         for rn in names:
             v = pt.get(rn, 0.0) if isinstance(pt, dict) else pt

@@ -27,6 +27,7 @@ from robocell.files import read_input
 from robocell.sequencing.problem import GTSPProblem
 
 MAX_NODES = 6000   # dense float64 matrix of 288 MB; larger files are refused with a clear error
+MAX_COORD_NODES = 2_000_000   # coordinate files solved without a matrix (large): about 1 GB of work arrays
 
 SECTIONS = {"NODE_COORD_SECTION", "EDGE_WEIGHT_SECTION", "GTSP_SET_SECTION", "DISPLAY_DATA_SECTION",
             "FIXED_EDGES_SECTION", "DEPOT_SECTION", "DEMAND_SECTION", "TOUR_SECTION",
@@ -138,9 +139,13 @@ def _explicit_matrix(path, fmt, n, w, line):
                    fix="use FULL_MATRIX, UPPER_ROW, LOWER_ROW, UPPER_DIAG_ROW, LOWER_DIAG_ROW "
                        "(or the _COL forms)")
     need = counts[fmt]
-    if len(w) < need:
+    if len(w) != need:
+        m = math.isqrt(len(w) - 1) if len(w) > 1 else 0
+        hint = (f"; the section starts with dimension {int(w[0])} and holds a {m} x {m} matrix"
+                if fmt == "FULL_MATRIX" and m * m + 1 == len(w) and w[0] == m else "")
         raise _err(path, f"EDGE_WEIGHT_SECTION has {len(w)} numbers, {fmt} with DIMENSION {n} "
-                   f"needs {need}", key=f"line {line}", fix="check DIMENSION and the matrix")
+                   f"needs {need}" + (f" ({n} rows of {n})" if fmt == "FULL_MATRIX" else "") + hint,
+                   key=f"line {line}", fix="make DIMENSION and the matrix agree")
     w = np.asarray(w[:need], dtype=np.float64)
     if fmt == "FULL_MATRIX":
         return w.reshape(n, n)
@@ -214,6 +219,14 @@ def read_problem(path, kind: str | None = None, *, allow_large: bool = False,
                    value=header["DIMENSION"], fix="give the number of nodes") from None
     if n < 1:
         raise _err(path, "DIMENSION must be positive", key="DIMENSION", value=n)
+    if n > MAX_COORD_NODES:
+        raise _err(path, f"{n} nodes is beyond the limit of {MAX_COORD_NODES} nodes (even without "
+                   f"a distance matrix, the search needs memory and time per node)",
+                   key="DIMENSION", value=n, fix="give a smaller instance")
+    if "NODE_COORD_SECTION" in data and len(data["NODE_COORD_SECTION"][0]) < n:   # before any n-sized array
+        raise _err(path, f"DIMENSION {n} but NODE_COORD_SECTION has "
+                   f"{len(data['NODE_COORD_SECTION'][0])} numbers (one line 'node x y' per node)",
+                   key=f"line {data['NODE_COORD_SECTION'][2]}", fix="make DIMENSION the number of nodes")
     etype = header.get("EDGE_WEIGHT_TYPE", "").upper()
     large = n > MAX_NODES
     if large:
