@@ -28,6 +28,7 @@ over the part) when it is clear. `robocell check` gives the exact answer.
 from __future__ import annotations
 
 import math
+import re
 import os
 import tempfile
 from pathlib import Path
@@ -352,9 +353,92 @@ def generate_station(num_robots: int, num_tasks: int, seed: int, **options) -> d
     Deterministic given the arguments. Options: `roof` (bool; default: by the seed), `door`
     (bool; default: with an odd robot count or by the seed), `blocking_homes` (how many robots get
     a home stretched over the part; default: by the seed, 0-2), `precedence_fraction` (precedences
-    per task, default 0.06), `name` (default `gen-{robots}r-{tasks}t-s{seed}`).
+    per task, default 0.06), `name` (default `gen-{robots}r-{tasks}t-s{seed}`), `certify`
+    (default True: the draft's cheap reach estimate is checked with robocell's own task planner,
+    see certify_station).
     """
+    certify = options.pop("certify", True)
     _check_args(num_robots, num_tasks, seed, options)
+    if not certify:
+        doc = _draft_station(num_robots, num_tasks, seed, **options)
+        doc.pop("_home_candidates")
+        return doc
+    extra = max(2, num_tasks // 4)
+    for _ in range(4):
+        doc = certify_station(_draft_station(num_robots, num_tasks + extra, seed, **options),
+                              num_tasks)
+        if doc is not None:
+            return doc
+        extra *= 2
+    raise StationError("could not place enough tasks the robots reach", key="--tasks",
+                       value=num_tasks, fix="ask for fewer tasks or more robots")
+
+
+def certify_station(doc: dict, num_tasks: int) -> dict | None:
+    """The draft `doc` (with more tasks than asked) made valid with robocell's own task planner
+    and collision world (real kinematics, certified distances): the first `num_tasks` tasks that
+    at least one robot can do (renumbered T001..), precedences whose tasks are kept and whose
+    same_robot flag the task plan allows, and homes that keep every clearance (another candidate
+    home of the draft otherwise). None when fewer than `num_tasks` tasks are reachable."""
+    from robocell.geometry import CollisionWorld
+    from robocell.kinematics import build_robot_model
+    from robocell.station.io import station_from_dict
+    from robocell.taskplan import plan_tasks
+    from robocell.taskplan.plan import required_env_clearance
+    candidates = doc.pop("_home_candidates")
+    st = station_from_dict(doc)
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    world = CollisionWorld(st, models)
+    data = world.create_data()
+    req = st.requirements
+    env_c = required_env_clearance(req)
+    homes = {}
+    for rd, cands in zip(doc["robots"], candidates):       # homes: first clear candidate
+        r = rd["name"]
+        for deg in [rd["home_deg"]] + cands:
+            q = np.radians(deg)
+            if world.env_distance(r, q, data) < env_c or world.self_distance(r, q, data) < 0.005:
+                continue
+            if any(world.pair_distance(r, q, o, qo, data) < req.clearance_robot_robot + 0.01
+                   for o, qo in homes.items()):
+                continue
+            rd["home_deg"] = [round(float(x), 1) + 0.0 for x in deg]
+            break
+        homes[r] = np.radians(rd["home_deg"])
+    st = station_from_dict(doc)
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    plan = plan_tasks(st, models, world=CollisionWorld(st, models), raise_unreachable=False)
+    keep = [t for t in doc["tasks"] if plan.robots_for(t["name"])]
+    if len(keep) < num_tasks:
+        return None
+    keep = keep[:num_tasks]
+    rename = {t["name"]: f"T{i:03d}" for i, t in enumerate(keep, start=1)}
+    reach = {rename[t["name"]]: set(plan.robots_for(t["name"])) for t in keep}
+    for t in keep:
+        t["name"] = rename[t["name"]]
+    precs = []
+    for p in doc.get("precedences", []):
+        if p["before"] not in rename or p["after"] not in rename:
+            continue
+        a, b = rename[p["before"]], rename[p["after"]]
+        flag = p.get("same_robot")
+        if flag is True and not reach[a] & reach[b]:
+            continue
+        if flag is False and len(reach[a] | reach[b]) < 2:
+            continue
+        precs.append({**p, "before": a, "after": b})
+    doc["tasks"] = keep
+    doc.pop("precedences", None)
+    if precs:
+        doc["precedences"] = precs
+    doc["description"] = re.sub(r"\d+ stud/spot welds", f"{num_tasks} stud/spot welds",
+                                doc["description"])
+    return doc
+
+
+def _draft_station(num_robots: int, num_tasks: int, seed: int, **options) -> dict:
+    """The generator's draft: geometry, robots, tools and `num_tasks` tasks placed with a cheap
+    reach and collision estimate (generate_station certifies it)."""
     num_robots, num_tasks, seed = int(num_robots), int(num_tasks), int(seed)
     rng = np.random.default_rng(seed)
     name = options.get("name") or f"gen-{num_robots}r-{num_tasks}t-s{seed}"
@@ -661,9 +745,13 @@ def generate_station(num_robots: int, num_tasks: int, seed: int, **options) -> d
     blocking = set(int(i) for i in rng.choice(len(arms), size=min(nb, len(arms)), replace=False)) \
         if nb else set()
     placed = []
+    home_candidates = []
     for j, (arm, rd) in enumerate(zip(arms, robot_docs)):
         found = None
         order_h = (HOME_BLOCKING + HOME_TUCKED) if j in blocking else HOME_TUCKED
+        home_candidates.append([[round(float(np.degrees(x)), 1) + 0.0 for x in
+                                 arm.q_of_paper([th[0] + dq1, *th[1:]])]
+                                for th in order_h for dq1 in (0, 20, -20, 40, -40)])
         for th in order_h:
             for dq1 in (0, 20, -20, 40, -40):
                 q = arm.q_of_paper([th[0] + dq1, *th[1:]])
@@ -695,6 +783,7 @@ def generate_station(num_robots: int, num_tasks: int, seed: int, **options) -> d
     }
     if precs:
         doc["precedences"] = precs
+    doc["_home_candidates"] = home_candidates
     import copy
     return copy.deepcopy(doc)
 
