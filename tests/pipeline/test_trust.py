@@ -45,6 +45,7 @@ TAMPERED = {
     "lower_bound_up": (("lower_bound",), lambda x: x + 0.3),
     "lower_bound_above_cycle": (("lower_bound",), 50.0),
     "bound_record": (("bounds", "routing_exact"), lambda x: x + 0.2),
+    "above_lower_bound": (("above_lower_bound",), lambda x: x / 2),
     "counts_tasks": (("counts", "tasks"), 9),
     "counts_zones": (("counts", "zones"), 0),
     "counts_sync_points": (("counts", "sync_points"), 0),

@@ -74,6 +74,7 @@ def build_plan(ctx: Context, co: Coordinated, baseline, rob, log: StageLog, *, l
     plan = {
         "robocell_version": __version__,
         "station": _station_ref(st),
+        "station_name": st.name,
         "status": co.status,
         "cycle_time": _r(co.cycle_time),
         "schedule_makespan": _r(co.makespan),

@@ -281,6 +281,14 @@ def _check_headlines(rep, plan, trajs):
                             f"{', '.join(sorted(recorded)) or 'routing'})")
                 if _num(bounds.get("routing")) is not None and _differs(lb, float(bounds["routing"])):
                     rep.add(f"lower_bound {lb} differs from bounds.routing {bounds['routing']}")
+            if "above_lower_bound" in plan:
+                from robocell.result import above_bound
+                above, recorded_above = above_bound(cycle, lb), _num(plan.get("above_lower_bound"))
+                if (above is None) != (recorded_above is None) or (
+                        above is not None and abs(above - recorded_above) > 1e-4):
+                    rep.add(f"above_lower_bound {plan.get('above_lower_bound')!r} is not "
+                            f"(cycle_time - lower_bound) / lower_bound = "
+                            f"{'none' if above is None else f'{above:.6f}'}")
     num_tasks = sum(len(r.get("tasks", [])) for r in robots.values())
     actual = {"tasks": num_tasks, "robots": len(robots), "zones": len(plan.get("zones", [])),
               "sync_points": len(plan.get("sync_points", []))}
