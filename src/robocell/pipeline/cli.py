@@ -51,6 +51,8 @@ def _common(p):
     p.add_argument("--force", action="store_true",
                    help="replace an --out folder even if it holds files robocell did not write")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--strategy", default="coordinate", metavar="NAME",
+                   help="global strategy (default coordinate; an unknown name lists the choices)")
 
 
 def _optimize(args) -> int:
@@ -58,9 +60,12 @@ def _optimize(args) -> int:
     from robocell.progress import quiet
     from robocell.station import load_station
     with terminate_as_interrupt(), quiet(args.quiet):
+        from robocell.pipeline.strategies import get_strategy
+        get_strategy(args.strategy)          # an unknown name: exit 2 before any work
         station = load_station(args.station)
         out = run_optimize(station, Path(args.out), time_limit=args.time_limit, seed=args.seed,
-                           runs=args.runs, perturbation=args.perturbation, force=args.force)
+                           runs=args.runs, perturbation=args.perturbation, force=args.force,
+                           strategy=args.strategy)
     print(out.summary)
     return 0
 

@@ -33,6 +33,7 @@ from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Cand
                                           coordinate_programs, improve_directions)
 from robocell.pipeline.planjson import build_plan
 from robocell.pipeline.sequence import plan_programs
+from robocell.pipeline.strategies import get_strategy, register_strategy
 
 
 # ----------------------------------------------------------------------------------------------
@@ -46,9 +47,24 @@ class Optimized:
     context: Context
 
 
-def optimize(station: Station, *, time_limit: float = 120.0, seed: int = 0,
+def optimize(station: Station, *, strategy="coordinate", time_limit: float = 120.0, seed: int = 0,
              perturbation: float = 0.1, runs: int = 1000, with_baseline: bool = True) -> Optimized:
-    """Run the whole pipeline on `station` and return the plan (a plan.json dict) and the pieces.
+    """Run the whole pipeline on `station` with a global `strategy` (a registered name, see
+    robocell.pipeline.strategies, or a callable) and return the plan (a plan.json dict) and the
+    pieces. Deterministic for a given seed."""
+    name, fn = get_strategy(strategy)
+    result = fn(station, time_limit=time_limit, seed=seed, perturbation=perturbation, runs=runs,
+                with_baseline=with_baseline)
+    result.plan.setdefault("strategy", name)
+    return result
+
+
+@register_strategy("coordinate", "balance and sequence, then coordinate by waiting, with "
+                                 "feedback (thesis 2.5)")
+def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: int = 0,
+                        perturbation: float = 0.1, runs: int = 1000,
+                        with_baseline: bool = True) -> Optimized:
+    """The `coordinate` strategy: the stages chained with the candidate loop and its feedback.
 
     time_limit bounds the optimization stages (routing, coordination); task planning and motion
     planning run to completion. Deterministic for a given seed."""

@@ -161,15 +161,16 @@ def terminate_as_interrupt():
 
 
 def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int = 0,
-                 runs: int = 1000, perturbation: float = 0.1, force: bool = False) -> RunOutput:
+                 runs: int = 1000, perturbation: float = 0.1, force: bool = False,
+                 strategy="coordinate") -> RunOutput:
     from robocell.pipeline.optimize import optimize
     out_dir = Path(out_dir)
     _check_out_dir(out_dir, force)
     t0 = time.perf_counter()
     tmp, created = _make_tmp(out_dir.parent, out_dir.name)
     try:
-        result = optimize(station, time_limit=time_limit, seed=seed, runs=runs,
-                          perturbation=perturbation)
+        result = optimize(station, strategy=strategy, time_limit=time_limit, seed=seed,
+                          runs=runs, perturbation=perturbation)
         plan = result.plan
         plan.setdefault("station_name", station.name)
         write_outputs(plan, tmp, station=station)
