@@ -407,7 +407,9 @@ def certify_station(doc: dict, num_tasks: int) -> dict | None:
         homes[r] = np.radians(rd["home_deg"])
     st = station_from_dict(doc)
     models = {r.name: build_robot_model(r) for r in st.robots}
-    plan = plan_tasks(st, models, world=CollisionWorld(st, models), raise_unreachable=False)
+    from robocell.progress import quiet
+    with quiet():       # the generator's own check, not a stage of the user's run
+        plan = plan_tasks(st, models, world=CollisionWorld(st, models), raise_unreachable=False)
     keep = [t for t in doc["tasks"] if plan.robots_for(t["name"])]
     if len(keep) < num_tasks:
         return None
