@@ -5,8 +5,9 @@ robots must not hold at the same time; minimize the makespan. Exact branch and b
 CP-SAT ("cpsat"), big-M MILP on HiGHS ("milp"), exact two-robot DP ("pair"), and the lazy loop
 (`coordinate_lazy`) that asks a collision oracle only about segment pairs a schedule runs together.
 """
-from .problem import (CoordinationProblem, Zone, check_schedule, earliest_starts, makespan,
-                      orders_of, problem_from_json, read_problem, write_problem)
+from .problem import (CoordinationProblem, Zone, check_schedule, earliest_starts,
+                      fixed_order_cycle, makespan, orders_of, problem_from_json, read_problem,
+                      write_problem)
 from .solve import METHODS, solve_coordination
 
 

@@ -337,3 +337,61 @@ def solution_dict(problem: CoordinationProblem, starts: Mapping[str, Sequence[fl
     """The ``solution`` of a SolveResult: {"starts": {robot: [...]}, "orders": [[zone, first], ...]}."""
     return {"starts": {r: [round(float(x), 9) for x in starts[r]] for r in problem.robots},
             "orders": orders_of(problem, starts)}
+
+
+def fixed_order_cycle(problem: CoordinationProblem) -> list[Zone] | None:
+    """The zones of fixed order (``first`` set) that, with the robots' program order, form a
+    cycle: no schedule can keep them all, whatever the other zones' orders (the reason a
+    coordination problem is infeasible: without fixed orders, robots taking turns one after the
+    other is always a schedule). None when the fixed orders are acyclic.
+
+    Events are segment starts and ends; edges: start -> end of a segment, end of a segment ->
+    start of the next, and for a zone held first by robot x: end of x's last held segment ->
+    start of the other robot's first held segment. Iterative DFS, O(segments + zones)."""
+    out_edges: dict = {}
+
+    def edge(u, v, zone=None):
+        out_edges.setdefault(u, []).append((v, zone))
+
+    for r, d in zip(problem.robots, problem.durations):
+        for k in range(len(d)):
+            edge((r, k, "S"), (r, k, "E"))
+            if k + 1 < len(d):
+                edge((r, k, "E"), (r, k + 1, "S"))
+    for z in problem.zones:
+        if z.first is None:
+            continue
+        if z.first == z.a:
+            edge((z.a, z.a_last, "E"), (z.b, z.b_first, "S"), z)
+        else:
+            edge((z.b, z.b_last, "E"), (z.a, z.a_first, "S"), z)
+    WHITE, GREY, BLACK = 0, 1, 2
+    color: dict = {}
+    for root in list(out_edges):
+        if color.get(root, WHITE) != WHITE:
+            continue
+        stack = [(root, iter(out_edges.get(root, ())))]
+        path_zones: list = [None]
+        color[root] = GREY
+        on_path = [root]
+        while stack:
+            node, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                color[node] = BLACK
+                stack.pop()
+                on_path.pop()
+                path_zones.pop()
+                continue
+            v, zone = nxt
+            c = color.get(v, WHITE)
+            if c == GREY:           # a cycle: the path from v to node, then node -> v
+                i = on_path.index(v)
+                zs = [z for z in path_zones[i + 1:] if z is not None]
+                return zs + ([zone] if zone is not None else [])
+            if c == WHITE:
+                color[v] = GREY
+                stack.append((v, iter(out_edges.get(v, ()))))
+                on_path.append(v)
+                path_zones.append(zone)
+    return None

@@ -148,6 +148,39 @@ class Coordinated:
     candidate: str = ""
 
 
+def describe_segment(prog, k: int) -> str:
+    """Segment k of a robot's program in the station's words (task names, home)."""
+    segs = prog.segments
+    if k == 0:
+        return f"{prog.robot} standing at its home (cycle start)"
+    if k == len(segs) - 1:
+        return f"{prog.robot} standing at its home (cycle end)"
+    if segs[k].kind == "process":
+        return f"{prog.robot} at task {segs[k].task}"
+    prev = next((s.task for s in reversed(segs[:k]) if s.kind == "process"), None)
+    nxt = next((s.task for s in segs[k + 1:] if s.kind == "process"), None)
+    return (f"{prog.robot} moving from {f'task {prev}' if prev else 'its home'} to "
+            f"{f'task {nxt}' if nxt else 'its home'}")
+
+
+def explain_cycle(ctx: Context, programs: dict, cycle: list, precedence: list) -> str:
+    """The fixed orders that no schedule can keep together, in words: each is a station
+    precedence between two robots, or a robot standing at its home in another's way."""
+    parts = []
+    prec = set(precedence)
+    for z in cycle:
+        x, y = (z.a, z.b) if z.first == z.a else (z.b, z.a)
+        xl = z.a_last if z.first == z.a else z.b_last
+        yf = z.b_first if z.first == z.a else z.a_first
+        first, then = describe_segment(programs[x], xl), describe_segment(programs[y], yf)
+        if z in prec:
+            parts.append(f"{first} must end before {then} (a precedence)")
+        else:
+            parts.append(f"{first} must end before {then} (they collide)")
+    return ("these orders form a cycle: " + "; ".join(parts)
+            + "; change the route orders, the assignment or the homes")
+
+
 def precedence_zones(ctx: Context, programs: dict) -> list:
     """Precedences between tasks of two robots as zones with a fixed order: the process segment of
     `before` must end before the process segment of `after` starts (same-robot precedences are
@@ -224,8 +257,11 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
         res = lazy.result
         ctx.budget.note(res, "coordination (cut by the time limit)")
         if "starts" not in res.solution:
-            raise CoordinationFailed(f"coordination found no schedule ({res.summary()}, "
-                                f"{len(lazy.zones)} zones, {lazy.iterations} iterations)")
+            from robocell.coordination import fixed_order_cycle
+            cycle = fixed_order_cycle(lazy.problem)
+            why = (": " + explain_cycle(ctx, programs, cycle, fixed)) if cycle else \
+                f" ({res.summary()}, {len(lazy.zones)} zones, {lazy.iterations} iterations)"
+            raise CoordinationFailed(f"coordination found no schedule{why}")
         starts = res.solution["starts"]
         zones = list(lazy.zones)
         orders = orders_of(lazy.problem, starts)

@@ -22,6 +22,10 @@ class NoPlanError(RobocellError):
 
     exit_code = 1
 
+    def __init__(self, message: str, *, tried: list | None = None, blocks: list | None = None):
+        super().__init__(message)
+        self.tried, self.blocks = tried or [], blocks or []
+
 
 @dataclass(frozen=True)
 class HomeBlock:

@@ -246,7 +246,8 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
                                                      base.soft))
     if best is None:
         from robocell.pipeline.diagnose import NoPlanError, home_blocking, no_plan_message
-        raise NoPlanError(no_plan_message(tried, home_blocking(station, world, taskplan)))
+        blocks = home_blocking(station, world, taskplan)
+        raise NoPlanError(no_plan_message(tried, blocks), tried=tried, blocks=blocks)
     with stage("detours of the best candidate re-planned"):
         t0 = time.perf_counter()
         before_polish = best.cycle_time
