@@ -1,4 +1,4 @@
-"""fixed_order_cycle: the fixed-order zones that make a coordination problem infeasible, checked
+"""fixed_order_cycle and infeasible_core: the zones that make a coordination problem infeasible, checked
 against the exact branch and bound (an independent solver) on small random problems."""
 import numpy as np
 import pytest
@@ -43,3 +43,21 @@ def test_cycle_iff_branch_and_bound_proves_infeasible(seed):
     assert (cycle is not None) == (res.status == Status.INFEASIBLE), (cycle, res.summary())
     if cycle:
         assert all(z.first is not None for z in cycle)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_infeasible_core_is_minimal_and_infeasible(seed):
+    from robocell.coordination.solve import infeasible_core
+    p = _random_problem(np.random.default_rng(1000 + seed))
+    core = infeasible_core(p, time_limit=5)
+    infeasible = solve_coordination(p, method="bnb", time_limit=5).status == Status.INFEASIBLE
+    assert (core is not None) == infeasible
+    if core is None:
+        return
+    # the core alone is infeasible (CP-SAT, an independent solver) and every zone is needed
+    assert solve_coordination(p.with_zones(core), method="cpsat",
+                              time_limit=5).status == Status.INFEASIBLE
+    for k in range(len(core)):
+        rest = core[:k] + core[k + 1:]
+        assert solve_coordination(p.with_zones(rest), method="bnb",
+                                  time_limit=5).status != Status.INFEASIBLE

@@ -42,3 +42,29 @@ def solve_coordination(problem: CoordinationProblem, *, method: str | Callable =
     """
     _, fn = resolve_method(method, METHODS, "coordination")
     return fn(problem, time_limit=time_limit, seed=seed, **options)
+
+
+def infeasible_core(problem: CoordinationProblem, *, time_limit: float = 10.0,
+                    method: str | Callable = "bnb") -> list | None:
+    """A minimal set of zones that no schedule can keep together (deletion filter: drop each
+    zone in turn, keep it out while the rest stays infeasible), or None when the problem is not
+    proven infeasible. Every subset left is proven infeasible by `method`; removing any one zone
+    of the result makes it feasible (proven, or not proven infeasible within the time)."""
+    from robocell.result import Status
+
+    def infeasible(zones) -> bool:
+        res = solve_coordination(problem.with_zones(zones), method=method,
+                                 time_limit=max(0.5, time_limit / 50))
+        return res.status == Status.INFEASIBLE
+
+    zones = list(problem.zones)
+    if not infeasible(zones):
+        return None
+    k = 0
+    while k < len(zones):
+        trial = zones[:k] + zones[k + 1:]
+        if infeasible(trial):
+            zones = trial
+        else:
+            k += 1
+    return zones

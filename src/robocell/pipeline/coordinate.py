@@ -163,21 +163,24 @@ def describe_segment(prog, k: int) -> str:
             f"{f'task {nxt}' if nxt else 'its home'}")
 
 
-def explain_cycle(ctx: Context, programs: dict, cycle: list, precedence: list) -> str:
-    """The fixed orders that no schedule can keep together, in words: each is a station
-    precedence between two robots, or a robot standing at its home in another's way."""
+def explain_core(ctx: Context, programs: dict, core: list, precedence: list) -> str:
+    """Zones no schedule can keep together, in words: each is a station precedence between two
+    robots, a robot standing at its home in another's way (a fixed order), or two segments that
+    collide (either robot may go first)."""
     parts = []
     prec = set(precedence)
-    for z in cycle:
+    for z in core:
+        if z.first is None:
+            parts.append(f"{describe_segment(programs[z.a], z.a_first)} and "
+                         f"{describe_segment(programs[z.b], z.b_first)} collide")
+            continue
         x, y = (z.a, z.b) if z.first == z.a else (z.b, z.a)
         xl = z.a_last if z.first == z.a else z.b_last
         yf = z.b_first if z.first == z.a else z.a_first
-        first, then = describe_segment(programs[x], xl), describe_segment(programs[y], yf)
-        if z in prec:
-            parts.append(f"{first} must end before {then} (a precedence)")
-        else:
-            parts.append(f"{first} must end before {then} (they collide)")
-    return ("these orders form a cycle: " + "; ".join(parts)
+        why = "a precedence" if z in prec else "they collide"
+        parts.append(f"{describe_segment(programs[x], xl)} must end before "
+                     f"{describe_segment(programs[y], yf)} ({why})")
+    return ("no schedule keeps these together: " + "; ".join(parts)
             + "; change the route orders, the assignment or the homes")
 
 
@@ -258,8 +261,9 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
         ctx.budget.note(res, "coordination (cut by the time limit)")
         if "starts" not in res.solution:
             from robocell.coordination import fixed_order_cycle
-            cycle = fixed_order_cycle(lazy.problem)
-            why = (": " + explain_cycle(ctx, programs, cycle, fixed)) if cycle else \
+            from robocell.coordination.solve import infeasible_core
+            core = fixed_order_cycle(lazy.problem) or infeasible_core(lazy.problem, time_limit=10)
+            why = (": " + explain_core(ctx, programs, core, fixed)) if core else \
                 f" ({res.summary()}, {len(lazy.zones)} zones, {lazy.iterations} iterations)"
             raise CoordinationFailed(f"coordination found no schedule{why}")
         starts = res.solution["starts"]

@@ -115,6 +115,13 @@ def no_plan_message(tried: list[dict], blocks: list[HomeBlock], *, max_items: in
                       f"or give it other configurations (rot_range_deg, approach)")
     if len(arcs) > max_items:
         causes.append(f"{len(arcs) - max_items} more such motions")
+    cycles = []
+    for t in tried:
+        e = t.get("error", "")
+        if "no schedule keeps these together" in e and e not in cycles:
+            cycles.append(e)
+    for e in cycles[:2]:
+        causes.append(e.replace("coordination found no schedule: ", "in one assignment, "))
     for b in blocks[:max_items]:
         causes.append(b.message())
     if len(blocks) > max_items:
