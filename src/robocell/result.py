@@ -17,6 +17,46 @@ class Status(str, Enum):
     INFEASIBLE = "infeasible"    # proven that no solution exists
     NO_SOLUTION = "no_solution"  # stopped (limit) before finding any solution
 
+    def __str__(self) -> str:       # print and format as the plain string ("optimal")
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+class Limit(str, Enum):
+    """What stopped a search before it finished (MathOpt's termination limit). A ``str`` enum, so
+    ``res.limit == "time"`` and JSON output work as with the plain strings it replaces.
+
+    ``SolveResult.limit`` is None when no limit stopped the search (``Limit.NONE`` and "none" are
+    accepted and stored as None, so ``res.limit is None`` and ``not res.limit`` both test it)."""
+    NONE = "none"    # the search ended by itself (proof, or its own stopping rule)
+    TIME = "time"    # the time limit (wall clock) cut it: the result may depend on the machine
+    WORK = "work"    # a work budget (iterations, simplex iterations, calls) ended it: reproducible
+    NODES = "nodes"  # a branch-and-bound node budget ended it: reproducible
+
+    def __bool__(self) -> bool:
+        return self is not Limit.NONE
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+
+def as_limit(value) -> Limit | None:
+    """A Limit from a Limit, its value or None; None for no limit. "iterations" (the old name of
+    an iteration budget) is Limit.WORK."""
+    if value is None or isinstance(value, Limit) and value is Limit.NONE:
+        return None
+    if isinstance(value, Limit):
+        return value
+    if value == "iterations":
+        return Limit.WORK
+    lim = Limit(value)          # ValueError on an unknown name
+    return None if lim is Limit.NONE else lim
+
 
 def above_bound(value: float | None, bound: float | None) -> float | None:
     """The one definition of the gap in robocell: how far `value` (a cycle time, an objective) is
@@ -36,8 +76,12 @@ class SolveResult:
     seconds: float               # solve time, excluding reading files
     solution: dict[str, Any] = field(default_factory=dict)
     method: str = ""
-    limit: str | None = None     # "time" when a time limit stopped the search, else None
+    limit: Limit | None = None   # the limit that stopped the search (Limit.TIME, ...), else None
     stats: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "status", Status(self.status))
+        object.__setattr__(self, "limit", as_limit(self.limit))
 
     @property
     def gap(self) -> float | None:

@@ -79,11 +79,11 @@ def test_ils_deterministic_for_a_seed_and_stops_at_target():
 
 def test_local_search_gain_matches_the_tour_change():
     rng = np.random.default_rng(1)
-    breadth = np.asarray(I.LK_BREADTH, dtype=np.int64)
+    breadth = np.asarray(I.ILSParams().lk_breadth, dtype=np.int64)
     for trial in range(40):
         n = int(rng.integers(5, 90))
         C = euclid(rng, n) if trial % 2 else random_symmetric(rng, n)
-        nbr = I.neighbours(C, I.K_NEIGHBOURS)
+        nbr = I.neighbours(C, I.ILSParams().k_neighbours)
         t = rng.permutation(n).astype(np.int64)
         pos = np.empty(n, dtype=np.int64)
         pos[t] = np.arange(n)
@@ -146,8 +146,8 @@ def test_batch_kernel_independent_of_the_batch_sizes():
     rng = np.random.default_rng(4)
     n = 80
     C = euclid(rng, n)
-    nbr = I.neighbours(C, I.K_NEIGHBOURS)
-    breadth = np.asarray(I.LK_BREADTH, dtype=np.int64)
+    nbr = I.neighbours(C, I.ILSParams().k_neighbours)
+    breadth = np.asarray(I.ILSParams().lk_breadth, dtype=np.int64)
     out = []
     for sizes in ([600], [1, 99, 200, 300], [50] * 12):
         rs = I._seed_state(7)

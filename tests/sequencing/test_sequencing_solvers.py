@@ -145,16 +145,16 @@ def test_milp_cuts_valid_and_exact_vs_held_karp():
     """The MILP on its own (no heuristic hint): the root LP bound with the cluster-pair subtour
     cuts never exceeds the Held-Karp optimum, and the MILP proves the same optimum."""
     from robocell.sequencing.held_karp import held_karp
-    from robocell.sequencing.milp import solve_milp
+    from robocell.sequencing.milp import gtsp_milp
     rng = np.random.default_rng(11)
     ncuts = 0
     for trial in range(12):
         p = _clustered(rng, int(rng.integers(6, 10)), sym=trial % 2 == 0, integral=trial % 3 != 0)
         _, opt = held_karp(p)
-        _, _, lp, _, st = solve_milp(p, time_limit=10, lp_only=True)
+        _, _, lp, _, st = gtsp_milp(p, time_limit=10, lp_only=True)
         ncuts += st["cuts"]
         assert lp <= opt + 1e-6 * max(1.0, opt)
-        tour, obj, bound, proven, _ = solve_milp(p, time_limit=10)
+        tour, obj, bound, proven, _ = gtsp_milp(p, time_limit=10)
         assert proven
         assert check_tour(p, tour) == []
         assert obj == pytest.approx(opt, abs=1e-6)
@@ -195,29 +195,30 @@ def test_held_karp_bounded_matches_held_karp():
     assert r.status == Status.OPTIMAL and r.objective == pytest.approx(opt, abs=1e-6)
 
 
-def test_milp_sparse_pricing_exact(monkeypatch):
+def test_milp_sparse_pricing_exact():
     """The sparse MILP (1 candidate edge per node and per cluster pair plus the hint tour, the rest
     priced with the LP duals, then reduced-cost fixing against the hint) gives a bound <= the
     Held-Karp optimum, the same root LP bound as the full model, and proves the same optimum."""
     from robocell.sequencing import milp
+    from robocell.sequencing.params import GTSPMilpParams
     from robocell.sequencing.held_karp import held_karp
     from robocell.sequencing.lns import lns
-    monkeypatch.setattr(milp, "SPARSE_K", 1)
-    monkeypatch.setattr(milp, "SPARSE_PER_PAIR", 1)
+    prm = GTSPMilpParams(sparse_k=1, sparse_per_pair=1)
     rng = np.random.default_rng(3)
     npriced = 0
     for trial in range(8):
         p = _clustered(rng, int(rng.integers(6, 10)), sym=True, integral=trial % 2 == 0)
         _, opt = held_karp(p)
         hint, hobj, _ = lns(p, time_limit=1.0, max_iterations=2, seed=trial)
-        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, sparse=True,
-                                          hint_tour=hint)
-        _, _, lpd, _, _ = milp.solve_milp(p, time_limit=10, lp_only=True, sparse=False)
+        _, _, lp, _, st = milp.gtsp_milp(p, time_limit=10, params=prm, lp_only=True,
+                                         sparse=True, hint_tour=hint)
+        _, _, lpd, _, _ = milp.gtsp_milp(p, time_limit=10, params=prm, lp_only=True,
+                                         sparse=False)
         npriced += st["priced"]
         assert lp <= opt + 1e-6 * max(1.0, opt)
         assert lp == pytest.approx(lpd, rel=1e-6)
-        tour, obj, bound, proven, _ = milp.solve_milp(p, time_limit=10, sparse=True,
-                                                      hint_objective=hobj, hint_tour=hint)
+        tour, obj, bound, proven, _ = milp.gtsp_milp(p, time_limit=10, params=prm, sparse=True,
+                                                     hint_objective=hobj, hint_tour=hint)
         assert bound <= opt + 1e-6 * max(1.0, opt)
         if tour is None:            # root bound reached the hint: the hint is optimal
             assert hobj == pytest.approx(opt, abs=1e-6)
@@ -232,7 +233,7 @@ def test_blossom_separation_prism_and_validity():
     (two triangles at 1/2 joined by three edges at 1), and on random clustered instances every
     root LP with blossoms stays <= the Held-Karp optimum."""
     from robocell.sequencing.held_karp import held_karp
-    from robocell.sequencing.milp import _blossom_cuts, solve_milp
+    from robocell.sequencing.milp import _blossom_cuts, gtsp_milp
     iu = np.array([0, 1, 0, 3, 4, 3, 0, 1, 2])
     ju = np.array([1, 2, 2, 4, 5, 5, 3, 4, 5])
     xs = np.array([.5, .5, .5, .5, .5, .5, 1, 1, 1])
@@ -251,29 +252,29 @@ def test_blossom_separation_prism_and_validity():
             cost = np.round(cost)
         p = GTSPProblem(cost, random_clusters(rng, sizes))
         _, opt = held_karp(p)
-        _, _, lp, _, st = solve_milp(p, time_limit=10, lp_only=True)
+        _, _, lp, _, st = gtsp_milp(p, time_limit=10, lp_only=True)
         nb += st["blossoms"]
         assert lp <= opt + 1e-6 * max(1.0, opt)
-        tour, obj, bound, proven, _ = solve_milp(p, time_limit=10)
+        tour, obj, bound, proven, _ = gtsp_milp(p, time_limit=10)
         assert proven and obj == pytest.approx(opt, abs=1e-6)
     assert nb > 0
 
 
 @pytest.mark.parametrize("sym", [True, False])
-def test_milp_with_flow_exact(monkeypatch, sym):
-    """The single-commodity flow added to the MILP (from the start here; in use after the first
-    subtour restart) keeps the proven optimum equal to Held-Karp, with and without a hint."""
+def test_milp_with_flow_exact(sym):
+    """The single-commodity flow added to the MILP (from the start, flow_from_start) keeps the proven optimum equal to Held-Karp, with and without a hint."""
     from robocell.sequencing import milp
+    from robocell.sequencing.params import GTSPMilpParams
     from robocell.sequencing.held_karp import held_karp
     from robocell.sequencing.lns import lns
-    monkeypatch.setattr(milp, "FLOW_FROM_START", True)
+    prm = GTSPMilpParams(flow_from_start=True)
     rng = np.random.default_rng(9)
     for trial in range(6):
         p = _clustered(rng, int(rng.integers(6, 10)), sym=sym, integral=trial % 2 == 0)
         _, opt = held_karp(p)
         hint, hobj, _ = lns(p, time_limit=1.0, max_iterations=2, seed=trial)
         for kw in ({}, {"hint_objective": hobj + 1e-3, "hint_tour": hint}):
-            tour, obj, bound, proven, _ = milp.solve_milp(p, time_limit=10, **kw)
+            tour, obj, bound, proven, _ = milp.gtsp_milp(p, time_limit=10, params=prm, **kw)
             assert bound <= opt + 1e-6 * max(1.0, opt)
             if tour is None:
                 continue
@@ -346,17 +347,15 @@ def test_pair_rows_and_lazy_vk_rows_valid_on_every_tour():
 
 
 @pytest.mark.parametrize("lazy", [True, False])
-def test_milp_root_fixing_with_hint_exact(monkeypatch, lazy):
+def test_milp_root_fixing_with_hint_exact(lazy):
     """With a heuristic tour as hint (optimal or worse), reduced-cost fixing inside the root loop
     (and the lazy x(v : K) <= y_v rows, or all of them from the start) keeps the proof exact: the
     MILP proves the Held-Karp optimum, or the root bound reaches an optimal hint."""
     from robocell.sequencing import milp
+    from robocell.sequencing.params import GTSPMilpParams
     from robocell.sequencing.held_karp import held_karp
     from robocell.sequencing.lns import lns
-    monkeypatch.setattr(milp, "VK_LAZY", lazy)
-    monkeypatch.setattr(milp, "ROOT_FIXING", True)
-    monkeypatch.setattr(milp, "ROOT_FIX_MIN_DROP", 1)
-    monkeypatch.setattr(milp, "ROOT_FIX_FROM", 1)
+    prm = GTSPMilpParams(vk_lazy=lazy, root_fixing=True, root_fix_min_drop=1, root_fix_from=1)
     rng = np.random.default_rng(21)
     nfixed = 0
     for trial in range(10):
@@ -370,11 +369,11 @@ def test_milp_root_fixing_with_hint_exact(monkeypatch, lazy):
             # a worse hint: swap two clusters' positions
             hint[1], hint[2] = hint[2], hint[1]
         hobj = p.tour_cost(hint)
-        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, hint_objective=hobj,
-                                          hint_tour=hint)
+        _, _, lp, _, st = milp.gtsp_milp(p, time_limit=10, params=prm, lp_only=True,
+                                         hint_objective=hobj, hint_tour=hint)
         assert lp <= opt + 1e-6 * max(1.0, opt)
-        tour, obj, bound, proven, st = milp.solve_milp(p, time_limit=10, hint_objective=hobj,
-                                                       hint_tour=hint)
+        tour, obj, bound, proven, st = milp.gtsp_milp(p, time_limit=10, params=prm,
+                                                      hint_objective=hobj, hint_tour=hint)
         nfixed += st["root_fixed"]
         if tour is None:           # the root bound reached the hint
             assert bound >= hobj - 1e-6 and hobj == pytest.approx(opt, abs=1e-6)
@@ -385,17 +384,15 @@ def test_milp_root_fixing_with_hint_exact(monkeypatch, lazy):
     assert nfixed > 0
 
 
-def test_milp_zero_dual_drop_and_early_fixing_exact(monkeypatch):
-    """Dropping tight cut rows with a zero dual (DROP_ZERO_DUAL, a re-separated cut stays) and
+def test_milp_zero_dual_drop_and_early_fixing_exact():
+    """Dropping tight cut rows with a zero dual (drop_zero_dual, a re-separated cut stays) and
     root fixing from an early round keep the method exact: the root bound stays <= the Held-Karp
     optimum and the MILP proves it, with and without a hint, symmetric and asymmetric."""
     from robocell.sequencing import milp
+    from robocell.sequencing.params import GTSPMilpParams
     from robocell.sequencing.held_karp import held_karp
-    monkeypatch.setattr(milp, "DROP_ZERO_DUAL", True)
-    monkeypatch.setattr(milp, "DROP_MIN_CUTS", 0)
-    monkeypatch.setattr(milp, "ROOT_FIX_EARLY", 1)
-    monkeypatch.setattr(milp, "ROOT_FIX_EARLY_NNZ", 0)
-    monkeypatch.setattr(milp, "ROOT_FIX_MIN_DROP", 1)
+    prm = GTSPMilpParams(drop_zero_dual=True, drop_min_cuts=0, root_fix_early=1,
+                         root_fix_early_nnz=0, root_fix_min_drop=1)
     rng = np.random.default_rng(5)
     dropped = 0
     for trial in range(12):
@@ -404,10 +401,10 @@ def test_milp_zero_dual_drop_and_early_fixing_exact(monkeypatch):
         kw = {}
         if trial % 2 == 0:
             kw = {"hint_objective": opt, "hint_tour": [int(v) for v in topt]}
-        _, _, lp, _, st = milp.solve_milp(p, time_limit=10, lp_only=True, **kw)
+        _, _, lp, _, st = milp.gtsp_milp(p, time_limit=10, params=prm, lp_only=True, **kw)
         assert lp <= opt + 1e-6 * max(1.0, opt)
         dropped += st["zero_dropped"]
-        tour, obj, bound, proven, st = milp.solve_milp(p, time_limit=10, **kw)
+        tour, obj, bound, proven, st = milp.gtsp_milp(p, time_limit=10, params=prm, **kw)
         if tour is None:           # the root bound reached the (optimal) hint
             assert kw and bound >= opt - 1e-6
         else:

@@ -6,7 +6,10 @@
 
 See docs/sequencing.md.
 """
+from robocell.sequencing.params import (GTSPMilpParams, ILSParams, LargeParams, LNSParams,
+                                       SOPParams)
 from robocell.sequencing.problem import GTSPProblem, check_tour
 from robocell.sequencing.solve import METHODS, solve_gtsp, solve_sop, solve_tsp
 
-__all__ = ["GTSPProblem", "check_tour", "solve_gtsp", "solve_tsp", "solve_sop", "METHODS"]
+__all__ = ["GTSPProblem", "check_tour", "solve_gtsp", "solve_tsp", "solve_sop", "METHODS",
+           "GTSPMilpParams", "ILSParams", "LargeParams", "LNSParams", "SOPParams"]

@@ -7,20 +7,21 @@ right tool for GTSP but slow for a pure TSP. Here every iteration is a small loc
   side of the cycle (the cost is symmetric, so either side gives the same cycle).
 * Local search driven by a FIFO queue of nodes (don't-look bits: a node is examined again only
   when one of its tour edges changed), with the K nearest neighbours of every node as candidates
-  (K = ``K_NEIGHBOURS``), for each node in turn:
+  (K = ``k_neighbours``), for each node in turn:
   - 2-opt, in the successor and the predecessor direction, first improvement;
   - or-opt: the segment of 1-3 nodes starting or ending at the node, moved next to a neighbour of
     one of its end nodes, in the better orientation (best move over the candidates);
-  - a Lin-Kernighan-style chain of up to 8 sequential 2-opt moves (breadth ``LK_BREADTH`` per
+  - a Lin-Kernighan-style chain of up to 8 sequential 2-opt moves (breadth ``lk_breadth`` per
     step, positive partial gain, added edges not removed again), kept at the first shorter tour
     of the chain, else undone. Without it the search stalls at 2328 on rat195 (optimum 2323).
 * Kick, one of two double bridges (``... a | B | C | d ...`` -> ``... a | C | B | d ...``):
-  on a window (B and C of 1..``KICK_MAX`` nodes from a random position), or geometric (the
+  on a window (B and C of 1..``kick_max`` nodes from a random position), or geometric (the
   three cuts after a random node, a random neighbour of it and a random neighbour of that one),
-  ``GEO`` = share of the geometric ones; the local search then starts from the six end nodes.
+  ``geo`` = share of the geometric ones; the local search then starts from the six end nodes.
 * Acceptance: the new tour is kept when it is not worse than the current one (plateaus are walked
-  on), else the kick is undone. After ``STALL`` kicks without a better tour the trial ends and a
-  new one starts from a nearest-neighbour tour (from a random node); the best tour is kept.
+  on), else the kick is undone. After ``stall`` kicks without a better tour the trial ends and a
+  new one starts from a nearest-neighbour tour (from a random node); the best tour is kept. (The names are fields of
+ILSParams.)
 
 Measured on rat195 (2 shared cores, load ~3.5): optimum in a median ~0.3 s over seeds 0-9, all
 within 2.2 s.
@@ -37,13 +38,9 @@ import numpy as np
 from numba import njit
 
 from robocell.sequencing._tour_ops import move_segment, qpush, reverse, swap_adjacent
+from robocell.sequencing.params import ILSParams
 from robocell.sequencing.problem import GTSPProblem
 
-K_NEIGHBOURS = 10
-KICK_MAX = 50              # longest segment of a double-bridge kick
-GEO = 0.5                  # share of the kicks that are geometric (_geo_kick), the rest window
-STALL = 2000               # kicks without a better tour in a trial before a new trial (0 = never)
-LK_BREADTH = (5, 3, 2, 1, 1, 1, 1, 1)   # alternatives per step of the LK-style chain (depth 8)
 EPS = 1e-9
 
 
@@ -499,14 +496,17 @@ def _seed_state(seed: int) -> np.ndarray:
 
 
 def ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
-        max_iterations: int | None = None, target: float | None = None):
-    """Iterated 2-opt / or-opt local search for a closed symmetric TSP.
+        max_iterations: int | None = None, target: float | None = None,
+        params: ILSParams = ILSParams()):
+    """Iterated 2-opt / or-opt local search for a closed symmetric TSP (``params``: ILSParams).
 
     Returns (tour, objective, stats) with the tour starting at the start cluster's node when one
     is given. Stops at the first of: time_limit (s), max_iterations kicks, or the best tour
     reaching ``target``. Raises ValueError when the problem is not ``applicable``.
     """
     t0 = time.perf_counter()
+    if not isinstance(params, ILSParams):
+        raise TypeError("params must be an ILSParams")
     if not applicable(problem):
         raise ValueError("ils needs a closed symmetric TSP (singleton clusters, no precedences)")
     node = np.array([c[0] for c in problem.clusters], dtype=np.int64)    # cluster -> node
@@ -518,18 +518,18 @@ def ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             tour = tour[s:] + tour[:s]
         return tour, problem.tour_cost(tour), {"iterations": 0, "time_limit_hit": False}
     C = np.ascontiguousarray(problem.cost[np.ix_(node, node)])
-    nbr = neighbours(C, K_NEIGHBOURS)
+    nbr = neighbours(C, params.k_neighbours)
     rs = _seed_state(seed)
     t = _nearest_neighbour(C, int(_rand(rs, n)))
     pos = np.empty(n, dtype=np.int64)
     pos[t] = np.arange(n)
-    breadth = np.asarray(LK_BREADTH, dtype=np.int64)
+    breadth = np.asarray(params.lk_breadth, dtype=np.int64)
     _full_ls(t, pos, C, nbr, breadth)
     cur = _tour_cost(t, C)
     best = t.copy()
     state = np.array([cur, cur, 0.0, 0.0, cur, 0.0])
-    stall = int(STALL)
-    maxw = max(1, min(KICK_MAX, (n - 2) // 2))
+    stall = int(params.stall)
+    maxw = max(1, min(params.kick_max, (n - 2) // 2))
     tgt = -np.inf if target is None else float(target) + 1e-9
     batch = 64
     time_hit = False
@@ -545,7 +545,7 @@ def ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[2]))
         tb = time.perf_counter()
         b_before = state[1]
-        _ils_batch(C, nbr, t, pos, best, state, nb, rs, maxw, tgt, stall, GEO, breadth)
+        _ils_batch(C, nbr, t, pos, best, state, nb, rs, maxw, tgt, stall, params.geo, breadth)
         now = time.perf_counter()
         if state[1] < b_before:
             t_best = now - t0

@@ -43,6 +43,7 @@ import numpy as np
 from numba import njit
 
 from robocell.sequencing._tour_ops import move_segment, qpush, reverse, swap_adjacent
+from robocell.sequencing.params import LargeParams
 
 AUTO_CLUSTERS = 1000       # auto sends closed symmetric instances with more clusters here,
 # and those where lns's non-interruptible first construction + local search is expected to take
@@ -55,10 +56,7 @@ LNS_START_S_PER_M2 = 1.5e-6
 # nodes) takes at most half the time limit
 ILS_MAX_NODES = 3200
 ILS_START_S_PER_N2 = 0.05e-6
-K_NEIGHBOURS = 8
-BOUND_NODES_PER_S = 10_000   # the coordinate bound is computed when n <= this x time limit
-COPT_RATE = 1e7          # distance evaluations per second assumed for the cluster optimization
-MAX_WINDOW = 50            # longest segment of a double-bridge kick
+
 
 DENSE, EUC_2D, CEIL_2D, ATT, MAN_2D, MAX_2D, GEO, EUC_3D = range(8)
 MODES = {"EUC_2D": EUC_2D, "CEIL_2D": CEIL_2D, "ATT": ATT, "MAN_2D": MAN_2D, "MAX_2D": MAX_2D,
@@ -654,10 +652,14 @@ def _dense_neighbours(M, node, K):
     return out
 
 
-def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
+def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0,
+                params: LargeParams = LargeParams()):
     """Tour for a closed symmetric GTSP given as a CoordProblem (coordinates) or a GTSPProblem
-    (dense matrix). Returns (tour as node indices, objective, bound | None, stats)."""
+    (dense matrix). Returns (tour as node indices, objective, bound | None, stats). ``params``:
+    LargeParams."""
     t0 = time.perf_counter()
+    if not isinstance(params, LargeParams):
+        raise TypeError("params must be a LargeParams")
     deadline = t0 + time_limit
     m = problem.num_clusters
     clusters = problem.clusters
@@ -679,7 +681,7 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
     # cheap valid lower bound (module docstring), computed first when it costs (about 1 us per
     # node for the KD-tree query) at most ~10 % of the time limit
     bound = None
-    if coords and problem.mode != GEO and n <= BOUND_NODES_PER_S * time_limit:
+    if coords and problem.mode != GEO and n <= params.bound_nodes_per_s * time_limit:
         d1, d2 = _two_nearest_coords(problem, node_cl)
         bound = lower_bound(d1, d2, node_cl, m, True)
     elif not coords:
@@ -705,8 +707,8 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
     pos[order] = np.arange(m)
 
     def nbrs():
-        return _neighbours(pts[node], K_NEIGHBOURS) if coords else _dense_neighbours(
-            M, node, K_NEIGHBOURS)
+        return _neighbours(pts[node], params.k_neighbours) if coords else _dense_neighbours(
+            M, node, params.k_neighbours)
 
     nbr = nbrs()
     queue = np.empty(m, dtype=np.int64)
@@ -728,13 +730,13 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
     one_source = m * avg * avg               # distance evaluations of one layered shortest path
 
     def copt():
-        """Cluster optimization within the remaining time (about COPT_RATE evaluations/s): skipped
+        """Cluster optimization within the remaining time (about copt_rate evaluations/s): skipped
         when even one source would not fit, fewer sources when time is short."""
         rem = deadline - time.perf_counter()
-        if one_source > COPT_RATE * rem:
+        if one_source > params.copt_rate * rem:
             return 0.0
         return _cluster_opt(order, node, cptr, cnodes, mode, X, M,
-                            int(min(copt_work, COPT_RATE * rem)))
+                            int(min(copt_work, params.copt_rate * rem)))
     full_ls()
     rounds = 0
     while time.perf_counter() < deadline and rounds < 5:
@@ -747,7 +749,7 @@ def solve_large(problem, *, time_limit: float = 10.0, seed: int = 0):
     # iterated local search
     it = 0
     batch = 16
-    maxw = max(1, min(MAX_WINDOW, (m - 2) // 3))
+    maxw = max(1, min(params.max_window, (m - 2) // 3))
     since_copt = 0.0
     while m >= 8 and time.perf_counter() < deadline:
         tb = time.perf_counter()
@@ -794,7 +796,7 @@ def compile_kernels():
         order = _nearest_neighbour_order(node, 0, mode, X, M)
         pos = np.empty(12, dtype=np.int64)
         pos[order] = np.arange(12)
-        nbr = _dense_neighbours(np.ascontiguousarray(D), node, K_NEIGHBOURS)
+        nbr = _dense_neighbours(np.ascontiguousarray(D), node, LargeParams().k_neighbours)
         queue = order.copy()
         inq = np.ones(12, dtype=np.bool_)
         qs = np.array([0, 12], dtype=np.int64)

@@ -2,8 +2,8 @@
 
 One iteration: remove k clusters from the current tour (random, segment or worst removal) and
 reinsert them one by one at their cheapest position and node (randomized by a small noise), or,
-without precedences, a double bridge (swap two adjacent segments of <= ``DB_MAX`` clusters); then local
-search until no move improves:
+without precedences, a double bridge (swap two adjacent segments of <= ``db_max`` clusters); then
+local search until no move improves:
 
 * re-opt: remove one cluster and reinsert it at its best position with its best node (or-opt of
   length 1 with node choice);
@@ -13,13 +13,14 @@ search until no move improves:
   path through the layered graph (exact for that order).
 
 Without precedences every placement (reinsertion, re-opt, or-opt, 2-opt) only tries the places next
-to the ``NB_K`` nearest clusters (cheapest arc between them), so a local-search pass costs O(m K)
+to the ``nb_k`` nearest clusters (cheapest arc between them), so a local-search pass costs O(m K)
 instead of O(m^2). With precedences (SOP) the moves scan every place and positions are limited to
 after all predecessors and before all successors (on the transitive closure), so every move is
 precedence-feasible.
 
-Acceptance is simulated annealing on the objective; back to the best tour after ``RESET * m``
-iterations without improvement, a cold restart (new trial) after ``TRIAL * m``. The inner loops are
+Acceptance is simulated annealing on the objective; back to the best tour after ``reset * m``
+iterations without improvement, a cold restart (new trial) after ``trial * m`` (the names are
+fields of LNSParams). The inner loops are
 numba-compiled; Python only drives batches against the time limit. With ``max_iterations`` the
 annealing schedule follows the iteration count, so the run depends on the seed only (the time
 limit stays an upper cap).
@@ -31,14 +32,10 @@ import time
 import numpy as np
 from numba import njit
 
+from robocell.sequencing.params import LNSParams
 from robocell.sequencing.problem import GTSPProblem
 
 EPS = 1e-9
-TEMP0 = 0.0002  # initial annealing temperature, relative to the best objective
-KMAX = 60       # most clusters removed in one iteration
-RESET = 5       # back to the best tour after RESET * m iterations without improvement
-TRIAL = 20      # a trial ends (cold restart) after TRIAL * m iterations without improvement
-DB_MAX = 50     # longest segment (clusters) swapped by the double bridge
 
 
 @njit(cache=True)
@@ -391,8 +388,6 @@ def _cluster_opt(seq_c, seq_v, L, cost, cptr, cnodes, closed, dist, par, newv):
 # Each cluster keeps its K nearest clusters (by the cheapest arc between them, either direction);
 # the moves below only try places next to a neighbour, so a pass costs O(m K) instead of O(m^2).
 # pos[c] = index of cluster c in the sequence, kept up to date by every move.
-
-NB_K = 10
 
 
 @njit(cache=True)
@@ -845,13 +840,15 @@ def _arrays(problem: GTSPProblem):
 
 def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         max_iterations: int | None = None, max_stall: int | None = None,
-        target: float | None = None, initial_tour=None):
-    """GLNS-style heuristic. Returns (tour, objective, stats).
+        target: float | None = None, initial_tour=None, params: LNSParams = LNSParams()):
+    """GLNS-style heuristic. Returns (tour, objective, stats). ``params``: LNSParams.
 
     Stops at the first of: time_limit (s), max_iterations, max_stall iterations without improving
     the best tour (default: 50 * clusters, at least 2000; 0 = never), or reaching ``target``.
     """
     t0 = time.perf_counter()
+    if not isinstance(params, LNSParams):
+        raise TypeError("params must be an LNSParams")
     m, n = problem.num_clusters, problem.num_nodes
     cost = np.ascontiguousarray(problem.cost)
     if m == 1:
@@ -863,7 +860,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     if has_prec:
         nbr, nbd = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1))
     else:
-        nbr, nbd = _cluster_neighbours(cost, cptr, cnodes, NB_K)
+        nbr, nbd = _cluster_neighbours(cost, cptr, cnodes, params.nb_k)
     dist = np.empty(n)
     par = np.empty(n, dtype=np.int64)
     newv = np.empty(m, dtype=np.int64)
@@ -882,9 +879,9 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     g_best, g_best_v, g_stall_base = cur, best_v.copy(), 0.0
     if max_stall is None:
         max_stall = max(2000, 50 * m)
-    kmax = max(2, min(m, max(4, m // 4), KMAX))
-    reset_after = max(200, RESET * m)
-    trial_stall = max(1000, TRIAL * m)      # a trial without improvement ends: cold restart
+    kmax = max(2, min(m, max(4, m // 4), params.kmax))
+    reset_after = max(200, params.reset * m)
+    trial_stall = max(1000, params.trial * m)      # a trial without improvement ends: cold restart
     trials = 1
     batch = 10
     b = 0
@@ -916,7 +913,7 @@ def lns(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                    best_c, best_v, state, nb, frac, seed * 1_000_003, kmax, reset_after,
                    trial_stall, g_best, int(state[3] - g_stall_base), int(max_stall or 0),
                    -np.inf if target is None else target + 1e-9, int(max_iterations or 0),
-                   TEMP0, DB_MAX)
+                   params.temp0, params.db_max)
         dt = time.perf_counter() - tb
         b += 1
         # aim at batches of ~20 ms so the time limit is kept and Python overhead stays small

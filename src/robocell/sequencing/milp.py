@@ -16,30 +16,30 @@ Root LP: repeatedly solve and add violated
     odd-component heuristic (``_blossom_cuts``).
 Cuts go in the sparse equivalent form x(E(T)) <= ... (T the smaller side, by the degree
 equations); cuts with slack are dropped between rounds. Long roots (dense model, from round
-ROOT_FIX_FROM on): reduced-cost fixing against the hint in every round (edges with reduced cost
-above UB - LB deleted, nodes fixed at 0; the hint's stay), and (from round VK_LAZY_FROM) the
-x(v : K) <= y_v rows with slack dropped and separated lazily (all back for the MILP). Roots whose LP has many nonzeros at round
-ROOT_FIX_EARLY (40d198, the 39-40 cluster instances) fix from that round on. From the fixing round
-on, tight cut rows with a zero dual are dropped too (a degenerate LP keeps many of them; the rows
+root_fix_from on): reduced-cost fixing against the hint in every round (edges with reduced cost
+above UB - LB deleted, nodes fixed at 0; the hint's stay), and (from round vk_lazy_from) the
+x(v : K) <= y_v rows with slack dropped and separated lazily (all back for the MILP). Roots
+whose LP has many nonzeros at round root_fix_early (40d198, the 39-40 cluster instances) fix
+from that round on. From the fixing round on, tight cut rows with a zero dual are dropped too (a degenerate LP keeps many of them; the rows
 are dense, and HiGHS's time per iteration grows with the nonzeros); a cut separated again after
-such a drop stays while tight, so the loop cannot cycle. The root runs for LP_SHARE of the time, or
-up to ROOT_EXTEND while the bound's recent climb extrapolates to the hint (40d198's root closes the
-gap by itself after about 90 rounds). When the (integer-rounded) LP bound reaches
-the heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
+such a drop stays while tight, so the loop cannot cycle. The root runs for lp_share of the time, or
+up to root_extend while the bound's recent climb extrapolates to the hint (40d198's root closes the
+gap by itself after about 90 rounds). When the (integer-rounded) LP bound reaches the
+heuristic's objective the heuristic tour is optimal. Otherwise the MILP is solved with the
 binding cuts, the heuristic tour as incumbent (edges and nodes whose LP reduced cost exceeds
-UB - LB fixed at 0; HiGHS's sub-MIP heuristics off, MIP_SUBMIP_HEURISTICS), and cuts at integer
+UB - LB fixed at 0; HiGHS's sub-MIP heuristics off, mip_submip_heuristics), and cuts at integer
 solutions with several cycles: HiGHS is interrupted at
 such an improving solution (its callbacks cannot reject it), which is cut off by cluster-union and
 cluster-pair cuts, and the MILP is solved again with the incumbent, until one cycle remains (then
 optimal) or time runs out (the last dual bound is still a valid lower bound).
 
-Sparse mode (symmetric, > SPARSE_MIN_NODES nodes): the model starts with candidate edges (each
-node's SPARSE_K cheapest, the cheapest of every cluster pair, the hint tour) and prices the
+Sparse mode (symmetric, > sparse_min_nodes nodes): the model starts with candidate edges (each
+node's sparse_k cheapest, the cheapest of every cluster pair, the hint tour) and prices the
 others with the LP duals; LP value + negative reduced costs is the valid bound; the MILP gets the
 edges whose reduced cost is within UB - LB (its bound is a proof only if all of them fit).
 
 Handles closed tours without precedences (start_cluster is free by rotation); other problems go to
-the CP-SAT model.
+the CP-SAT model. The lower-case names are the fields of GTSPMilpParams.
 """
 from __future__ import annotations
 
@@ -49,54 +49,26 @@ import numpy as np
 from numba import njit
 
 from robocell.highs import new_highs
+from robocell.sequencing.params import GTSPMilpParams
 from robocell.sequencing.problem import GTSPProblem
 
-LP_SHARE = 0.75     # share of the time limit for the root cutting-plane loop (the rest: MILP)
-ROOT_EXTEND = 0.98  # ... or up to that share while the bound's climb extrapolates to the hint
-SPARSE_MIN_NODES = 1500   # symmetric instances above this: candidate edges + pricing
-SPARSE_K = 8              # candidate edges: each node's k cheapest to other clusters,
-SPARSE_PER_PAIR = 3       # the cheapest few of every cluster pair, and the hint tour
-PRICE_EVERY = 5           # price at least every that many cut rounds (and when no cut is found)
-PRICE_ADD = 4000          # most negative reduced-cost edges added per pricing
-SPARSE_MAX_EDGES = 400000 # edges kept by reduced-cost fixing (more: the MILP bound is not a proof)
-MAX_PAIR_CUTS = 100000    # most violated cluster-pair cuts added per root round
-PAIR_BOTH_SIDES = False   # per violated pair, the smallest and the largest min-cut source side
-DROP_ZERO_DUAL = True     # ... also tight cut rows with a zero dual (from the root fixing round)
-DROP_MIN_CUTS = 200       # cut rows are dropped only when there are more than that
-DROP_AGE = 1              # a cut row goes after that many root rounds in a row with slack
-STALL_ROUNDS = 8          # root loop stops when the LP bound rose < 1e-5 in that many rounds
-STALL_CUTS = 100          # ... with fewer new cuts than this per round on average
-FLOW_FROM_START = False   # the flow (_add_flow) from the first MILP run
-FLOW_AFTER_RESTART = False  # ... or from the first restart on (off: HiGHS got slower with it,
-                            # 31pr152 and 30ch150 lost their proofs at 60 s)
-VK_LAZY = False           # dense symmetric: the x(v : K) <= y_v rows as cuts when violated (on:
-                          # 20 % less HiGHS time in 40d198's root, but 30ch150 lost its proof)
-ROOT_FIXING = True        # reduced-cost fixing against the hint in every root round (dense mode)
-ROOT_FIX_FROM = 40        # ... from that round on (roots that stall earlier, where HiGHS's
-                          # branch and bound does the work: 30ch150, 31pr152, 35si175, unchanged;
-                          # from round 1 those lost their proofs or slowed down)
-ROOT_FIX_EARLY = 10       # ... or from that round on if the LP has ROOT_FIX_EARLY_NNZ nonzeros
-ROOT_FIX_EARLY_NNZ = 1_000_000   # then (an expensive LP: 40d198, not 30ch150/31pr152/35si175)
-ROOT_FIX_MIN_DROP = 200   # ... deleting edges when at least that many go
-VK_LAZY_LATE = True       # from round VK_LAZY_FROM on, the x(v : K) <= y_v rows lazily
-VK_LAZY_FROM = 40
-MIP_HEURISTIC_EFFORT = 0.01   # HiGHS primal heuristics when the hint is the incumbent (default .05)
-MIP_SUBMIP_HEURISTICS = False  # ... and its sub-MIP heuristics (RINS, RENS, root reduced cost):
-                               # with the lns tour as incumbent they mostly found integer points
-                               # with subtours below it, each a restart (35si175: 57-58 s -> 36 s)
 
-
-def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
-               hint_objective: float | None = None, hint_tour=None, lp_only: bool = False,
-               verbose: bool = False, sparse: bool | None = None):
-    """Returns (tour | None, objective | None, bound | None, proven: bool, stats).
+def gtsp_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
+              hint_objective: float | None = None, hint_tour=None, lp_only: bool = False,
+              verbose: bool = False, sparse: bool | None = None,
+              params: GTSPMilpParams = GTSPMilpParams()):
+    """The backend of solve_gtsp's milp method. Returns (tour | None, objective | None,
+    bound | None, proven: bool, stats). ``params``: GTSPMilpParams.
 
     ``lp_only``: stop after the root LP cutting-plane loop (bound only; used by the tests).
     ``sparse``: start from a candidate edge set (with the hint tour's edges) and price the others
-    (default: symmetric with more than SPARSE_MIN_NODES nodes; needs hint_tour)."""
+    (default: symmetric with more than params.sparse_min_nodes nodes; needs hint_tour)."""
     import highspy
 
     t0 = time.perf_counter()
+    P = params
+    if not isinstance(P, GTSPMilpParams):
+        raise TypeError("params must be a GTSPMilpParams")
     if problem.precedences or not problem.closed:
         raise ValueError("milp handles closed tours without precedences")
     n, m = problem.num_nodes, problem.num_clusters
@@ -104,11 +76,12 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     C = problem.cost
     sym = problem.is_symmetric()
     if sparse is None:
-        sparse = sym and n > SPARSE_MIN_NODES
+        sparse = sym and n > P.sparse_min_nodes
     # (the hint tour keeps the restricted LP feasible)
     sparse = bool(sparse and sym and m >= 3 and hint_tour is not None and len(hint_tour) == m)
     if sparse:
-        iu, ju = _candidate_edges(C, node_cl, problem.clusters, hint_tour)
+        iu, ju = _candidate_edges(C, node_cl, problem.clusters, hint_tour, P.sparse_k,
+                                  P.sparse_per_pair)
     else:
         if sym:
             iu, ju = np.triu_indices(n, 1)
@@ -170,7 +143,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     h.addRows(len(lo), np.array(lo), np.array(up), nnz, np.array(starts, dtype=np.int32),
               np.array(idx, dtype=np.int32), np.array(val))
     vk_v, vk_k = [], []             # the (v, K) of each x(v : K) <= y_v row, in row order
-    vk_lazy = VK_LAZY and sym and m >= 3 and not sparse   # (pricing needs every row's dual)
+    vk_lazy = P.vk_lazy and sym and m >= 3 and not sparse   # (pricing needs every row's dual)
     vk_base = set()                 # (v, K) of the x(v : K) <= y_v base rows still in the LP
     if sym and m >= 3 and not vk_lazy:
         # x(v : K) <= y_v: a visited node has its two neighbours in two different clusters
@@ -243,9 +216,9 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
     priced, last_price = 0, -1
     lp_obj, last_lp, hist, new_hist = None, None, [], []
     rd = cd = None
-    lp_end = LP_SHARE * time_limit      # root loop deadline (extended while the bound climbs)
+    lp_end = P.lp_share * time_limit      # root loop deadline (extended while the bound climbs)
     trace = []                          # (seconds, LP value) per root round
-    fix_from = ROOT_FIX_FROM            # root fixing and zero-dual cut dropping from that round
+    fix_from = P.root_fix_from            # root fixing and zero-dual cut dropping from that round
     while time.perf_counter() - t0 < lp_end and lp_rounds < 500:
         # (for an LP, HiGHS's time_limit is on its run time summed over all run() calls of the
         # object: measured with highspy 1.16; for a MIP it is per run)
@@ -272,24 +245,24 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                      "root_fixed": root_fixed, "zero_dropped": zero_dropped,
                      "seconds": time.perf_counter() - t0}
             return None, None, _rounded_bound(problem, bound), False, stats
-        if lp_rounds == ROOT_FIX_EARLY and h.getNumNz() >= ROOT_FIX_EARLY_NNZ:
-            fix_from = ROOT_FIX_EARLY
+        if lp_rounds == P.root_fix_early and h.getNumNz() >= P.root_fix_early_nnz:
+            fix_from = P.root_fix_early
         hist.append(lp_obj)
         trace.append((time.perf_counter() - t0, lp_obj))
-        if ROOT_EXTEND and not sparse and hint_objective is not None and len(trace) > 10:
+        if P.root_extend and not sparse and hint_objective is not None and len(trace) > 10:
             # a bound that climbs steadily (40d198: about 90 rounds, each a few units) reaches
             # the hint sooner in the root than in HiGHS's branch and bound: keep cutting while
-            # the rate of the last 10 rounds extrapolates to the hint within ROOT_EXTEND
+            # the rate of the last 10 rounds extrapolates to the hint within root_extend
             (ta, la), (tb, lb) = trace[-11], trace[-1]
             rate = (lb - la) / max(tb - ta, 1e-9)
             need = float(hint_objective) - lb
-            lp_end = (ROOT_EXTEND * time_limit if rate > 0 and tb + need / rate
-                      <= ROOT_EXTEND * time_limit else LP_SHARE * time_limit)
-        # tailing off: flat bound over STALL_ROUNDS rounds with few cuts per round (a flat
+            lp_end = (P.root_extend * time_limit if rate > 0 and tb + need / rate
+                      <= P.root_extend * time_limit else P.lp_share * time_limit)
+        # tailing off: flat bound over stall_rounds rounds with few cuts per round (a flat
         # bound with many cuts, e.g. 36brg180's plateaus, can still jump)
-        stalled = (len(hist) > STALL_ROUNDS
-                   and lp_obj <= hist[-1 - STALL_ROUNDS] + 1e-5 * max(1.0, abs(lp_obj))
-                   and np.mean(new_hist[-STALL_ROUNDS:]) < STALL_CUTS)
+        stalled = (len(hist) > P.stall_rounds
+                   and lp_obj <= hist[-1 - P.stall_rounds] + 1e-5 * max(1.0, abs(lp_obj))
+                   and np.mean(new_hist[-P.stall_rounds:]) < P.stall_cuts)
         if stalled and not sparse:
             break           # tailing off (cuts keep coming without raising the bound)
         sol = h.getSolution()
@@ -298,25 +271,25 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         ys = cols[yoff:yoff + n]
         rd = np.asarray(sol.row_dual) if sparse else None    # duals of the rows still in the LP
         cd = np.asarray(sol.col_dual)
-        if (ROOT_FIXING and not sparse and hint_objective is not None
+        if (P.root_fixing and not sparse and hint_objective is not None
                 and lp_rounds >= fix_from):
             # reduced-cost fixing inside the loop (smaller LP and cut rows); see _root_fixing
             gap = float(hint_objective) - lp_obj + 1e-6 * max(1.0, abs(hint_objective))
             iu, ju, xcol, yoff, cd, keep_e, nfix = _root_fixing(h, iu, ju, xcol, yoff, cd, n,
                                                                 gap, hint_edges, hint_nodes,
-                                                                yfixed, ROOT_FIX_MIN_DROP)
+                                                                yfixed, P.root_fix_min_drop)
             xs = xs[keep_e]
             root_fixed += int((~keep_e).sum()) + nfix
             if verbose and (nfix or not keep_e.all()):
                 print(f"  root fixing (gap {gap:.1f}): {int((~keep_e).sum())} edges removed, "
                       f"{nfix} nodes fixed, {len(iu)} edges left")
         last_lp = ((iu, ju, xs), ys)
-        if len(cut_keys) > DROP_MIN_CUTS:
+        if len(cut_keys) > P.drop_min_cuts:
             # drop cuts with slack (keeps the LP small; a dropped cut may be separated again)
             rv = np.asarray(sol.row_value)[nbase:]
             ru = np.array([k[1] for k in cut_keys])
             loose = ru - rv > 1e-3
-            if DROP_ZERO_DUAL and lp_rounds >= fix_from:
+            if P.drop_zero_dual and lp_rounds >= fix_from:
                 # (a degenerate LP has many tight cuts with a zero dual: they go too)
                 rdu = np.asarray(sol.row_dual)[nbase:]
                 # (a cut that was dropped and separated again stays while tight: no cycling)
@@ -330,7 +303,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
             if vk_lazy:         # (the lazy x(v : K) <= y_v rows stay: no cycling in and out)
                 cut_age[[i for i, k in enumerate(cut_keys)
                          if isinstance(k[0], tuple) and k[0][0] == "vk"]] = 0
-            slack = np.flatnonzero(cut_age >= DROP_AGE)
+            slack = np.flatnonzero(cut_age >= P.drop_age)
             if len(slack) > 0:
                 h.deleteRows(len(slack), (nbase + slack).astype(np.int32))
                 drop = set(slack.tolist())
@@ -340,8 +313,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 cut_age = np.delete(cut_age, slack)
                 if sparse:
                     rd = np.delete(rd, nbase + slack)
-        if (VK_LAZY_LATE and not vk_lazy and not sparse and sym and m >= 3
-                and lp_rounds >= VK_LAZY_FROM and len(vk_v)):
+        if (P.vk_lazy_late and not vk_lazy and not sparse and sym and m >= 3
+                and lp_rounds >= P.vk_lazy_from and len(vk_v)):
             # a long root: the x(v : K) <= y_v rows with slack go, the others stay, violated
             # ones come back as cuts (the MILP gets all of them again)
             rvk = np.asarray(sol.row_value)[m + n:m + n + len(vk_v)]
@@ -372,8 +345,7 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         if m >= 3 and not stalled:  # (the cluster-pair cuts dominate the cluster-union ones)
             pend = []
             for S, ka, kb in _pair_cuts(xs, ys, iu, ju, node_cl, problem.clusters, m, n, sym,
-                                        t0 + lp_end, MAX_PAIR_CUTS,
-                                        PAIR_BOTH_SIDES):
+                                        t0 + lp_end, P.max_pair_cuts):
                 key = (S, ka, kb)
                 if not new_cut(key):
                     continue
@@ -399,12 +371,12 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 cuts += 1
                 blossoms += 1
                 new += 1
-        if sparse and (new == 0 or lp_rounds - last_price >= PRICE_EVERY):
+        if sparse and (new == 0 or lp_rounds - last_price >= P.price_every):
             # price every absent edge with the LP duals (degree, x(v:K) and cut rows); the LP
             # value plus the negative reduced costs (each x <= 1) is a valid lower bound
             last_price = lp_rounds
             pu, pw, prc, negsum = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have,
-                                         -1e-7, PRICE_ADD)
+                                         -1e-7, P.price_add)
             lag = lp_obj + negsum
             bound = lag if bound is None else max(bound, lag)
             if verbose:
@@ -447,8 +419,8 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         npriced = 0
         if sparse:
             pu, pw, prc, _ = _price(C, node_cl, rd, m, n, vk_row, nbase, cut_keys, have, gap,
-                                    SPARSE_MAX_EDGES)
-            complete = len(pu) < SPARSE_MAX_EDGES
+                                    P.sparse_max_edges)
+            complete = len(pu) < P.sparse_max_edges
             npriced = len(pu)
             if len(pu):
                 iu, ju, xcol = _add_edges(h, C, node_cl, iu, ju, xcol, pu, pw, m, vk_row, nbase,
@@ -530,14 +502,14 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         e.interrupt(bool(found))      # (the flag persists in HiGHS from one run to the next)
 
     flow = None
-    if FLOW_FROM_START:
+    if P.flow_from_start:
         flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
         if hs is not None:
             hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
     h.cbMipImprovingSolution.subscribe(on_solution)
     h.cbMipInterrupt.subscribe(on_interrupt)
-    h.setOptionValue("mip_heuristic_effort", MIP_HEURISTIC_EFFORT if hs is not None else 0.05)
-    if hs is not None and not MIP_SUBMIP_HEURISTICS:
+    h.setOptionValue("mip_heuristic_effort", P.mip_heuristic_effort if hs is not None else 0.05)
+    if hs is not None and not P.mip_submip_heuristics:
         for opt in ("mip_heuristic_run_rins", "mip_heuristic_run_rens",
                     "mip_heuristic_run_root_reduced_cost"):
             h.setOptionValue(opt, False)
@@ -567,12 +539,6 @@ def solve_milp(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
                 _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, inf,
                                    t0 + time_limit)
                 cuts += 1
-            if not flow and FLOW_AFTER_RESTART:
-                # from the second run on, a single-commodity flow would make every integer
-                # point a single cycle (no more restarts); the incumbent gets its flow values
-                flow = _add_flow(h, highspy, iu, ju, xcol, yoff, n, m, sym, problem.clusters)
-                if hs is not None:
-                    hs = _flow_solution(hs, hint_tour, flow, m, node_cl)
             continue
         if st == highspy.HighsModelStatus.kInfeasible:
             break
@@ -712,10 +678,10 @@ def _cut_integer_point(h, problem, x, iu, ju, xcol, yoff, node_cl, sym, n, m, in
         buf.flush(h)
 
 
-def _candidate_edges(C, node_cl, clusters, hint_tour):
+def _candidate_edges(C, node_cl, clusters, hint_tour, sparse_k, sparse_per_pair):
     """Initial edges of the sparse model (i < j): each node's k cheapest edges to other clusters,
     the per_pair cheapest edges of every cluster pair, and the hint tour's edges."""
-    n, k, per_pair = len(C), min(SPARSE_K, len(C) - 1), SPARSE_PER_PAIR
+    n, k, per_pair = len(C), min(sparse_k, len(C) - 1), sparse_per_pair
     pairs = set()
     D = C + np.where(node_cl[:, None] == node_cl[None, :], np.inf, 0.0)
     nn = np.argpartition(D, k, axis=1)[:, :k]
@@ -1065,8 +1031,7 @@ def _add_blossom(h, H, teeth, iu, ju, n, yoff, xcol):
     return rhs, inH
 
 
-def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline, max_cuts=None,
-               both_sides=False):
+def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline, max_cuts=None):
     """Violated generalized subtour cuts for a pair of clusters (K_a, K_b), S a node set:
 
         x(delta(S)) >= 2 (y(S & K_a) + y(K_b - S) - 1)     (symmetric; x(out(S)) >= ... asym)
@@ -1095,18 +1060,16 @@ def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline, max_cuts=
             break
         pa = np.array([p[0] for p in pairs[c0:c0 + chunk]], dtype=np.int64)
         pb = np.array([p[1] for p in pairs[c0:c0 + chunk]], dtype=np.int64)
-        flows, masks, masks2 = _sep_pairs(n, a.astype(np.int64), b.astype(np.int64),
-                                          w.astype(float), cptr, cnodes, yw, pa, pb,
-                                          f * (1.0 - 1e-6), bool(both_sides))
+        flows, masks = _sep_pairs(n, a.astype(np.int64), b.astype(np.int64),
+                                  w.astype(float), cptr, cnodes, yw, pa, pb, f * (1.0 - 1e-6))
         for i in np.flatnonzero(flows < f * (1.0 - 1e-6)):
-            for mk in ((masks[i], masks2[i]) if both_sides else (masks[i],)):
-                S = frozenset(np.flatnonzero(mk).tolist())
-                key = (S, int(pa[i]), int(pb[i]))
-                if not S or key in seen:
-                    continue
-                seen.add(key)
-                found.append(key)
-                viol.append(float(flows[i]))
+            S = frozenset(np.flatnonzero(masks[i]).tolist())
+            key = (S, int(pa[i]), int(pb[i]))
+            if not S or key in seen:
+                continue
+            seen.add(key)
+            found.append(key)
+            viol.append(float(flows[i]))
     if max_cuts is not None and len(found) > max_cuts:
         o = np.argsort(viol, kind="stable")[:max_cuts]     # the most violated (smallest flow)
         found = [found[i] for i in sorted(o)]
@@ -1114,7 +1077,7 @@ def _pair_cuts(xs, ys, iu, ju, node_cl, clusters, m, n, sym, deadline, max_cuts=
 
 
 @njit(cache=True)
-def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh, both):
+def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh):
     """Max-flow (Edmonds-Karp, float capacities) from a source joined to the nodes of cluster
     pa[p] (capacity yw) to a sink joined from the nodes of pb[p], for every pair p; stops once the
     flow reaches ``thresh``. Returns the flows and, where below thresh, the source side (min cut)."""
@@ -1126,7 +1089,6 @@ def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh, both):
     M = ea.shape[0] + 2 * maxc
     flows = np.zeros(npairs)
     masks = np.zeros((npairs, n), dtype=np.bool_)
-    masks2 = np.zeros((npairs, n), dtype=np.bool_) if both else np.zeros((0, n), dtype=np.bool_)
     tail = np.empty(2 * M, dtype=np.int64)
     head = np.empty(2 * M, dtype=np.int64)
     res = np.empty(2 * M)
@@ -1204,25 +1166,7 @@ def _sep_pairs(n, ea, eb, ew, cptr, cnodes, yw, pa, pb, thresh, both):
         if total < thresh:
             for v in range(n):
                 masks[p, v] = vis[v]
-            if both:
-                # the largest source side: the nodes that cannot reach the sink in the residual
-                vis[:] = False
-                vis[snk] = True
-                qh, qt = 0, 1
-                queue[0] = snk
-                while qh < qt:
-                    u = queue[qh]
-                    qh += 1
-                    for q in range(ptr[u], ptr[u + 1]):
-                        arc = adj[q]
-                        v = head[arc]
-                        if not vis[v] and res[arc ^ 1] > 1e-9:
-                            vis[v] = True
-                            queue[qt] = v
-                            qt += 1
-                for v in range(n):
-                    masks2[p, v] = not vis[v]
-    return flows, masks, masks2
+    return flows, masks
 
 
 def _phase_cuts(W):

@@ -35,7 +35,10 @@ from typing import Callable
 import numpy as np
 
 from robocell.errors import StationError
-from robocell.result import SolveResult, Status, resolve_method
+from robocell.params import pick
+from robocell.result import Limit, SolveResult, Status, resolve_method
+from robocell.sequencing.params import (GTSPMilpParams, ILSParams, LargeParams, LNSParams,
+                                       SOPParams)
 from robocell.sequencing.problem import GTSPProblem, check_tour
 
 AUTO_MAX_STATES = 1 << 22
@@ -55,7 +58,7 @@ def _trivially_infeasible(problem: GTSPProblem) -> bool:
     return s is not None and any(b == s for _, b in problem.precedences)
 
 
-def _m_held_karp(problem, kind, time_limit, seed, t0):
+def _m_held_karp(problem, kind, time_limit, seed, t0, params=None):
     from robocell.sequencing.held_karp import held_karp
     tour, obj = held_karp(problem)
     if tour is None:
@@ -63,19 +66,20 @@ def _m_held_karp(problem, kind, time_limit, seed, t0):
     return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "held_karp")
 
 
-def _m_lns(problem, kind, time_limit, seed, t0, **kw):
+def _m_lns(problem, kind, time_limit, seed, t0, params=None, **kw):
     from robocell.sequencing.lns import lns
     tour, obj, stats = lns(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
-                           seed=seed, **kw)
-    limit = "time" if stats.get("time_limit_hit") else None
+                           seed=seed, params=pick(params, LNSParams), **kw)
+    limit = Limit.TIME if stats.get("time_limit_hit") else None
     return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "lns", limit, stats)
 
 
-def _m_cpsat(problem, kind, time_limit, seed, t0):
+def _m_cpsat(problem, kind, time_limit, seed, t0, params=None):
     from robocell.sequencing.cpsat import solve_cpsat
     from robocell.sequencing.lns import lns
     hint_time = min(2.0, 0.1 * time_limit)
-    hint, hobj, _ = lns(problem, time_limit=hint_time, seed=seed)
+    hint, hobj, _ = lns(problem, time_limit=hint_time, seed=seed,
+                        params=pick(params, LNSParams))
     rest = max(0.1, time_limit - (time.perf_counter() - t0))
     tour, obj, bound, proven, infeasible = solve_cpsat(problem, time_limit=rest, seed=seed,
                                                        hint=hint)
@@ -86,31 +90,33 @@ def _m_cpsat(problem, kind, time_limit, seed, t0):
     if bound is not None and obj - bound <= 1e-6 * max(1.0, abs(obj)):
         return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "cpsat")
     return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "cpsat",
-                   None if proven else "time")
+                   None if proven else Limit.TIME)
 
 
-def _m_milp(problem, kind, time_limit, seed, t0):
+def _m_milp(problem, kind, time_limit, seed, t0, params=None):
     if problem.precedences or not problem.closed:
-        return _m_cpsat(problem, kind, time_limit, seed, t0)
+        return _m_cpsat(problem, kind, time_limit, seed, t0, params)
     if problem.num_clusters <= 3:
-        return _m_held_karp(problem, kind, time_limit, seed, t0)
+        return _m_held_karp(problem, kind, time_limit, seed, t0, params)
     if bounded_held_karp_small(problem):
         from robocell.sequencing.held_karp import held_karp_bounded
         tour, obj, stats = held_karp_bounded(problem)
         return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "held_karp", stats=stats)
     from robocell.sequencing.lns import lns
-    from robocell.sequencing.milp import solve_milp
-    hint, hobj, _ = lns(problem, time_limit=min(2.0, 0.1 * time_limit), seed=seed)
+    from robocell.sequencing.milp import gtsp_milp
+    hint, hobj, _ = lns(problem, time_limit=min(2.0, 0.1 * time_limit), seed=seed,
+                        params=pick(params, LNSParams))
     rest = max(0.1, time_limit - (time.perf_counter() - t0))
-    tour, obj, bound, proven, stats = solve_milp(problem, time_limit=rest, seed=seed,
-                                                    hint_objective=hobj, hint_tour=hint)
+    tour, obj, bound, proven, stats = gtsp_milp(problem, time_limit=rest, seed=seed,
+                                                hint_objective=hobj, hint_tour=hint,
+                                                params=pick(params, GTSPMilpParams))
     if proven:
         return _result(kind, Status.OPTIMAL, tour, obj, obj, t0, "milp", stats=stats)
     if bound is not None and hobj - bound <= 1e-6 * max(1.0, abs(hobj)):
         return _result(kind, Status.OPTIMAL, hint, hobj, bound, t0, "milp", stats=stats)
     if tour is None or obj > hobj:
         tour, obj = hint, hobj
-    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", "time", stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "milp", Limit.TIME, stats)
 
 
 def held_karp_small(problem) -> bool:
@@ -120,13 +126,13 @@ def held_karp_small(problem) -> bool:
     return states <= AUTO_MAX_STATES and work <= AUTO_MAX_WORK
 
 
-def _m_ils(problem, kind, time_limit, seed, t0, **kw):
+def _m_ils(problem, kind, time_limit, seed, t0, params=None, **kw):
     from robocell.sequencing.ils import applicable, ils
     if not applicable(problem):
-        return _m_lns(problem, kind, time_limit, seed, t0, **kw)
+        return _m_lns(problem, kind, time_limit, seed, t0, params, **kw)
     tour, obj, stats = ils(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
-                           seed=seed, **kw)
-    limit = "time" if stats.get("time_limit_hit") else None
+                           seed=seed, params=pick(params, ILSParams), **kw)
+    limit = Limit.TIME if stats.get("time_limit_hit") else None
     return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "ils", limit, stats)
 
 
@@ -143,16 +149,16 @@ def bounded_held_karp_small(problem) -> bool:
     return states <= MAX_STATES and work / reps <= BOUNDED_HK_MAX_WORK
 
 
-def _m_sop(problem, kind, time_limit, seed, t0, **kw):
+def _m_sop(problem, kind, time_limit, seed, t0, params=None, **kw):
     if held_karp_small(problem):
-        return _m_held_karp(problem, kind, time_limit, seed, t0)
+        return _m_held_karp(problem, kind, time_limit, seed, t0, params)
     from robocell.sequencing.sop import sop_ils
     out = sop_ils(problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)),
-                  seed=seed, **kw)
+                  seed=seed, params=pick(params, SOPParams), **kw)
     if out is None:
-        return _m_lns(problem, kind, time_limit, seed, t0, **kw)
+        return _m_lns(problem, kind, time_limit, seed, t0, params, **kw)
     tour, obj, stats = out
-    limit = "time" if stats.get("time_limit_hit") else None
+    limit = Limit.TIME if stats.get("time_limit_hit") else None
     return _result(kind, Status.FEASIBLE, tour, obj, None, t0, "sop", limit, stats)
 
 
@@ -161,21 +167,22 @@ def _large_ok(problem):
     return problem.closed and not problem.precedences and symmetric(problem.cost)
 
 
-def _m_large(problem, kind, time_limit, seed, t0):
+def _m_large(problem, kind, time_limit, seed, t0, params=None):
     if not _large_ok(problem):
-        return _m_lns(problem, kind, time_limit, seed, t0)
+        return _m_lns(problem, kind, time_limit, seed, t0, params)
     from robocell.sequencing.large import solve_large
     tour, obj, bound, stats = solve_large(
-        problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)), seed=seed)
+        problem, time_limit=max(0.0, time_limit - (time.perf_counter() - t0)), seed=seed,
+        params=pick(params, LargeParams))
     if bound is not None and obj - bound <= 1e-9 * max(1.0, abs(obj)):
         return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "large", stats=stats)
-    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", "time", stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", Limit.TIME, stats)
 
 
 def solve_coords(problem, *, method: str = "auto", time_limit: float = 10.0, seed: int = 0,
-                 kind: str = "gtsp") -> SolveResult:
+                 kind: str = "gtsp", params=None) -> SolveResult:
     """Solve a ``large.CoordProblem`` (a coordinate file above formats.MAX_NODES nodes, no
-    matrix): only the ``large`` method applies (``auto`` = ``large``)."""
+    matrix): only the ``large`` method applies (``auto`` = ``large``); ``params``: LargeParams."""
     from robocell.sequencing.large import solve_large
     if method not in ("auto", "large"):
         raise StationError(f"method {method} needs the dense matrix, which is not built above "
@@ -185,29 +192,30 @@ def solve_coords(problem, *, method: str = "auto", time_limit: float = 10.0, see
         raise StationError("time_limit must be positive", key="time_limit", value=time_limit,
                            fix="give seconds > 0")
     t0 = time.perf_counter()
-    tour, obj, bound, stats = solve_large(problem, time_limit=time_limit, seed=seed)
+    tour, obj, bound, stats = solve_large(problem, time_limit=time_limit, seed=seed,
+                                          params=pick(params, LargeParams))
     errs = check_tour(problem, tour)
     if errs:   # an internal bug, never a user error
         raise RuntimeError(f"sequencing method large produced an invalid tour: {errs}")
     if bound is not None and obj - bound <= 1e-9 * max(1.0, abs(obj)):
         return _result(kind, Status.OPTIMAL, tour, obj, bound, t0, "large", stats=stats)
-    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", "time", stats)
+    return _result(kind, Status.FEASIBLE, tour, obj, bound, t0, "large", Limit.TIME, stats)
 
 
-def _m_auto(problem, kind, time_limit, seed, t0, **kw):
+def _m_auto(problem, kind, time_limit, seed, t0, params=None, **kw):
     from robocell.sequencing.large import prefer_large
     if held_karp_small(problem):
-        return _m_held_karp(problem, kind, time_limit, seed, t0)
+        return _m_held_karp(problem, kind, time_limit, seed, t0, params)
     # large is stopped by the clock only: with an iteration budget (kw) lns keeps it deterministic
     if (not kw and prefer_large(problem.num_nodes, problem.num_clusters, time_limit)
             and _large_ok(problem)):
-        return _m_large(problem, kind, time_limit, seed, t0)
+        return _m_large(problem, kind, time_limit, seed, t0, params)
     if problem.precedences and all(len(c) == 1 for c in problem.clusters):
-        return _m_sop(problem, kind, time_limit, seed, t0, **kw)
+        return _m_sop(problem, kind, time_limit, seed, t0, params, **kw)
     from robocell.sequencing.ils import applicable
     if applicable(problem):
-        return _m_ils(problem, kind, time_limit, seed, t0, **kw)
-    return _m_lns(problem, kind, time_limit, seed, t0, **kw)
+        return _m_ils(problem, kind, time_limit, seed, t0, params, **kw)
+    return _m_lns(problem, kind, time_limit, seed, t0, params, **kw)
 
 
 METHODS: dict[str, Callable] = {
@@ -223,13 +231,16 @@ METHODS: dict[str, Callable] = {
 
 
 def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_limit: float = 10.0,
-               seed: int = 0, kind: str = "gtsp", iterations: int | None = None) -> SolveResult:
+               seed: int = 0, kind: str = "gtsp", iterations: int | None = None,
+               params=None) -> SolveResult:
     """Solve a GTSPProblem. solution = {"tour": [node index per cluster, in visiting order]}.
 
     ``time_limit`` in seconds; ``seed`` makes the heuristic reproducible (up to where the time limit
     cuts it). ``iterations`` (methods lns, sop, ils and auto): stop the heuristic after that many
     iterations, so a seed gives the same tour whatever the machine load; the time limit stays an
-    upper cap.
+    upper cap. ``params``: the Params of the backends, one or a tuple (LNSParams, ILSParams,
+    SOPParams, LargeParams, GTSPMilpParams); each backend takes its own type, the defaults
+    otherwise.
     Infeasible precedences give status infeasible.
     """
     if not isinstance(problem, GTSPProblem):
@@ -237,15 +248,16 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
     if time_limit is None or not time_limit > 0:
         raise StationError("time_limit must be positive", key="time_limit", value=time_limit,
                            fix="give seconds > 0")
+    pick(params, LNSParams)               # StationError unless Params objects
     t0 = time.perf_counter()
     name, func = resolve_method(method, METHODS, "sequencing")
     problem.precedence_closure()          # StationError on a precedence cycle
     if _trivially_infeasible(problem):
         return _result(kind, Status.INFEASIBLE, None, None, None, t0, name)
     if func in (_m_lns, _m_auto, _m_sop, _m_ils) and iterations is not None:
-        res = func(problem, kind, time_limit, seed, t0, max_iterations=int(iterations))
+        res = func(problem, kind, time_limit, seed, t0, params, max_iterations=int(iterations))
     elif func in METHODS.values():
-        res = func(problem, kind, time_limit, seed, t0)
+        res = func(problem, kind, time_limit, seed, t0, params)
     else:
         tour = func(problem, time_limit=time_limit, seed=seed)
         errs = check_tour(problem, tour)
@@ -261,18 +273,20 @@ def solve_gtsp(problem: GTSPProblem, *, method: str | Callable = "auto", time_li
 
 def solve_tsp(cost, *, closed: bool = True, start: int | None = None,
               method: str | Callable = "auto", time_limit: float = 10.0, seed: int = 0,
-              kind: str | None = None) -> SolveResult:
-    """TSP/ATSP on an (n, n) cost matrix; tour = node indices. ``start`` fixes the first node."""
+              kind: str | None = None, params=None) -> SolveResult:
+    """TSP/ATSP on an (n, n) cost matrix; tour = node indices. ``start`` fixes the first node.
+    ``params`` as in solve_gtsp."""
     cost = np.asarray(cost, dtype=float)
     p = GTSPProblem(cost, [[i] for i in range(len(cost))], start_cluster=start, closed=closed)
     if kind is None:
         kind = "tsp" if p.is_symmetric() else "atsp"
-    return solve_gtsp(p, method=method, time_limit=time_limit, seed=seed, kind=kind)
+    return solve_gtsp(p, method=method, time_limit=time_limit, seed=seed, kind=kind,
+                      params=params)
 
 
 def solve_sop(cost, precedences, *, start: int = 0, end: int | None = None,
-              method: str | Callable = "auto", time_limit: float = 10.0, seed: int = 0
-              ) -> SolveResult:
+              method: str | Callable = "auto", time_limit: float = 10.0, seed: int = 0,
+              params=None) -> SolveResult:
     """Sequential ordering: open Hamiltonian path from ``start`` (and ending at ``end`` if given)
     with node precedences ``(a, b)`` = a before b. Objective = sum of the arc costs on the path."""
     cost = np.asarray(cost, dtype=float)
@@ -282,4 +296,5 @@ def solve_sop(cost, precedences, *, start: int = 0, end: int | None = None,
         precs |= {(v, end) for v in range(n) if v != end}
     p = GTSPProblem(cost, [[i] for i in range(n)], precedences=sorted(precs), start_cluster=start,
                     closed=False)
-    return solve_gtsp(p, method=method, time_limit=time_limit, seed=seed, kind="sop")
+    return solve_gtsp(p, method=method, time_limit=time_limit, seed=seed, kind="sop",
+                      params=params)

@@ -31,10 +31,10 @@ import time
 import numpy as np
 from numba import njit
 
+from robocell.sequencing.params import SOPParams
 from robocell.sequencing.problem import GTSPProblem
 
 EPS = 1e-9
-KICK_MAX = 12  # longest segment of a double-bridge kick
 
 
 @njit(cache=True)
@@ -251,7 +251,7 @@ def _kick(seq, sptr, slist, pos, tmp, maxlen):
 
 @njit(cache=True)
 def _ils_batch(C, sptr, slist, pptr, plist, npred0, cur, best, state, n_iter, seed, stall_back,
-               stall_restart, target, max_it):
+               stall_restart, target, max_it, kick_max):
     """Up to n_iter ILS iterations. state = [cur_cost, best_cost, since_best, iterations, stamp,
     since_restart]."""
     N = cur.shape[0]
@@ -262,7 +262,7 @@ def _ils_batch(C, sptr, slist, pptr, plist, npred0, cur, best, state, n_iter, se
     instack = np.zeros(N, dtype=np.bool_)
     stamp = int(state[4])
     cand = np.empty(N, dtype=np.int64)
-    maxlen = max(1, min(KICK_MAX, (N - 2) // 3))
+    maxlen = max(1, min(kick_max, (N - 2) // 3))
     for _ in range(n_iter):
         if state[1] <= target or (max_it > 0 and state[3] >= max_it):
             break
@@ -345,10 +345,14 @@ def _adjacency(N, pairs):
 
 
 def sop_ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
-            max_iterations: int | None = None, target: float | None = None):
+            max_iterations: int | None = None, target: float | None = None,
+            params: SOPParams = SOPParams()):
     """Iterated SOP-3-exchange search. Returns (tour, objective, stats) or None when the problem
-    has non-singleton clusters (or a closed tour without start): use lns then."""
+    has non-singleton clusters (or a closed tour without start): use lns then. ``params``:
+    SOPParams."""
     t0 = time.perf_counter()
+    if not isinstance(params, SOPParams):
+        raise TypeError("params must be a SOPParams")
     aug = _augment(problem)
     if aug is None:
         return None
@@ -388,7 +392,7 @@ def sop_ils(problem: GTSPProblem, *, time_limit: float = 10.0, seed: int = 0,
         tb = time.perf_counter()
         nb = batch if max_iterations is None else int(min(batch, max_iterations - state[3]))
         _ils_batch(C, sptr, slist, pptr, plist, npred0, cur, best, state, nb, seed * 1_000_003,
-                   stall_back, stall_restart, tgt, int(max_iterations or 0))
+                   stall_back, stall_restart, tgt, int(max_iterations or 0), params.kick_max)
         dt = time.perf_counter() - tb
         if dt < 0.01:
             batch = min(2 * batch, 1 << 20)
