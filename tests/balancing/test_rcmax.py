@@ -416,14 +416,16 @@ def test_cover_search_against_enumeration():
     every load <= C (checked here), 'infeasible' only when enumeration finds no schedule <= C, and
     with a pool large enough to be complete it finds a schedule whenever one exists. Small pools
     (escalation path) stay valid."""
-    from robocell.balancing.rcmax_cover import COMPLETE_DIRECT, cover_search
+    from robocell.balancing.params import CoverParams
+    from robocell.balancing.rcmax_cover import cover_search
+    direct = CoverParams().complete_direct
     rng = np.random.default_rng(17)
     for k in range(12):
         n, m, t, opt, T = _small_int_instance(rng)
         for C in range(int(opt) - 3, int(opt) + 2):
             for u in (_probe_multipliers(T, C, k), rng.uniform(0, 20, n), np.zeros(n)):
                 for targets in ((10 ** 6,), (2, 4, 8)):
-                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets, direct=0 if len(targets) > 1 else COMPLETE_DIRECT)
+                    r = cover_search(T, C, u, 5.0, seed=k, targets=targets, direct=0 if len(targets) > 1 else direct)
                     if r.assignment is not None:
                         loads = np.zeros(m)
                         for i, rob in enumerate(r.assignment):
@@ -528,17 +530,19 @@ def test_branch_and_price_against_highs():
         assert below.infeasible and below.assignment is None, (k, below.stats)
 
 
-def test_cover_search_branch_and_price_path(monkeypatch):
+def test_cover_search_branch_and_price_path():
     """cover_search goes to branch and price when the complete pool is too large for the LP
     branching (forced here with a limit of 0 columns): same answers as enumeration."""
     from robocell.balancing import rcmax_cover
-    monkeypatch.setattr(rcmax_cover, "LP_MAX_COLUMNS", 0)
+    from robocell.balancing.params import CoverParams
+    prm = CoverParams(lp_max_columns=0)
     rng = np.random.default_rng(29)
     for k in range(10):
         n, m, t, opt, T = _small_int_instance(rng)
         for C in range(int(opt) - 2, int(opt) + 2):
             u = _probe_multipliers(T, C, k)
-            r = rcmax_cover.cover_search(T, C, u, 5.0, seed=k, direct=0, bp_time_limit=10.0)
+            r = rcmax_cover.cover_search(T, C, u, 5.0, seed=k, direct=0, bp_time_limit=10.0,
+                                         params=prm)
             if r.stats.get("cover_delta", -1) >= 0:
                 assert r.stats["cover_bp"], (k, C, r.stats)
             if opt <= C:

@@ -202,7 +202,7 @@ def test_heuristic_on_a_work_budget_is_deterministic():
     runs = [solve_heuristic(p, time_limit=60, seed=2, max_rounds=5, gtsp_method=Budget().gtsp)
             for _ in range(2)]
     assert runs[0].solution == runs[1].solution
-    assert runs[0].limit == "iterations" and runs[0].stats["iterations"] == 5
+    assert runs[0].limit == "work" and runs[0].stats["iterations"] == 5
     assert check_routing(p, runs[0].solution) == []
 
 

@@ -24,7 +24,9 @@ import numpy as np
 
 from robocell.errors import StationError
 from robocell.files import read_input
-from robocell.result import SolveResult, Status, resolve_method
+from robocell.balancing.params import LagrangianParams
+from robocell.params import pick
+from robocell.result import Limit, SolveResult, Status, resolve_method
 
 Option = tuple[int, int, int]  # (task, robot, alternative)
 MAX_OPTIONS = 10_000_000       # (task, machine) times a file may give: bounds memory and work
@@ -358,7 +360,7 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     instead of the makespan, for feasibility runs with the makespan fixed (lower = upper bound):
     it steers HiGHS' LP and heuristics (e.g. total work, Lagrangian reduced costs); max_nodes:
     branch-and-bound node limit, a work limit that keeps the result independent of the machine's
-    speed (then `limit` is "work", not "time")."""
+    speed (then `limit` is Limit.NODES, not Limit.TIME)."""
     import highspy
     t0 = time.perf_counter()
     n, m = problem.num_tasks, problem.num_robots
@@ -467,7 +469,7 @@ def solve_milp(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0
     proven = status == highspy.HighsModelStatus.kOptimal
     if work_costs is not None:   # HiGHS' bound and optimality are about the work, not the makespan
         bound, proven = lower_bound, False
-    limit = "time" if status == highspy.HighsModelStatus.kTimeLimit else "work"
+    limit = Limit.TIME if status == highspy.HighsModelStatus.kTimeLimit else Limit.NODES
     return _result(problem, "milp", t0, machines, alts, bound, proven, limit,
                    {"nodes": int(info.mip_node_count)})
 
@@ -546,16 +548,14 @@ def solve_cpsat(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 
 
 
 # ----------------------------------------------------------------------------------- dedicated
-PROBE_SHARE = 0.08        # time of each call of the first (top-down) probe of solve_lagrangian: a
-#                           probe that has not proven the incumbent by then rarely does, and the
-#                           cover phase decides such capacities faster
-COVER_SHARE = 0.35        # share of the time limit for the exact cover phase of solve_lagrangian
-COVER_SHARE_TIGHT = 0.5   # ... when the lower bound is one below the incumbent
-COVER_SHARE_LP = 0.85     # ... and the pool at the bound goes to the LP branching (its proofs
-#                           need time: JobsCorre/131 about 17 s; the later steps rarely close)
+# LagrangianParams (robocell.balancing.params): probe_share is the time of each call of the first
+# (top-down) probe: a probe that has not proven the incumbent by then rarely does, and the cover
+# phase decides such capacities faster; cover_share_lp is long because the LP branching's proofs
+# need the time (the later steps rarely close).
 
 
-def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0) -> SolveResult:
+def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: int = 0,
+                     params: LagrangianParams = LagrangianParams()) -> SolveResult:
     """Dedicated exact method (after Åblad, Strömberg & Spensieri 2021, simplified):
 
     1. upper bound: greedy + iterated local search (moves, swaps and length-2 ejection chains off
@@ -575,9 +575,12 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
        optimal), stopping at each improving solution to retry the probe at the new incumbent.
     Conflicts and alternatives are relaxed in the bound (still a valid bound) and respected by the
     heuristic and the MILP. Non-integer data skip step 2 (MILP on the full model with the hint).
+    ``params``: LagrangianParams (with the cover search's CoverParams inside).
     """
     from robocell.balancing import _rcmax_fast as fast
     from robocell.balancing.rcmax_cover import cover_search
+    if not isinstance(params, LagrangianParams):
+        raise TypeError("params must be a LagrangianParams")
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     n, m = problem.num_tasks, problem.num_robots
@@ -757,7 +760,8 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             if end - time.perf_counter() <= 0.01:
                 return False
             res = cover_search(T, C, u, end - time.perf_counter(), int(seed),
-                               bp_time_limit=min(deadline, t_call + budget_bp) - time.perf_counter())
+                               bp_time_limit=min(deadline, t_call + budget_bp) - time.perf_counter(),
+                               params=params.cover)
             lp_pool[C] = "bp" if res.stats.get("cover_bp") else bool(res.stats.get("cover_lp_branch"))
             stats["cover_runs"] = stats.get("cover_runs", 0) + 1
             stats["cover_seconds"] = round(stats.get("cover_seconds", 0.0) + res.stats.get("cover_seconds", 0.0), 3)
@@ -782,7 +786,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
         # short probe (easy instances are proven here); then the exact cover of near-optimal
         # knapsack columns from the bound up; then more local search in chunks, a quick probe
         # after each improvement; then a longer probe at the incumbent.
-        done = probe(PROBE_SHARE * time_limit)
+        done = probe(params.probe_share * time_limit)
         if not done and integral and not has_conf:
             # bottom-up, C = lb, lb + 1, ..., UB - 1: a schedule at C is optimal unless a C below
             # is still open (the lower bound is usually the optimum or one below), a pool proven
@@ -794,10 +798,10 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
             while not done:
                 # more time when the bound is already one below the incumbent: then only a
                 # schedule is missing, which the later steps rarely find
-                share = ((COVER_SHARE_LP if lp_pool.get(lbs) else COVER_SHARE_TIGHT)
-                         if lbs >= cap(ub) else COVER_SHARE)
+                share = ((params.cover_share_lp if lp_pool.get(lbs) else params.cover_share_tight)
+                         if lbs >= cap(ub) else params.cover_share)
                 if "bp" in lp_pool.values():
-                    share = COVER_SHARE_LP   # branch and price: its proofs and dives need the time
+                    share = params.cover_share_lp   # branch and price: its proofs and dives need the time
                 left = t_cover + share * time_limit - time.perf_counter()
                 C = max(C, lbs)
                 if C > cap(ub) and lp_pool.get(lbs):
@@ -812,7 +816,7 @@ def solve_lagrangian(problem: RcmaxProblem, *, time_limit: float = 30.0, seed: i
                 # branch and price at the bound gets the longer share, split in two when the
                 # capacity above is open too (a proof at the bound can take all of it; a
                 # schedule one above is often found by its dive)
-                left_bp = t_cover + COVER_SHARE_LP * time_limit - time.perf_counter()
+                left_bp = t_cover + params.cover_share_lp * time_limit - time.perf_counter()
                 ub_before = ub
                 if cover(C, budget, left_bp / min(2, cap(ub) - C + 1) if C == lbs else budget):
                     # a new incumbent is often proven by a short probe; after a proof at C the
@@ -941,14 +945,20 @@ METHODS = {"milp": solve_milp, "cpsat": solve_cpsat, "lagrangian": solve_lagrang
            "heuristic": solve_heuristic}
 
 
-def solve_rcmax(problem: RcmaxProblem, *, method="auto", time_limit: float = 30.0, seed: int = 0) -> SolveResult:
+def solve_rcmax(problem: RcmaxProblem, *, method="auto", time_limit: float = 30.0, seed: int = 0,
+                params=None) -> SolveResult:
     """Solve R||Cmax with alternatives and conflicts.
 
     method: "auto" (= "lagrangian"), "lagrangian" (dedicated exact method), "milp" (HiGHS),
     "cpsat" (OR-Tools CP-SAT), "heuristic" (iterated local search, no proof), or a callable.
+    params: LagrangianParams (the lagrangian method's; the others have no tuning parameters),
+    alone or in a tuple.
     Returns a SolveResult with objective = makespan and bound = proven lower bound.
     """
+    lag = pick(params, LagrangianParams)      # StationError unless Params objects
     if method == "auto":
         method = "lagrangian"
     name, fn = resolve_method(method, METHODS, "rcmax")
+    if fn is solve_lagrangian:
+        return fn(problem, time_limit=time_limit, seed=seed, params=lag)
     return fn(problem, time_limit=time_limit, seed=seed)

@@ -19,18 +19,15 @@ Integer data only; no conflicts.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from robocell.balancing._rcmax_fast import knapsack_buffers, knapsack_dp
+from robocell.balancing.params import BranchPriceParams
+from robocell.balancing.rcmax_cover import CoverResult
 
 SCALE = 1 << 30     # duals scaled to integers for the exact certificate
-ALPHA = 0.5         # Wentges smoothing: weight of the stability centre in the pricing point
-DIVE_FIX = 0.9      # the dive fixes every task whose best pair value is at least this
-PURGE_AT = 6000     # more LP columns than this at a node: keep the PURGE_KEEP best (and the basis)
-PURGE_KEEP = 3000
 
 
 @njit(cache=True, inline="always")
@@ -114,20 +111,18 @@ def _certificate(T, C, assigned, allowed, pii):
     return total > kp
 
 
-@dataclass
-class BPResult:
-    assignment: np.ndarray | None       # robot per task, makespan <= C; None if none found
-    infeasible: bool                    # proven: no schedule with makespan <= C
-    stats: dict = field(default_factory=dict)
-
-
 def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
-              dive_share: float = 0.3) -> BPResult:
+              dive_share: float = 0.3,
+              params: BranchPriceParams = BranchPriceParams()) -> CoverResult:
     """Branch and price at makespan C (integer times T, tasks x robots, -1 = not allowed).
     columns: optional initial columns (ncol, out_jobs, starts, robot) as rcmax_cover enumerates
     them (column c: tasks out_jobs[starts[c]:starts[c + 1]] on robot[c], load <= C).
-    dive_share: share of the time for the price-and-dive heuristic before the exhaustive search."""
+    dive_share: share of the time for the price-and-dive heuristic before the exhaustive search.
+    params: BranchPriceParams. Returns a CoverResult (rcmax_cover's result type)."""
     import highspy
+    if not isinstance(params, BranchPriceParams):
+        raise TypeError("params must be a BranchPriceParams")
+    P = params
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     T = np.ascontiguousarray(T, dtype=np.int64)
@@ -136,7 +131,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
     stats = {"bp_nodes": 0, "bp_columns": 0, "bp_lps": 0}
     ok = (T >= 0) & (T <= C)
     if not ok.any(axis=1).all():
-        return BPResult(None, True, stats)
+        return CoverResult(None, True, stats)
     allowed = ok.copy()
     assigned = np.full(n, -1, dtype=np.int64)
 
@@ -186,9 +181,9 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
 
     def purge():
         """Delete the nonbasic columns of worst reduced cost (at the last LP's duals) once the
-        LP holds more than PURGE_AT; pricing brings back any that is needed."""
+        LP holds more than purge_at; pricing brings back any that is needed."""
         nonlocal ncol
-        if ncol <= PURGE_AT or last[0] is None:
+        if ncol <= P.purge_at or last[0] is None:
             return
         pi, nu = last
         basis = h.getBasis()
@@ -197,7 +192,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         score = masks[:ncol] @ pi - nu[robs[:ncol]]          # minus the reduced cost
         score[basic] = np.inf
         keep = np.zeros(ncol, dtype=bool)
-        keep[np.argsort(-score, kind="stable")[:PURGE_KEEP]] = True
+        keep[np.argsort(-score, kind="stable")[:P.purge_keep]] = True
         keep |= basic
         gone = np.flatnonzero(~keep)
         if not len(gone):
@@ -258,7 +253,7 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
 
     def result(assignment, infeasible):
         stats["bp_seconds"] = round(time.perf_counter() - t0, 3)
-        return BPResult(assignment, infeasible, stats)
+        return CoverResult(assignment, infeasible, stats)
 
     if columns is not None:
         # (ncol, out_jobs, starts, robot) as rcmax_cover enumerates them
@@ -312,8 +307,8 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
             # Wentges smoothing: price at a point between the best dual (stability centre) and
             # the LP's; columns that price out for the LP duals are added, else (mispricing) the
             # LP duals are priced themselves
-            for point in (("smooth", "lp") if centre[0] is not None and ALPHA > 0 else ("lp",)):
-                q = pi if point == "lp" else ALPHA * centre[0] + (1 - ALPHA) * pi
+            for point in (("smooth", "lp") if centre[0] is not None and P.alpha > 0 else ("lp",)):
+                q = pi if point == "lp" else P.alpha * centre[0] + (1 - P.alpha) * pi
                 proven, lagr = certified(q)
                 if np.isfinite(lagr) and (centre[0] is None or lagr > centre[1]):
                     centre[0], centre[1] = q.copy(), lagr    # (a certificate's dual too: it
@@ -351,13 +346,13 @@ def bp_search(T: np.ndarray, C: int, time_limit: float, columns=None,
         return "branch", (j, r, X[j, r] >= 0.5, X)
 
     def dive_picks(info):
-        """Branchings of the dive: every free task whose best pair value is >= DIVE_FIX on its
+        """Branchings of the dive: every free task whose best pair value is >= dive_fix on its
         robot, or else the largest fractional pair; each (task, robot, on)."""
         X = info[3].copy()
         X[assigned >= 0, :] = -1.0
         best_r = X.argmax(axis=1)
         best_x = X[np.arange(n), best_r]
-        picks = np.flatnonzero(best_x >= DIVE_FIX)
+        picks = np.flatnonzero(best_x >= P.dive_fix)
         if not len(picks):
             picks = [int(np.argmax(np.where(best_x < 1 - 1e-6, best_x, -1.0)))]
         return [(int(j), int(best_r[j]), True) for j in picks]

@@ -14,13 +14,14 @@ by a depth-first search pruned by knapsack tables, and looks for an exact cover 
 robot, each task in one): a bitset depth-first search, then, for a pool that holds every column
 up to delta, branching on (task, robot) pairs over the set-partitioning LP (its LP pruning
 decides where the other two branch blindly), then CP-SAT. A complete pool of at most
-COMPLETE_DIRECT columns is searched at once; otherwise pools of about COLUMN_TARGETS[0],
-COLUMN_TARGETS[1], ... columns in turn (a cover in a small pool is found faster). A complete pool
+complete_direct columns is searched at once; otherwise pools of about column_targets[0],
+column_targets[1], ... columns in turn (a cover in a small pool is found faster). A complete pool
 without cover proves that no schedule of makespan <= C exists. This is the column-enumeration idea of
 exact VRP methods (routes with reduced cost below the gap) applied to the knapsack columns of the
 Lagrangian relaxation that the dedicated R||Cmax method uses (Åblad, Strömberg & Spensieri 2021).
 
-Integer data only (loads compared exactly); no conflicts (the columns do not see them).
+Integer data only (loads compared exactly); no conflicts (the columns do not see them). The
+lower-case names are fields of CoverParams (robocell.balancing.params).
 """
 from __future__ import annotations
 
@@ -29,41 +30,40 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-COLUMN_TARGETS = (1000, 2000, 4000, 8000, 16000, 32000, 64000)
-U_FLOOR = 0.01     # multipliers below U_FLOOR * (task's fastest time) are raised to it: a task
-#                    worth nothing would multiply the columns (any u gives a valid delta)
-POOL_SHARE = 0.3   # share of the remaining time for one pool (the last pool: all of it)
-DFS_SHARE = 0.4    # ... of which the depth-first search gets that part, CP-SAT the rest
-# A complete pool (every column up to delta) of at most LP_MAX_COLUMNS: the DFS gets the first
-# COMPLETE_SHARES[0] of its time, the LP branching (_lp_branch_cover) the next [1], CP-SAT the rest
-# (JobsCorre/131 at C = 174, 5090 columns: the LP branching proves there is no cover in 14 s,
-# HiGHS's MILP in 65-93 s, CP-SAT and the DFS decide nothing in 200 s).
-COMPLETE_SHARES = (0.05, 0.8)
-LP_MAX_COLUMNS = 30000      # larger complete pools: no LP branching (its LPs get slow)
-COMPLETE_DIRECT = 8000      # a complete pool this small is searched at once, without the smaller
-#                             pools before it (they cannot prove anything, a cover is in it too)
-BP_SEED_COLUMNS = 4000      # complete pool > LP_MAX_COLUMNS: pools up to this size, then rcmax_bp
-BP_DIVE_SHARE = 0.5         # ... and of its time, the share of the price-and-dive heuristic
-BP_POOL_SHARE = 0.15        # ... each pool with this share of the remaining time
+from robocell.balancing.params import CoverParams
+
+# A complete pool (every column up to delta) of at most lp_max_columns: the DFS gets the first
+# complete_shares[0] of its time, the LP branching (_lp_branch_cover) the next [1], CP-SAT the rest
+# (on JobsCorre/131 at C = 174, 5090 columns, only the LP branching proves in time that there is
+# no cover). A complete pool of at most complete_direct columns is searched without the smaller
+# pools before it (they cannot prove anything, and a cover is in it too).
 SCALE = 1e6        # multipliers scaled to integers with the largest about SCALE (exact sums)
 
 
 @dataclass
 class CoverResult:
+    """What a search at a fixed makespan C found (cover_search and rcmax_bp.bp_search)."""
     assignment: np.ndarray | None       # robot per task, makespan <= C; None if none found
     infeasible: bool                    # proven: no schedule with makespan <= C
     stats: dict = field(default_factory=dict)
 
 
 def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: int = 0,
-                 targets=COLUMN_TARGETS, direct: int = COMPLETE_DIRECT,
-                 bp_time_limit: float | None = None) -> CoverResult:
+                 targets=None, direct: int | None = None,
+                 bp_time_limit: float | None = None,
+                 params: CoverParams = CoverParams()) -> CoverResult:
     """Exact cover search at makespan C (integer times T, tasks x robots, -1 = not allowed) with
     multipliers u (any real vector; the Lagrangian probe's best ones keep the pools small).
-    targets: the pool sizes tried in turn; a complete pool of at most `direct` columns is tried
-    alone instead. bp_time_limit: the time limit instead of time_limit when the complete pool is
-    too large for the LP branching and the search goes to branch and price (rcmax_bp)."""
+    targets: the pool sizes tried in turn (default params.column_targets); a complete pool of at
+    most `direct` (default params.complete_direct) columns is tried alone instead. bp_time_limit:
+    the time limit instead of time_limit when the complete pool is too large for the LP
+    branching and the search goes to branch and price (rcmax_bp). params: CoverParams."""
     from robocell.balancing import _rcmax_fast as fast
+    if not isinstance(params, CoverParams):
+        raise TypeError("params must be a CoverParams")
+    P = params
+    targets = P.column_targets if targets is None else tuple(targets)
+    direct = P.complete_direct if direct is None else int(direct)
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     T = np.ascontiguousarray(T, dtype=np.int64)
@@ -74,7 +74,7 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
     if not ok.any(axis=1).all():
         return CoverResult(None, True, stats)
     mins = np.where(ok, T, np.iinfo(np.int64).max).min(axis=1).astype(float)
-    u = np.maximum(np.asarray(u, dtype=float), U_FLOOR * np.maximum(mins, 1.0))
+    u = np.maximum(np.asarray(u, dtype=float), P.u_floor * np.maximum(mins, 1.0))
     ui = np.maximum(1, np.floor(u * (SCALE / u.max()))).astype(np.int64)
     kp = fast.knapsack_values_int(T, C, ui)
     delta = int(kp.sum() - ui.sum())
@@ -109,16 +109,16 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
 
     # the complete pool, if the LP branching can take it (a pool of at most `direct` columns is
     # searched at once; a larger one is reached by the pools of growing size)
-    full = enumerate_pool(delta, max(direct, LP_MAX_COLUMNS))
+    full = enumerate_pool(delta, max(direct, P.lp_max_columns))
     if full is not None and full[0] <= direct:
         targets = (direct,)
     # a complete pool too large for the LP branching: a few small pools (schedules are often in
     # them), then branch and price seeded with the last one (rcmax_bp: proofs without the pool)
     use_bp = full is None
-    pool_share = POOL_SHARE
+    pool_share = P.pool_share
     if use_bp:
-        targets = tuple(t for t in targets if t <= BP_SEED_COLUMNS) or targets[:1]
-        pool_share = BP_POOL_SHARE
+        targets = tuple(t for t in targets if t <= P.bp_seed_columns) or targets[:1]
+        pool_share = P.bp_pool_share
         if bp_time_limit is not None:
             deadline = t0 + bp_time_limit
     stats["cover_bp"] = use_bp
@@ -155,15 +155,15 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
         share = deadline - time.perf_counter() if last else max(1.0, pool_share * (deadline - time.perf_counter()))
         t_pool = time.perf_counter()
         end = min(deadline, t_pool + share)
-        use_lp = complete and ncol <= LP_MAX_COLUMNS
+        use_lp = complete and ncol <= P.lp_max_columns
         stats["cover_lp_branch"] = use_lp
-        f_dfs = COMPLETE_SHARES[0] if use_lp else DFS_SHARE
+        f_dfs = P.complete_shares[0] if use_lp else P.dfs_share
         status, cols = _exact_cover(n, m, ncol, out_jobs, starts, robot, pool[4], delta,
                                     min(deadline, t_pool + f_dfs * share))
         by = "dfs"
         if status == -1 and use_lp:
             status, cols = _lp_branch_cover(n, m, ncol, out_jobs, starts, robot, pool[4], delta,
-                                            min(end, t_pool + sum(COMPLETE_SHARES) * share))
+                                            min(end, t_pool + sum(P.complete_shares) * share))
             by = "lp_branch"
         if status == -1:
             status, cols = _cpsat_cover(n, m, ncol, out_jobs, starts, robot, seed, end)
@@ -185,7 +185,8 @@ def cover_search(T: np.ndarray, C: int, u: np.ndarray, time_limit: float, seed: 
     if use_bp and time.perf_counter() < deadline - 0.05:
         from robocell.balancing.rcmax_bp import bp_search
         seed_cols = pool[:4] if pool is not None else None
-        res = bp_search(T, C, deadline - time.perf_counter(), columns=seed_cols, dive_share=BP_DIVE_SHARE)
+        res = bp_search(T, C, deadline - time.perf_counter(), columns=seed_cols,
+                        dive_share=P.bp_dive_share, params=P.bp)
         stats.update(res.stats)
         if res.assignment is not None or res.infeasible:
             stats["cover_decided_by"] = "bp"

@@ -24,7 +24,9 @@ import numpy as np
 
 from robocell.errors import StationError
 from robocell.files import read_input
-from robocell.result import SolveResult, Status, resolve_method
+from robocell.balancing.params import RoutingLPParams
+from robocell.params import pick
+from robocell.result import Limit, SolveResult, Status, resolve_method
 
 
 @dataclass(frozen=True, eq=False)
@@ -516,8 +518,10 @@ def _prec_set(p: RoutingProblem) -> frozenset:
 
 def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: int = 0,
                     max_rounds: int | None = None, gtsp_method="auto",
-                    bound: str = "lp") -> SolveResult:
-    """Local search over assignments with solve_gtsp inside.
+                    bound: str = "lp", params: RoutingLPParams = RoutingLPParams()
+                    ) -> SolveResult:
+    """Local search over assignments with solve_gtsp inside (``params``: the LP bound's
+    RoutingLPParams).
 
     Greedy insertion start; then relocate / swap tasks between the longest route and the others
     (cheapest-insertion evaluation), re-optimizing the changed routes with solve_gtsp; random
@@ -533,7 +537,7 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
     t0 = time.perf_counter()
     if bound not in ("lp", "simple"):
         raise ValueError(f"unknown bound {bound!r}; choose lp or simple")
-    lp_lb = _lp_bounds(problem, 0.25 * time_limit, seed) if bound == "lp" else None
+    lp_lb = _lp_bounds(problem, 0.25 * time_limit, seed, params) if bound == "lp" else None
     deadline = t0 + 0.95 * time_limit
     p = problem
     R, n = p.num_robots, p.num_tasks
@@ -606,18 +610,19 @@ def solve_heuristic(problem: RoutingProblem, *, time_limit: float = 10.0, seed: 
     if lp_lb is not None:
         stats["lp_bounds"] = lp_lb
         lb = max([lb] + [b for b in lp_lb.values() if b is not None])
-    return _result(p, "heuristic", t0, best_routes, lb, False, "time" if cut else "iterations",
+    return _result(p, "heuristic", t0, best_routes, lb, False, Limit.TIME if cut else Limit.WORK,
                    stats)
 
 
-def _lp_bounds(problem: RoutingProblem, time_limit: float, seed: int) -> dict:
+def _lp_bounds(problem: RoutingProblem, time_limit: float, seed: int,
+               params: RoutingLPParams = RoutingLPParams()) -> dict:
     """The LP bound and the R||Cmax bound on its additive route bounds (routing_lp), within
     about `time_limit` s (both hold wherever their time limit stops them)."""
     from robocell.balancing.routing_lp import additive_rcmax_bound, routing_lp
     t0 = time.perf_counter()
     if problem.num_tasks == 0:
         return {}
-    lp = routing_lp(problem, time_limit=max(0.1, 0.7 * time_limit))
+    lp = routing_lp(problem, time_limit=max(0.1, 0.7 * time_limit), params=params)
     rest = time_limit - (time.perf_counter() - t0)
     add = None
     if lp.bound is not None and rest > 0.05:
@@ -932,16 +937,21 @@ def bnb_practical(problem: RoutingProblem) -> bool:
 
 
 def solve_routing(problem: RoutingProblem, *, method="auto", time_limit: float = 10.0,
-                  seed: int = 0, **options) -> SolveResult:
+                  seed: int = 0, params=None, **options) -> SolveResult:
     """Solve the min-max heterogeneous GVRP.
 
     method: "auto" (bnb up to 4 robots x 12 tasks, else heuristic), "bnb" (Paper E branch and
     bound, exact when it finishes), "heuristic" (local search with solve_gtsp inside), "ortools"
     (OR-Tools routing reference), or a callable. Objective = makespan (s); bound = proven lower
-    bound (s) when there is one. `options` go to the method (e.g. max_rounds for heuristic)."""
+    bound (s) when there is one. `options` go to the method (e.g. max_rounds for heuristic).
+    params: RoutingLPParams for the heuristic's LP bound (the other methods have no tuning
+    parameters), alone or in a tuple."""
+    lp_params = pick(params, RoutingLPParams)      # StationError unless Params objects
     if method == "auto":
         method = "bnb" if bnb_practical(problem) else "heuristic"
     name, fn = resolve_method(method, METHODS, "routing")
+    if fn is solve_heuristic:
+        options = {"params": lp_params, **options}
     res = fn(problem, time_limit=time_limit, seed=seed, **options)
     return res
 

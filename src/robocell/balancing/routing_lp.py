@@ -30,8 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-INIT_ARCS = 8          # cheapest out- and in-arcs per vertex in the first LP
-PRICE_PER_VERTEX = 6   # arcs taken in per vertex and pricing round (most negative first)
+from robocell.balancing.params import RoutingLPParams
+
 RC_TOL = 1e-7
 
 
@@ -67,12 +67,18 @@ def routing_lp_bound(problem, **options) -> float | None:
 
 
 def routing_lp(problem, *, time_limit: float = 30.0, max_rounds: int = 200, cuts: bool = True,
-               init_arcs: int = INIT_ARCS, stats: dict | None = None) -> RoutingLP:
+               init_arcs: int | None = None, stats: dict | None = None,
+               params: RoutingLPParams = RoutingLPParams()) -> RoutingLP:
     """Solve the LP of the module docstring for `problem` (a RoutingProblem). Deterministic
     (single-threaded simplex); the time limit is a cap: when it stops the loop, the bound of the
     last complete round is returned and stats["time_limit_hit"] is set. cuts=False: no subtour
     cuts (the assignment relaxation); init_arcs: cheapest arcs per vertex in the first LP (the
-    rest are priced in). `stats` (optional) is filled in as well."""
+    rest are priced in; default params.init_arcs). `stats` (optional) is filled in as well.
+    params: RoutingLPParams."""
+    if not isinstance(params, RoutingLPParams):
+        raise TypeError("params must be a RoutingLPParams")
+    if init_arcs is None:
+        init_arcs = params.init_arcs
     import highspy
     from robocell.highs import new_highs
     t0 = time.perf_counter()
@@ -203,7 +209,7 @@ def routing_lp(problem, *, time_limit: float = 30.0, max_rounds: int = 200, cuts
             neg = rc < -RC_TOL
             if not neg.any():
                 continue
-            U, V = _most_negative(rc, neg, PRICE_PER_VERTEX)
+            U, V = _most_negative(rc, neg, params.price_per_vertex)
             add_arcs(rob, U, V)
             added += len(U)
         pricing += bool(added)
