@@ -109,7 +109,7 @@ class SOPParams(Params):
 class LargeParams(Params):
     """Tuning of the large-instance search (``solve_large``)."""
     k_neighbours: int = param(8, lo=1, doc="neighbour clusters per cluster")
-    bound_nodes_per_s: float = param(10_000, lo=0.0, doc="the coordinate bound is computed when "
+    bound_nodes_per_s: float = param(10_000.0, lo=0.0, doc="the coordinate bound is computed when "
                                      "n <= this x time limit")
     copt_rate: float = param(1e7, lo=0.0, lo_open=True, doc="distance evaluations per second "
                              "assumed for the cluster optimization")
