@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from robocell.errors import StationError
-from robocell.result import resolve_method
+from robocell.result import Status, resolve_method
 from robocell.sync import cover
 from robocell.sync.problem import TIME_TOL, SyncInput, normalize
 from robocell.sync.timing import EventGraph
@@ -46,7 +46,7 @@ class SyncPlan:
     names: tuple
     points: tuple
     method: str
-    status: str
+    status: Status               # a str enum: compares and serializes as "optimal", ...
     bound: int | None
     num_zones: int
     starts: dict
@@ -56,6 +56,9 @@ class SyncPlan:
     comm_time: float
     seconds: float
     stats: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "status", Status(self.status))
 
     @property
     def num_points(self) -> int:
@@ -95,7 +98,7 @@ class SyncPlan:
     def sync_json(self) -> dict:
         """plan.json ``sync`` summary."""
         out = {"num_points": self.num_points, "num_zones": self.num_zones, "method": self.method,
-               "status": self.status, "bound": self.bound,
+               "status": self.status.value, "bound": self.bound,
                "delay_per_point": self.delay_per_point, "stop_time": self.stop_time,
                "comm_time": self.comm_time}
         if "exact_num_points" in self.stats:
