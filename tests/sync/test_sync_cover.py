@@ -203,3 +203,21 @@ def test_from_plan_round_trip():
     # the executed starts of the plan satisfy its own synchronization and zone orders
     assert check_sync(data["durations"], data["zones"], data["orders"], data["starts"],
                       plan["sync_points"]) == []
+
+
+def test_sync_plan_status_is_the_status_enum_and_json_unchanged():
+    """SyncPlan.status is robocell.result.Status (a str enum): it compares with the strings it
+    replaced, and the plan.json summary holds the plain string."""
+    import json
+
+    from robocell.result import Status
+    inst = random_instance(seed=3, num_robots=3, num_tasks=2, num_zones=4, idle=0.2)
+    args = (inst.durations, inst.zones, inst.orders, inst.starts)
+    for method in ("greedy", "milp"):
+        plan = synchronize(*args, method=method)
+        assert isinstance(plan.status, Status)
+        assert plan.status in ("optimal", "feasible")
+        out = plan.sync_json()
+        assert type(out["status"]) is str and out["status"] == plan.status.value
+        assert json.loads(json.dumps(plan.to_json()))["sync"]["status"] == plan.status.value
+        assert f"] {plan.status.value}:" in plan.summary()
