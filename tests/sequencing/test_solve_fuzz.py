@@ -17,7 +17,7 @@ from hypothesis import strategies as st  # noqa: E402
 
 from robocell.cli import main
 
-PER_EXAMPLE_S = 5.0
+PER_EXAMPLE_S = 10.0     # the issue's bound for any generated input (kernels compiled first)
 SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                       HealthCheck.function_scoped_fixture],
                 derandomize=True)
@@ -25,7 +25,7 @@ SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow,
 _DIR = tempfile.mkdtemp(prefix="robocell-fuzz-")
 
 
-def _run(kind: str, name: str, content, extra=()) -> int:
+def _run(kind: str, name: str, content, extra=(), timed: bool = True) -> int:
     path = Path(_DIR) / name
     if isinstance(content, bytes):
         path.write_bytes(content)
@@ -38,7 +38,7 @@ def _run(kind: str, name: str, content, extra=()) -> int:
         code = exc.code
     took = time.perf_counter() - t0
     assert code in (0, 1, 2), code
-    assert took < PER_EXAMPLE_S, f"{took:.1f} s"
+    assert took < PER_EXAMPLE_S or not timed, f"{took:.1f} s"
     OUTCOMES.setdefault(kind, {}).setdefault(code, 0)
     OUTCOMES[kind][code] += 1
     return code
@@ -52,11 +52,11 @@ def _warm():
     """Compile/load the solver kernels once, outside the timed examples."""
     tsp = "NAME: w\nTYPE: TSP\nDIMENSION: 4\nEDGE_WEIGHT_TYPE: EUC_2D\nNODE_COORD_SECTION\n" \
           "1 0 0\n2 3 0\n3 0 4\n4 3 4\nEOF\n"
-    _run("tsp", "w.tsp", tsp)
-    _run("mtsp", "w.tsp", tsp, ["--robots", "2"])
+    _run("tsp", "w.tsp", tsp, timed=False)
+    _run("mtsp", "w.tsp", tsp, ["--robots", "2"], timed=False)
     _run("coordination", "w.json", json.dumps(
         {"robots": [{"name": "A", "durations": [1, 1]}, {"name": "B", "durations": [1, 1]}],
-         "zones": [{"a": "A", "a_segments": [0, 0], "b": "B", "b_segments": [1, 1]}]}))
+         "zones": [{"a": "A", "a_segments": [0, 0], "b": "B", "b_segments": [1, 1]}]}), timed=False)
 
 
 # ------------------------------------------------------------------------------ numbers
