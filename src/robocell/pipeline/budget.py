@@ -34,6 +34,7 @@ PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partiti
 # offset), tried in turn until one finds a path; a motion none finds is an arc of infinite cost
 MOTION_EFFORTS = (("rrtconnect", 5.0, 0), ("rrtconnect", 10.0, 7919), ("prm", 10.0, 104729))
 MOTION_RESTARTS = 16        # OMPL plans per detour of the chosen programs (seeds seed..seed+15), fastest kept
+REPAIR_TRIALS = 14           # route variants tried on a candidate whose coordination is infeasible
 REBALANCE_TRIALS = 8         # planned-and-coordinated task moves after the candidate loop
 MAX_FEEDBACK = 4             # candidates from coordination waits fed back into balancing
 SOFT_SLACK = 0.1             # soft-partitioned candidates: loads <= 1.1 x the R||Cmax optimum

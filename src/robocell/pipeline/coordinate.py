@@ -117,7 +117,12 @@ def concurrent_pairs(names, sizes, arcs):
 
 class CoordinationFailed(RobocellError):
     """The coordination of a set of programs found no schedule (e.g. robots standing at home
-    in each other's way: fixed orders that cannot all hold)."""
+    in each other's way: fixed orders that cannot all hold). robots: the robots of the zones
+    that cannot hold together, when known."""
+
+    def __init__(self, message: str, robots=()):
+        super().__init__(message)
+        self.robots = tuple(robots)
 
 
 @dataclass(frozen=True)
@@ -265,7 +270,8 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
             core = fixed_order_cycle(lazy.problem) or infeasible_core(lazy.problem, time_limit=10)
             why = (": " + explain_core(ctx, programs, core, fixed)) if core else \
                 f" ({res.summary()}, {len(lazy.zones)} zones, {lazy.iterations} iterations)"
-            raise CoordinationFailed(f"coordination found no schedule{why}")
+            robots = sorted({r for z in core or () for r in (z.a, z.b)})
+            raise CoordinationFailed(f"coordination found no schedule{why}", robots)
         starts = res.solution["starts"]
         zones = list(lazy.zones)
         orders = orders_of(lazy.problem, starts)
@@ -320,6 +326,42 @@ def _route_variants(route: list) -> list:
         rot = route[k:] + route[:k]
         out += [rot, list(reversed(rot))]
     return out
+
+
+def repair_routes(ctx: Context, routes: dict, programs: dict, failed: CoordinationFailed, *,
+                  deadline: float, max_trials: int) -> tuple[dict, dict, Coordinated | None]:
+    """Programs whose coordination is infeasible, repaired in sequencing: the routes of the
+    robots named in the infeasible core (failed.robots) run the other way round or from another
+    task (_route_variants), one robot at a time, until one set of programs coordinates. The
+    order of a robot's tasks decides when it passes another robot's area, which is what the
+    fixed orders of the core (homes, precedences) could not all keep. Returns (routes, programs,
+    Coordinated) of the first that coordinates, or (routes, programs, None) after `max_trials`
+    coordinations or at `deadline` (a cap, recorded)."""
+    trials = 0
+    for r in failed.robots:
+        if len(routes.get(r, ())) < 2:
+            continue
+        for variant in _route_variants(list(routes[r])):
+            if trials >= max_trials:
+                return routes, programs, None
+            if time.perf_counter() > deadline:
+                ctx.budget.hit("route repair (cut by the time cap)")
+                return routes, programs, None
+            if not _precedences_hold(ctx, variant):
+                continue
+            try:
+                prog = build_program(ctx, r, variant)
+            except ArcNotFound:
+                continue
+            trials += 1
+            trial = {**programs, r: prog}
+            try:
+                co = coordinate_programs(ctx, trial, complete=False, exact_sync=False,
+                                         time_limit=max(1.0, min(10.0, deadline - time.perf_counter())))
+            except CoordinationFailed:
+                continue
+            return {**routes, r: variant}, trial, co
+    return routes, programs, None
 
 
 def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coordinated, *,

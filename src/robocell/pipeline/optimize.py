@@ -26,11 +26,12 @@ from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conf
 from robocell.pipeline.baseline import run_baseline
 from robocell.pipeline.budget import (DIRECTIONS_WITHIN, LP_BOUND_CAP, MAX_FEEDBACK,
                                       MOTION_RESTARTS, PARTITION_MARGINS, REBALANCE_TRIALS,
+                                      REPAIR_TRIALS,
                                       SOFT_SLACK, direction_trials, routing_rounds)
 from robocell.pipeline.context import (ArcNotFound, Context, StageLog, build_graphs,
                                       build_program, forget_detours, put_back_motions)
 from robocell.pipeline.coordinate import (CoordinationFailed, Coordinated, _Candidate,
-                                          coordinate_programs, improve_directions)
+                                          coordinate_programs, improve_directions, repair_routes)
 from robocell.pipeline.planjson import build_plan
 from robocell.pipeline.sequence import plan_programs
 from robocell.pipeline.strategies import get_strategy, register_strategy
@@ -198,8 +199,16 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
             t0 = time.perf_counter()
             per = coord_budget / (2 + MAX_FEEDBACK)
             try:
-                co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
-                                         complete=False)
+                try:
+                    co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False,
+                                             complete=False)
+                except CoordinationFailed as exc:
+                    # infeasible orders: repair the routes of the robots in the infeasible core
+                    routes, programs, co = repair_routes(ctx, routes, programs, exc,
+                                                         deadline=time.perf_counter() + 4 * per,
+                                                         max_trials=REPAIR_TRIALS)
+                    if co is None:
+                        raise
                 # route directions only for candidates near the best so far (work saved where
                 # they could not win)
                 if best is None or co.makespan < DIRECTIONS_WITHIN * best.cycle_time:
