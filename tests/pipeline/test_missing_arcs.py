@@ -104,3 +104,20 @@ def test_same_robot_flag_no_robot_can_keep_is_named(cell):
     st2 = station_from_dict(doc)
     msgs = precedence_problems(st2, plan)
     assert len(msgs) == 1 and one[0] in msgs[0] and other[0] in msgs[0]
+
+
+def test_via_home_motion_joins_two_certified_legs(cell):
+    from robocell.pipeline.context import _via_home
+    ctx, graphs = fresh(cell)
+    st = ctx.station
+    tasks = [t for t in st.task_names if len(ctx.taskplan.configs_for(t, "R1"))][:2]
+    q0, q1 = (ctx.taskplan.configs_for(t, "R1")[0] for t in tasks)
+    home = np.asarray(st.robot("R1").q_home, float)
+    m = _via_home(ctx, "R1", q0, q1)
+    W = np.asarray(m.waypoints)
+    assert np.allclose(W[0], q0) and np.allclose(W[-1], q1)
+    assert any(np.allclose(w, home) for w in W)
+    # every piece keeps the environment clearance (the world's certified segment check)
+    c = st.requirements.clearance_robot_env
+    assert all(ctx.world.check_segment_env("R1", W[k], W[k + 1], c).free for k in range(len(W) - 1))
+    assert _via_home(ctx, "R1", home, q1) is None

@@ -36,6 +36,7 @@ class Context:
     budget: Budget = field(default_factory=Budget)   # work limits; which time caps cut a search
     restarted: set = field(default_factory=set)   # motion cache keys planned with restarts > 1
     no_path: dict = field(default_factory=dict)   # motion cache key -> why no motion was found
+    isolated: set = field(default_factory=set)    # (robot, config bytes) not connected to home
 
 
 class ArcNotFound(NoPathError):
@@ -182,8 +183,33 @@ def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
                 ctx.no_path[key] = why.split(": ", 1)[-1]
                 raise NoPathError(ctx.no_path[key]) from None
     tried = ", ".join(f"{p} {s:g} s" for p, s, _ in MOTION_EFFORTS)
+    via = _via_home(ctx, robot, q0, q1)
+    if via is not None:
+        return via
     ctx.no_path[key] = f"no path found by OMPL {tried}"
     raise NoPathError(ctx.no_path[key])
+
+
+def _via_home(ctx: Context, robot: str, q0, q1):
+    """A motion q0 -> home -> q1 made of the two certified motions, when the planner found no
+    direct one: any two configurations connected to the robot's home are connected, so such an
+    arc is slow, never missing. None when q0 or q1 is home, or is not connected to home (then
+    that configuration is remembered in ctx.isolated: sequencing avoids every arc into it)."""
+    from robocell.motion import ptp_motion
+    home = np.asarray(ctx.station.robot(robot).q_home, float)
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    if np.allclose(q0, home) or np.allclose(q1, home):
+        return None
+    legs = []
+    for a, b, end in ((q0, home, q0), (home, q1, q1)):
+        try:
+            legs.append(get_motion(ctx, robot, a, b))
+        except NoPathError:
+            ctx.isolated.add((robot, np.round(end, 9).tobytes()))
+            return None
+    W = np.concatenate([np.asarray(legs[0].waypoints), np.asarray(legs[1].waypoints)[1:]])
+    return ptp_motion(robot, ctx.models[robot], W, method="via home",
+                      num_queries=legs[0].num_queries + legs[1].num_queries)
 
 
 def forget_detours(ctx: Context, routes: dict) -> dict:

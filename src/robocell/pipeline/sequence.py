@@ -30,7 +30,8 @@ def resequence(ctx: Context, graphs, robot: str, route, *, time_limit: float):
                 C[a_i, b_i] = m.duration
             if (robot, key[1], key[2]) in ctx.blocked:
                 C[a_i, b_i] += BLOCKED_PENALTY
-            if key in ctx.no_path or (robot, key[2], key[1]) in ctx.no_path:
+            if key in ctx.no_path or (robot, key[2], key[1]) in ctx.no_path or \
+                    (robot, key[1]) in ctx.isolated or (robot, key[2]) in ctx.isolated:
                 C[a_i, b_i] = NO_PATH_COST
     tindex = {t: k + 1 for k, t in enumerate(tasks)}
     prec = [(tindex[p.before], tindex[p.after]) for p in ctx.station.precedences
