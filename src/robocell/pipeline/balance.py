@@ -171,6 +171,23 @@ def _segment_tasks(prog: RobotProgram, first: int, last: int) -> set:
     return out
 
 
+def conflicts_from_core(ctx: Context, programs: dict, core) -> list:
+    """Coordination feedback into balancing when the coordination is infeasible: every zone of
+    the infeasible core that is not a fixed order names tasks of two robots that should not be
+    split between those robots this way; returned as conflicts (task i, robot r, task j, robot s)
+    as conflicts_from_waits does."""
+    tasks = list(ctx.station.task_names)
+    out = set()
+    for z in core:
+        if z.first is not None:
+            continue
+        for ta in _segment_tasks(programs[z.a], z.a_first, z.a_last):
+            for tb in _segment_tasks(programs[z.b], z.b_first, z.b_last):
+                if ta != tb:
+                    out.add((tasks.index(ta), z.a, tasks.index(tb), z.b))
+    return sorted(out)
+
+
 def conflicts_from_waits(ctx: Context, co: "Coordinated", *, min_wait: float = 0.3) -> list:
     """Coordination feedback into balancing: for every wait of the schedule, the zone that binds
     it (the waiting robot enters when the other leaves) names two tasks of two robots that should

@@ -120,9 +120,9 @@ class CoordinationFailed(RobocellError):
     in each other's way: fixed orders that cannot all hold). robots: the robots of the zones
     that cannot hold together, when known."""
 
-    def __init__(self, message: str, robots=()):
+    def __init__(self, message: str, robots=(), core=(), programs=None):
         super().__init__(message)
-        self.robots = tuple(robots)
+        self.robots, self.core, self.programs = tuple(robots), tuple(core), programs
 
 
 @dataclass(frozen=True)
@@ -271,7 +271,8 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
             why = (": " + explain_core(ctx, programs, core, fixed)) if core else \
                 f" ({res.summary()}, {len(lazy.zones)} zones, {lazy.iterations} iterations)"
             robots = sorted({r for z in core or () for r in (z.a, z.b)})
-            raise CoordinationFailed(f"coordination found no schedule{why}", robots)
+            raise CoordinationFailed(f"coordination found no schedule{why}", robots, core or (),
+                                     programs)
         starts = res.solution["starts"]
         zones = list(lazy.zones)
         orders = orders_of(lazy.problem, starts)

@@ -130,5 +130,6 @@ def no_plan_message(tried: list[dict], blocks: list[HomeBlock], *, max_items: in
     if not causes:
         causes = [f"{t['candidate']}: {t['error']}" for t in tried if t.get("error")][:max_items]
         causes = causes or ["no candidate was tried"]
+    more = f"; and {len(causes) - max_items} more causes" if len(causes) > max_items else ""
     return (f"no collision-free plan found ({len(tried)} candidate assignments tried): "
-            + "; ".join(causes))
+            + "; ".join(causes[:max_items]) + more)

@@ -19,7 +19,7 @@ from robocell.errors import RobocellError
 from robocell.progress import stage
 from robocell.station.model import Station
 from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conflicts,
-                                      conflicts_from_waits, free_makespan,
+                                      conflicts_from_core, conflicts_from_waits, free_makespan,
                                       repair_same_robot, same_robot_rules_hold,
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflict_sets)
@@ -169,6 +169,28 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
     learned: set = set()          # balancing conflicts learned from coordination waits
     tried_conflicts: set = set()
     deadline_all = t_all + time_limit
+
+    def feed_back(base_name: str) -> None:
+        """A new candidate: balancing with the conflicts of candidate `base_name` and all the
+        conflicts learned so far (at most MAX_FEEDBACK such candidates, each set of conflicts
+        once)."""
+        feedback = sum(1 for c in candidates if c.name.startswith("feedback"))
+        if feedback >= MAX_FEEDBACK:
+            return
+        base = next(c for c in candidates if c.name == base_name)
+        extra = tuple(sorted(set(base.conflicts) | learned))
+        if extra in tried_conflicts:
+            return
+        tried_conflicts.add(extra)
+        if base.soft:     # as many of them as the load budget allows
+            sol, _ = balance_soft_conflicts(ctx, graphs, problem, list(extra), reference=free,
+                                            slack=SOFT_SLACK, time_limit=max(1.0, budget / 2))
+        else:
+            sol, _ = balance_with_conflicts(ctx, graphs, problem, list(extra),
+                                            time_limit=max(1.0, budget / 2))
+        if sol is not None:
+            candidates.append(_Candidate(f"feedback{feedback + 1}", sol, extra, base.soft))
+
     with stage("motions and coordination", total=len(candidates) + MAX_FEEDBACK) as advance:
         k = -1
         while k + 1 < len(candidates):
@@ -220,6 +242,10 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
                 tried.append({"candidate": cand.name, "error": str(exc)})
                 t_coord += time.perf_counter() - t0
                 advance()
+                if exc.core and exc.programs and time.perf_counter() < deadline_all - per:
+                    # what made it infeasible goes back into balancing, as waits do below
+                    learned |= set(conflicts_from_core(ctx, exc.programs, exc.core))
+                    feed_back(best.candidate if best is not None else cand.name)
                 continue
             t_coord += time.perf_counter() - t0
             co.candidate = cand.name
@@ -235,24 +261,11 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
             # those of the best candidate, for a new candidate (thesis 2.5: what coordination
             # learned goes back into balancing)
             learned |= set(conflicts_from_waits(ctx, co))
-            feedback = sum(1 for c in candidates if c.name.startswith("feedback"))
-            if feedback < MAX_FEEDBACK and time.perf_counter() >= deadline_all - per:
-                ctx.budget.hit("candidate loop (stopped by --time-limit)")
-            elif feedback < MAX_FEEDBACK:
-                base = next(c for c in candidates if c.name == best.candidate)
-                extra = tuple(sorted(set(base.conflicts) | learned))
-                if extra not in tried_conflicts:
-                    tried_conflicts.add(extra)
-                    if base.soft:     # as many of them as the load budget allows
-                        sol, _ = balance_soft_conflicts(ctx, graphs, problem, list(extra),
-                                                        reference=free, slack=SOFT_SLACK,
-                                                        time_limit=max(1.0, budget / 2))
-                    else:
-                        sol, _ = balance_with_conflicts(ctx, graphs, problem, list(extra),
-                                                        time_limit=max(1.0, budget / 2))
-                    if sol is not None:
-                        candidates.append(_Candidate(f"feedback{feedback + 1}", sol, extra,
-                                                     base.soft))
+            if time.perf_counter() >= deadline_all - per:
+                if sum(1 for c in candidates if c.name.startswith("feedback")) < MAX_FEEDBACK:
+                    ctx.budget.hit("candidate loop (stopped by --time-limit)")
+            else:
+                feed_back(best.candidate)
     if best is None:
         from robocell.pipeline.diagnose import NoPlanError, home_blocking, no_plan_message
         blocks = home_blocking(station, world, taskplan)
