@@ -242,8 +242,10 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
                 tried.append({"candidate": cand.name, "error": str(exc)})
                 t_coord += time.perf_counter() - t0
                 advance()
-                if exc.core and exc.programs and time.perf_counter() < deadline_all - per:
-                    # what made it infeasible goes back into balancing, as waits do below
+                if exc.core and exc.programs and (best is None or
+                                                  time.perf_counter() < deadline_all - per):
+                    # what made it infeasible goes back into balancing, as waits do below (while
+                    # there is no plan at all, past the time limit too: MAX_FEEDBACK bounds it)
                     learned |= set(conflicts_from_core(ctx, exc.programs, exc.core))
                     feed_back(best.candidate if best is not None else cand.name)
                 continue
