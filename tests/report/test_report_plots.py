@@ -124,3 +124,16 @@ def test_station_view_of_the_default_station_uses_real_kinematics():
     dots = [c for c in top.collections if len(c.get_offsets()) > 0]
     assert sum(len(c.get_offsets()) for c in dots) == sum(len(r["tasks"]) for r in robots)
     assert not any("schematic" in t.get_text() for t in fig.texts)
+
+
+def test_label_placer_keeps_labels_apart():
+    from matplotlib.figure import Figure
+    from robocell.report.plots import LabelPlacer
+    ax = Figure().add_subplot()
+    lp = LabelPlacer(ax, dx=1.0, dy=1.0, tries=2)
+    assert lp.text(0, 10, "a") and lp.text(0.2, 10, "b") and lp.text(0.3, 10, "c")
+    assert not lp.text(0.1, 10, "d")                 # three steps down are taken
+    assert lp.text(5, 10, "e")
+    ys = sorted(y for x, y in lp.placed if x < 1)
+    assert all(b - a >= 1.0 - 1e-9 for a, b in zip(ys, ys[1:]))
+    assert len(ax.texts) == 4

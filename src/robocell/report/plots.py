@@ -138,6 +138,7 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
                 ax.plot([t0, t1], [y - 0.16] * 2, color=ZONE_COLORS[0], lw=3, solid_capstyle="butt")
             continue
         lanes: list[float] = []
+        zone_labels = LabelPlacer(ax, dx=span * 0.3 / width, dy=0.1, tries=0)
         for t0, t1, zi in holds:
             lane = next((i for i, end in enumerate(lanes) if end <= t0 + 1e-9), None)
             if lane is None:
@@ -147,7 +148,7 @@ def plot_gantt(plan: dict, *, width: float = 11.0) -> Figure:
             yz = y - 0.16 - 0.1 * min(lane, 3)
             ax.plot([t0, t1], [yz, yz], color=ZONE_COLORS[zi % len(ZONE_COLORS)], lw=3,
                     solid_capstyle="butt")
-            ax.text(t0, yz - 0.01, f"Z{zi + 1}", fontsize=5.5, va="top", ha="left")
+            zone_labels.text(t0, yz - 0.01, f"Z{zi + 1}", fontsize=5.5, va="top", ha="left")
     for sp in plan.get("sync_points", []):
         try:
             a, b = _robot(plan, sp["set_by"]), _robot(plan, sp["waited_by"])
@@ -208,6 +209,24 @@ def _zone_box(plan, zi, a, b):
     return xa[sa[0]], xa[sa[1] + 1], xb[sb[0]], xb[sb[1] + 1]
 
 
+class LabelPlacer:
+    """Places text labels so that they do not overlap: a label closer than (dx, dy) in data units
+    to one already placed moves down a step, up to `tries` steps, else it is left out (the zone's
+    colour still shows it; the report's zone table lists every zone)."""
+
+    def __init__(self, ax, dx: float, dy: float, tries: int = 4):
+        self.ax, self.dx, self.dy, self.tries, self.placed = ax, dx, dy, tries, []
+
+    def text(self, x: float, y: float, label: str, **kw) -> bool:
+        for k in range(self.tries + 1):
+            yk = y - k * self.dy
+            if all(abs(x - px) >= self.dx or abs(yk - py) >= self.dy for px, py in self.placed):
+                self.placed.append((x, yk))
+                self.ax.text(x, yk, label, **kw)
+                return True
+        return False
+
+
 def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0) -> Figure:
     """Coordination diagram of robots a (x axis) and b (y axis).
 
@@ -238,6 +257,8 @@ def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0)
         if s["kind"] == "process":
             ax.axhspan(y, y + s["duration"], xmin=0, xmax=0.012, color="k")
     few_zones = sum(1 for z in plan.get("zones", []) if {z["a"], z["b"]} == {a, b}) <= MAX_ZONE_LABELS
+    labels = LabelPlacer(ax, dx=0.08 * xa[-1] if few_zones else 0.04 * xa[-1],
+                         dy=0.03 * xb[-1] if few_zones else 0.022 * xb[-1])
     for zi in range(len(plan.get("zones", []))):
         box = _zone_box(plan, zi, a, b)
         if box is None:
@@ -247,10 +268,10 @@ def plot_pair_diagram(plan: dict, a: str, b: str, *, ax=None, size: float = 6.0)
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor=col, lw=2))
         first = plan["zones"][zi].get("first")
         if few_zones:
-            ax.text(x0, y1, f" Z{zi + 1}" + (f" ({first} first)" if first else ""), color=col,
-                    fontsize=8, va="bottom", ha="left", fontweight="bold")
+            labels.text(x0, y1, f" Z{zi + 1}" + (f" ({first} first)" if first else ""), color=col,
+                        fontsize=8, va="bottom", ha="left", fontweight="bold")
         else:
-            ax.text(x0, y1, f"Z{zi + 1}", color=col, fontsize=5.5, va="bottom", ha="left")
+            labels.text(x0, y1, f"Z{zi + 1}", color=col, fontsize=5.5, va="bottom", ha="left")
     path = schedule_path(plan, [a, b])
     ax.plot(path[:, 0], path[:, 1], color="k", lw=1.8, label="schedule")
     for sp in plan.get("sync_points", []):
