@@ -121,3 +121,24 @@ def test_via_home_motion_joins_two_certified_legs(cell):
     c = st.requirements.clearance_robot_env
     assert all(ctx.world.check_segment_env("R1", W[k], W[k + 1], c).free for k in range(len(W) - 1))
     assert _via_home(ctx, "R1", home, q1) is None
+
+
+def test_infeasible_core_becomes_balancing_conflicts(cell):
+    """The zones of an infeasible core name task pairs of two robots (conflicts_from_core);
+    fixed-order zones (homes, precedences) are left out."""
+    from robocell.coordination import Zone
+    from robocell.pipeline.balance import conflicts_from_core
+    ctx, graphs = fresh(cell)
+    st = ctx.station
+    routes = {}
+    for r in ("R1", "R2"):
+        t = next(t for t in st.task_names if len(ctx.taskplan.configs_for(t, r)) and
+                 t not in [x for x, _ in routes.get("R1", [])])
+        routes[r] = [(t, ctx.taskplan.configs_for(t, r)[0])]
+    programs = plan_programs(ctx, graphs, routes)
+    ka = next(k for k, s in enumerate(programs["R1"].segments) if s.kind == "process")
+    kb = next(k for k, s in enumerate(programs["R2"].segments) if s.kind == "process")
+    core = [Zone("R1", ka, ka, "R2", kb, kb), Zone("R1", 0, 0, "R2", kb, kb, "R1")]
+    out = conflicts_from_core(ctx, programs, core)
+    names = list(st.task_names)
+    assert out == [(names.index(routes["R1"][0][0]), "R1", names.index(routes["R2"][0][0]), "R2")]
