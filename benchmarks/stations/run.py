@@ -30,6 +30,20 @@ HERE = Path(__file__).resolve().parent
 RESULTS = HERE.parent / "results"
 
 
+def code_commit() -> str:
+    """The commit of the robocell source that runs (its git checkout), for the table."""
+    import robocell
+    src = Path(robocell.__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "-C", str(src), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(src), "status", "--porcelain", "--", "."],
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return out.stdout.strip() + ("+" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+
+
 def robocell_cmd() -> list[str]:
     return [sys.executable, "-m", "robocell.cli"]
 
@@ -40,12 +54,14 @@ def run_station(name: str, doc: dict, work: Path, time_limit: float, seed: int) 
     station_file = work / f"{name}.yaml"
     station_file.write_text(yaml.safe_dump(doc, sort_keys=False))
     out = work / name
-    row = {"name": name, "robots": len(doc["robots"]), "tasks": len(doc["tasks"])}
+    row = {"name": name, "robots": len(doc["robots"]), "tasks": len(doc["tasks"]),
+           "commit": code_commit()}
     t0 = time.perf_counter()
     cmd = robocell_cmd() + ["optimize", str(station_file), "--out", str(out),
                             "--time-limit", f"{time_limit:g}", "--seed", str(seed)]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     row["wall"] = round(time.perf_counter() - t0, 1)
+    row["load"] = round(os.getloadavg()[0], 1)     # other work on the machine inflates wall
     row["exit"] = proc.returncode
     if proc.returncode != 0:
         lines = [ln for ln in proc.stderr.splitlines() if "robocell: error" in ln or "Error" in ln]
@@ -121,7 +137,8 @@ def fmt(x, nd=2):
 
 def write_table(rows: list[dict], path: Path, args) -> None:
     head = ("| station | robots | tasks | cycle s | bound s | above bound | baseline s | zones | "
-            "sync | wall s | verify | exit |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n")
+            "sync | wall s | load | verify | exit | commit |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n")
     body = ""
     for r in rows:
         above = "–" if r.get("above") is None else f"{100 * r['above']:.1f} %"
@@ -131,7 +148,7 @@ def write_table(rows: list[dict], path: Path, args) -> None:
         body += (f"| {r['name']} | {r['robots']} | {r['tasks']} | {fmt(r.get('cycle'))} | "
                  f"{fmt(r.get('bound'))} | {above} | {fmt(r.get('baseline'))} | "
                  f"{r.get('zones', '–')} | {r.get('sync_points', '–')} | {r['wall']:.0f} | "
-                 f"{verify} | {r['exit']} |\n")
+                 f"{r.get('load', '–')} | {verify} | {r['exit']} | {r.get('commit', '?')} |\n")
 
     def stats(group):
         vals = sorted(r["above"] for r in group if r.get("above") is not None)
@@ -145,7 +162,9 @@ def write_table(rows: list[dict], path: Path, args) -> None:
     text = (f"# Station corpus: optimize + verify\n\n"
             f"Measured {datetime.date.today()} on {platform.machine()} with {os.cpu_count()} cores, "
             f"`--time-limit {args.time_limit:g} --seed {args.seed}`, one station at a time "
-            f"(`python benchmarks/stations/run.py`). Above bound = (cycle − bound) / bound.\n\n"
+            f"(`python benchmarks/stations/run.py`). Above bound = (cycle − bound) / bound; "
+            f"load = the machine's 1-minute load average when the run ended (2 cores: above 2, "
+            f"other work shared the machine and the wall time is inflated).\n\n"
             f"- 2–4 robots: {stats(small) if small else 'not run'}\n"
             f"- 6–10 robots: {stats(large) if large else 'not run'}\n\n" + head + body)
     path.write_text(text)
