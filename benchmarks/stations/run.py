@@ -161,7 +161,7 @@ def write_table(rows: list[dict], path: Path, args) -> None:
     large = [r for r in rows if r["robots"] > 4]
     text = (f"# Station corpus: optimize + verify\n\n"
             f"Measured {datetime.date.today()} on {platform.machine()} with {os.cpu_count()} cores, "
-            f"`--time-limit {args.time_limit:g} --seed {args.seed}`, one station at a time "
+            f"`--time-limit {args.time_limit:g} --seed {args.seed}` "
             f"(`python benchmarks/stations/run.py`). Above bound = (cycle − bound) / bound; "
             f"load = the machine's 1-minute load average when the run ended (2 cores: above 2, "
             f"other work shared the machine and the wall time is inflated).\n\n"
