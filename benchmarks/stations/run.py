@@ -67,7 +67,7 @@ def run_station(name: str, doc: dict, work: Path, time_limit: float, seed: int) 
         lines = [ln for ln in proc.stderr.splitlines() if "robocell: error" in ln or "Error" in ln]
         row["message"] = (lines[-1] if lines else proc.stderr.strip()[-400:])[:600]
         if proc.returncode == 1:
-            row["confirmed"] = confirm_cause(station_file, row["message"])
+            row["confirmed"] = confirm_cause(station_file, row["message"], out / "diagnosis.json")
         return row
     plan = json.loads((out / "plan.json").read_text())
     ct, lb = plan["cycle_time"], plan.get("lower_bound")
@@ -83,8 +83,10 @@ def run_station(name: str, doc: dict, work: Path, time_limit: float, seed: int) 
     return row
 
 
-def confirm_cause(station_file: Path, message: str) -> str:
-    """An independent look at the cause an exit-1 message names: 'yes', 'no' or 'unchecked'."""
+def confirm_cause(station_file: Path, message: str, diagnosis: Path | None = None) -> str:
+    """An independent look at the cause an exit-1 message names: 'yes', 'no' or 'unchecked'.
+    Infeasible coordination cores (diagnosis.json) are solved again with CP-SAT, not the branch
+    and bound that found them."""
     import numpy as np
     from robocell.geometry import CollisionWorld
     from robocell.kinematics import build_robot_model
@@ -96,6 +98,13 @@ def confirm_cause(station_file: Path, message: str) -> str:
     plan = plan_tasks(st, models, world=world, raise_unreachable=False)
     data = world.create_data()
     checked = []
+    if diagnosis is not None and diagnosis.exists():
+        from robocell.coordination import problem_from_json, solve_coordination
+        from robocell.result import Status
+        for core in json.loads(diagnosis.read_text()).get("infeasible_cores", []):
+            res = solve_coordination(problem_from_json(core["problem"]), method="cpsat",
+                                     time_limit=60)
+            checked.append(res.status == Status.INFEASIBLE)
     m = re.search(r"reachable by no robot: (.*)", message)
     if m:       # the named tasks: no configuration of any robot in the task plan
         for task in re.findall(r"\b(\w+) \[", m.group(1)):

@@ -142,3 +142,21 @@ def test_infeasible_core_becomes_balancing_conflicts(cell):
     out = conflicts_from_core(ctx, programs, core)
     names = list(st.task_names)
     assert out == [(names.index(routes["R1"][0][0]), "R1", names.index(routes["R2"][0][0]), "R2")]
+
+
+def test_station_without_a_plan_writes_its_diagnosis(tmp_path, capsys):
+    """exit 1, one line naming both tasks, and DIR/diagnosis.json (nothing else)."""
+    import json as _json
+    from robocell.cli import main
+    import yaml
+    doc = builtin_document("cell-2r")
+    doc["precedences"] = [{"before": "B01", "after": "B02", "same_robot": True}]  # R2 / R1 only
+    path = tmp_path / "st.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    out = tmp_path / "out"
+    code = main(["optimize", str(path), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1 and "B01" in err and "B02" in err and len(err.strip().splitlines()) == 1
+    diag = _json.loads((out / "diagnosis.json").read_text())
+    assert "B01" in diag["message"]
+    assert sorted(p.name for p in out.iterdir()) == [".robocell-outputs", "diagnosis.json"]

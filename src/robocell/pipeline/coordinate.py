@@ -120,9 +120,10 @@ class CoordinationFailed(RobocellError):
     in each other's way: fixed orders that cannot all hold). robots: the robots of the zones
     that cannot hold together, when known."""
 
-    def __init__(self, message: str, robots=(), core=(), programs=None):
+    def __init__(self, message: str, robots=(), core=(), programs=None, core_problem=None):
         super().__init__(message)
         self.robots, self.core, self.programs = tuple(robots), tuple(core), programs
+        self.core_problem = core_problem    # the core as a coordination problem (JSON dict)
 
 
 @dataclass(frozen=True)
@@ -271,8 +272,9 @@ def coordinate_programs(ctx: Context, programs: dict, *, time_limit: float, exac
             why = (": " + explain_core(ctx, programs, core, fixed)) if core else \
                 f" ({res.summary()}, {len(lazy.zones)} zones, {lazy.iterations} iterations)"
             robots = sorted({r for z in core or () for r in (z.a, z.b)})
-            raise CoordinationFailed(f"coordination found no schedule{why}", robots, core or (),
-                                     programs)
+            raise CoordinationFailed(
+                f"coordination found no schedule{why}", robots, core or (), programs,
+                lazy.problem.with_zones(core).to_json() if core else None)
         starts = res.solution["starts"]
         zones = list(lazy.zones)
         orders = orders_of(lazy.problem, starts)

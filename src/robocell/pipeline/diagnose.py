@@ -22,9 +22,19 @@ class NoPlanError(RobocellError):
 
     exit_code = 1
 
-    def __init__(self, message: str, *, tried: list | None = None, blocks: list | None = None):
+    def __init__(self, message: str, *, tried: list | None = None, blocks: list | None = None,
+                 cores: list | None = None):
         super().__init__(message)
-        self.tried, self.blocks = tried or [], blocks or []
+        self.tried, self.blocks, self.cores = tried or [], blocks or [], cores or []
+
+    def to_json(self) -> dict:
+        """diagnosis.json: the message, every candidate's failure, the infeasible cores as
+        coordination problems (`robocell solve coordination` reads them) and the tasks that
+        block a home."""
+        return {"message": str(self), "candidates": self.tried,
+                "infeasible_cores": self.cores,
+                "home_blocking": [{"task": b.task, "by": {r: sorted(o) for r, o in b.by.items()}}
+                                  for b in self.blocks]}
 
 
 @dataclass(frozen=True)

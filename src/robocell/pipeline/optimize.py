@@ -166,6 +166,7 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
     coord_budget = max(5.0, 0.5 * time_limit)
     seen = set()
     tried = []
+    cores = []                    # infeasible cores of the candidates that failed (diagnosis)
     learned: set = set()          # balancing conflicts learned from coordination waits
     tried_conflicts: set = set()
     deadline_all = t_all + time_limit
@@ -240,6 +241,9 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
                 co = coordinate_programs(ctx, programs, time_limit=per, exact_sync=False)
             except CoordinationFailed as exc:
                 tried.append({"candidate": cand.name, "error": str(exc)})
+                if exc.core_problem is not None:
+                    cores.append({"candidate": cand.name, "explanation": str(exc),
+                                  "problem": exc.core_problem})
                 t_coord += time.perf_counter() - t0
                 advance()
                 if exc.core and exc.programs and (best is None or
@@ -271,7 +275,8 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
     if best is None:
         from robocell.pipeline.diagnose import NoPlanError, home_blocking, no_plan_message
         blocks = home_blocking(station, world, taskplan)
-        raise NoPlanError(no_plan_message(tried, blocks), tried=tried, blocks=blocks)
+        raise NoPlanError(no_plan_message(tried, blocks), tried=tried, blocks=blocks,
+                          cores=cores)
     with stage("detours of the best candidate re-planned"):
         t0 = time.perf_counter()
         before_polish = best.cycle_time

@@ -7,10 +7,13 @@ first). An existing DIR is replaced only when the run succeeds, and only when it
 earlier output folder holding nothing but what robocell wrote (listed in its `.robocell-outputs`
 manifest; for older folders: plan.json, report.html, programs/); any other file in it makes the
 run refuse with exit 2 unless `force=True` (`--force`). Folders are made with the usual
-permissions (0777 minus the umask, like mkdir), not tempfile's 0700.
+permissions (0777 minus the umask, like mkdir), not tempfile's 0700. A station without a plan
+(NoPlanError, exit 1) is a result too: DIR then holds only `diagnosis.json` (the message, each
+candidate's failure, the infeasible cores as coordination problems, the home-blocking tasks).
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -20,6 +23,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from robocell.pipeline.diagnose import NoPlanError
 from robocell.progress import stage
 from robocell.result import above_bound
 
@@ -160,6 +164,23 @@ def terminate_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
+def _write_diagnosis(exc, tmp: Path, out_dir: Path, force: bool) -> None:
+    """DIR/diagnosis.json (and nothing else) for a station without a plan, moved into place like
+    a plan would be."""
+    from robocell.export.plan import atomic_write_text
+    atomic_write_text(tmp / "diagnosis.json", json.dumps(exc.to_json(), indent=1) + "\n")
+    atomic_write_text(tmp / MANIFEST, "diagnosis.json\n" + MANIFEST + "\n")
+    _check_out_dir(out_dir, force)
+    if out_dir.exists():
+        old = out_dir.with_name(f".{out_dir.name}-old")
+        shutil.rmtree(old, ignore_errors=True)
+        out_dir.rename(old)
+        tmp.rename(out_dir)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(out_dir)
+
+
 def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int = 0,
                  runs: int = 1000, perturbation: float = 0.1, force: bool = False,
                  strategy="coordinate") -> RunOutput:
@@ -169,8 +190,13 @@ def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int
     t0 = time.perf_counter()
     tmp, created = _make_tmp(out_dir.parent, out_dir.name)
     try:
-        result = optimize(station, strategy=strategy, time_limit=time_limit, seed=seed,
-                          runs=runs, perturbation=perturbation)
+        try:
+            result = optimize(station, strategy=strategy, time_limit=time_limit, seed=seed,
+                              runs=runs, perturbation=perturbation)
+        except NoPlanError as exc:      # a finding: its diagnosis is the run's output
+            _write_diagnosis(exc, tmp, out_dir, force)
+            created = []
+            raise
         plan = result.plan
         plan.setdefault("station_name", station.name)
         write_outputs(plan, tmp, station=station)
