@@ -33,6 +33,9 @@ PARTITION_MARGINS = (0.05, 0.15)   # m beyond the robot-robot clearance (partiti
 # planner efforts for a motion whose straight path collides: (OMPL planner, seconds, seed
 # offset), tried in turn until one finds a path; a motion none finds is an arc of infinite cost
 MOTION_EFFORTS = (("rrtconnect", 5.0, 0), ("rrtconnect", 10.0, 7919), ("prm", 10.0, 104729))
+# and for a motion to or from the robot's home, one more: a configuration connected to home is
+# connected to every other one (via home), so this effort is spent once per configuration
+HOME_EFFORT = ("rrtconnect", 45.0, 31337)
 MOTION_RESTARTS = 16        # OMPL plans per detour of the chosen programs (seeds seed..seed+15), fastest kept
 REPAIR_TRIALS = 14           # route variants tried on a candidate whose coordination is infeasible
 REBALANCE_TRIALS = 8         # planned-and-coordinated task moves after the candidate loop

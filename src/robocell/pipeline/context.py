@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from robocell.errors import NoPathError
-from robocell.pipeline.budget import MOTION_EFFORTS, Budget
+from robocell.pipeline.budget import HOME_EFFORT, MOTION_EFFORTS, Budget
 from robocell.pipeline.segments import RobotProgram, Segment
 from robocell.station.model import Station
 
@@ -166,12 +166,16 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restart
 
 
 def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
-    """plan_motion with escalating effort (MOTION_EFFORTS: planner, seconds, seed offset) until
-    one finds a path; when none does, the arc is remembered in ctx.no_path and NoPathError
-    raised (the caller names the tasks)."""
+    """plan_motion with escalating effort (MOTION_EFFORTS: planner, seconds, seed offset; and
+    HOME_EFFORT for a motion to or from home) until one finds a path; then the motion via home
+    (_via_home); when none does, the arc is remembered in ctx.no_path and NoPathError raised
+    (the caller names the tasks)."""
     from robocell.motion import plan_motion
     why = ""
-    for planner, seconds, offset in MOTION_EFFORTS:
+    home = np.asarray(ctx.station.robot(robot).q_home, float)
+    at_home = np.allclose(q0, home) or np.allclose(q1, home)
+    efforts = MOTION_EFFORTS + ((HOME_EFFORT,) if at_home else ())
+    for planner, seconds, offset in efforts:
         try:
             return plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1),
                                seed=ctx.seed + offset, restarts=restarts, planner=planner,
@@ -182,7 +186,7 @@ def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
                 # an end configuration is at fault: more effort cannot help
                 ctx.no_path[key] = why.split(": ", 1)[-1]
                 raise NoPathError(ctx.no_path[key]) from None
-    tried = ", ".join(f"{p} {s:g} s" for p, s, _ in MOTION_EFFORTS)
+    tried = ", ".join(f"{p} {s:g} s" for p, s, _ in efforts)
     via = _via_home(ctx, robot, q0, q1)
     if via is not None:
         return via
