@@ -90,6 +90,11 @@ HOME_BLOCKING = [(0, 15, 75, 0, 95, 0), (0, 5, 80, 0, 100, 0), (0, 20, 85, 0, 80
                  (0, -5, 75, 0, 110, 0)]
 
 
+# shapes a part lies on: the first centimetres of a task's line of approach are as close to
+# them as to the part itself (the door, 4 cm thick, on its fixture)
+RESTS_ON = {"door": ("door_fixture",)}
+
+
 def _check_args(num_robots, num_tasks, seed, options):
     def bad(key, value, fix, msg="invalid value"):
         raise StationError(msg, key=key, value=value, fix=fix)
@@ -363,11 +368,20 @@ def generate_station(num_robots: int, num_tasks: int, seed: int, **options) -> d
         doc = _draft_station(num_robots, num_tasks, seed, **options)
         doc.pop("_home_candidates")
         return doc
+    options.setdefault("name", f"gen-{int(num_robots)}r-{int(num_tasks)}t-s{int(seed)}")
     extra = max(2, num_tasks // 4)
     for _ in range(4):
         doc = certify_station(_draft_station(num_robots, num_tasks + extra, seed, **options),
                               num_tasks)
+        if doc is not None and not doc.pop("_idle_robots"):
+            return doc
         if doc is not None:
+            # a robot the draft's estimate gave tasks that the task planner refused: draft
+            # again, keeping every task within reach of some base for the planner to decide
+            lenient = certify_station(_draft_station(num_robots, num_tasks + 2 * extra, seed,
+                                                     _lenient=True, **options), num_tasks)
+            if lenient is not None and not lenient.pop("_idle_robots"):
+                return lenient
             return doc
         extra *= 2
     raise StationError("could not place enough tasks the robots reach", key="--tasks",
@@ -435,12 +449,15 @@ def certify_station(doc: dict, num_tasks: int) -> dict | None:
         doc["precedences"] = precs
     doc["description"] = re.sub(r"\d+ stud/spot welds", f"{num_tasks} stud/spot welds",
                                 doc["description"])
+    doc["_idle_robots"] = [r for r in st.robot_names
+                           if not any(r in reach[t["name"]] for t in keep)]
     return doc
 
 
 def _draft_station(num_robots: int, num_tasks: int, seed: int, **options) -> dict:
     """The generator's draft: geometry, robots, tools and `num_tasks` tasks placed with a cheap
     reach and collision estimate (generate_station certifies it)."""
+    lenient = options.pop("_lenient", False)
     num_robots, num_tasks, seed = int(num_robots), int(num_tasks), int(seed)
     rng = np.random.default_rng(seed)
     name = options.get("name") or f"gen-{num_robots}r-{num_tasks}t-s{seed}"
@@ -653,7 +670,7 @@ def _draft_station(num_robots: int, num_tasks: int, seed: int, **options) -> dic
             nvec = nvec * math.cos(t) + np.cross(axis, nvec) * math.sin(t)
         # free line of approach: the tool axis 0.02-0.55 m above the surface is clear
         line = p[None, :] + np.linspace(0.02, 0.55, 12)[:, None] * nvec[None, :]
-        if not geo.clear(line, 0.07, skip=(host,)):
+        if not geo.clear(line, 0.07, skip=(host,) + RESTS_ON.get(host, ())):
             continue
         if not geo.clear(line[2:], 0.05):
             continue
@@ -663,6 +680,8 @@ def _draft_station(num_robots: int, num_tasks: int, seed: int, **options) -> dic
         rot = (-90, 90) if spot else (-180, 180)
         step = 30 if spot else 45
         who = [a.name for a in arms if a.reaches(p, -nvec, rot, step, geo, host)]
+        if lenient and not who:    # let the task planner decide (certify_station)
+            who = [a.name for a in arms if a.reaches(p, -nvec, rot, step)]
         if spot:
             who = [r for r in who if r in spot_robots]
             if not who:
