@@ -160,3 +160,27 @@ def test_station_without_a_plan_writes_its_diagnosis(tmp_path, capsys):
     diag = _json.loads((out / "diagnosis.json").read_text())
     assert "B01" in diag["message"]
     assert sorted(p.name for p in out.iterdir()) == [".robocell-outputs", "diagnosis.json"]
+
+
+def test_an_idle_robot_whose_home_blocks_work_gets_a_task(cell):
+    """cell-2r with R2's home leaning over the bracket (B02 by R1 blocks it): with every task
+    given to R1, R2 would stay home the whole cycle and B02 could never be done; R2 takes a task."""
+    from robocell.pipeline.balance import idle_blockers_get_work
+    doc = builtin_document("cell-2r")
+    doc["robots"][1]["home_deg"] = [0, 34.3, -19.0, 0, 27.3, 0]
+    st = station_from_dict(doc)
+    models = {r.name: build_robot_model(r) for r in st.robots}
+    world = CollisionWorld(st, models)
+    ctx = Context(st, models, world, plan_tasks(st, models, seed=0), 0)
+    graphs = build_graphs(ctx)
+    r1 = [(t, ctx.taskplan.configs_for(t, "R1")[0]) for t in st.task_names
+          if len(ctx.taskplan.configs_for(t, "R1"))]
+    routes = idle_blockers_get_work(ctx, graphs, {"R1": r1, "R2": []})
+    assert len(routes["R2"]) == 1 and len(routes["R1"]) == len(r1) - 1
+    moved = routes["R2"][0][0]
+    assert moved not in [t for t, _ in routes["R1"]] and "R2" in st.allowed(st.task(moved))
+    # a robot whose home blocks nothing stays idle
+    plain = fresh(cell)[0]
+    r1p = [(t, plain.taskplan.configs_for(t, "R1")[0]) for t in plain.station.task_names
+           if len(plain.taskplan.configs_for(t, "R1"))]
+    assert idle_blockers_get_work(plain, build_graphs(plain), {"R1": r1p, "R2": []})["R2"] == []

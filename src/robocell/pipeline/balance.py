@@ -460,3 +460,41 @@ def routes_from_solution(ctx, graphs, solution) -> dict[str, list[tuple[str, np.
             seq.append((name, g.configs[int(node)]))
         out[r] = seq
     return out
+
+
+def idle_blockers_get_work(ctx: Context, graphs, routes: dict) -> dict:
+    """Routes in which no robot that stays home blocks another robot's work. Robots start and end
+    their cycle at home; a robot without tasks stays there the whole cycle, so another robot's
+    task configuration closer than the robot-robot clearance to it can never be reached (an
+    infeasible coordination). Such an idle robot takes over the cheapest task it can do (process
+    time plus the arc from its home, a task in no precedence) from the robot that had it, so
+    that it leaves home and the coordination can let the other robot in meanwhile."""
+    st = ctx.station
+    c = st.requirements.clearance_robot_robot
+    data = ctx.world.create_data()
+    routes = {r: list(routes.get(r, [])) for r in st.robot_names}
+    in_precedence = {t for p in st.precedences for t in (p.before, p.after)}
+    for o in st.robot_names:
+        if routes[o]:
+            continue
+        home = np.asarray(st.robot(o).q_home, float)
+        blocks = any(ctx.world.pair_distance(r, q, o, home, data) < c
+                     for r in st.robot_names if r != o for _, q in routes[r])
+        if not blocks:
+            continue
+        g = graphs[o]
+        owner = {t: r for r, route in routes.items() for t, _ in route}
+        best = None
+        for n, t in enumerate(g.node_task):
+            if t is None or t in in_precedence or owner.get(t) is None or \
+                    len(routes[owner[t]]) < 2 or o not in st.allowed(st.task(t)):
+                continue
+            cost = st.task(t).time_for(o) + float(g.cost[0, n])
+            if best is None or cost < best[0]:
+                best = (cost, t, n)
+        if best is None:
+            continue
+        _, t, n = best
+        routes[owner[t]] = [(x, q) for x, q in routes[owner[t]] if x != t]
+        routes[o] = [(t, g.configs[n])]
+    return routes

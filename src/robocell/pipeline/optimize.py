@@ -19,7 +19,8 @@ from robocell.errors import RobocellError
 from robocell.progress import stage
 from robocell.station.model import Station
 from robocell.pipeline.balance import (balance_soft_conflicts, balance_with_conflicts,
-                                      conflicts_from_core, conflicts_from_waits, free_makespan,
+                                      conflicts_from_core, conflicts_from_waits,
+                                      idle_blockers_get_work, free_makespan,
                                       repair_same_robot, same_robot_rules_hold,
                                       routes_from_solution, routing_lower_bound, routing_problem,
                                       task_conflict_sets)
@@ -197,7 +198,8 @@ def optimize_coordinate(station: Station, *, time_limit: float = 120.0, seed: in
         while k + 1 < len(candidates):
             k += 1
             cand = candidates[k]
-            routes = routes_from_solution(ctx, graphs, cand.solution)
+            routes = idle_blockers_get_work(ctx, graphs,
+                                            routes_from_solution(ctx, graphs, cand.solution))
             if not same_robot_rules_hold(ctx, routes):
                 tried.append({"candidate": cand.name,
                               "error": "breaks a same_robot precedence flag (routing ignores them)"})
