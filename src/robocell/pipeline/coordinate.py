@@ -175,10 +175,20 @@ def explain_core(ctx: Context, programs: dict, core: list, precedence: list) -> 
     collide (either robot may go first)."""
     parts = []
     prec = set(precedence)
+
+    def held(robot, first, last):
+        prog = programs[robot]
+        if first == last:
+            return describe_segment(prog, first)
+        if first == 0 and last == len(prog.segments) - 1:
+            return f"{robot} anywhere in its program"
+        return (f"{describe_segment(prog, first)} through "
+                f"{describe_segment(prog, last).split(' ', 1)[1]}")
+
     for z in core:
         if z.first is None:
-            parts.append(f"{describe_segment(programs[z.a], z.a_first)} and "
-                         f"{describe_segment(programs[z.b], z.b_first)} collide")
+            parts.append(f"{held(z.a, z.a_first, z.a_last)} and "
+                         f"{held(z.b, z.b_first, z.b_last)} collide")
             continue
         x, y = (z.a, z.b) if z.first == z.a else (z.b, z.a)
         xl = z.a_last if z.first == z.a else z.b_last
