@@ -184,3 +184,21 @@ def test_an_idle_robot_whose_home_blocks_work_gets_a_task(cell):
     r1p = [(t, plain.taskplan.configs_for(t, "R1")[0]) for t in plain.station.task_names
            if len(plain.taskplan.configs_for(t, "R1"))]
     assert idle_blockers_get_work(plain, build_graphs(plain), {"R1": r1p, "R2": []})["R2"] == []
+
+
+def test_a_quick_trial_failure_does_not_block_a_full_effort(cell):
+    """An arc a trial (effort="quick") did not find is avoided by later trials, but a program of
+    a candidate (effort="full") plans it again with every effort."""
+    from robocell.errors import NoPathError
+    from robocell.pipeline.context import get_motion, motion_keys
+    ctx, graphs = fresh(cell)
+    st = ctx.station
+    t = next(t for t in st.task_names if len(ctx.taskplan.configs_for(t, "R1")))
+    q = ctx.taskplan.configs_for(t, "R1")[0]
+    home = np.asarray(st.robot("R1").q_home, float)
+    key, _ = motion_keys("R1", home, q)
+    ctx.no_path_quick[key] = "no path found by a quick effort (test)"
+    with pytest.raises(NoPathError):
+        get_motion(ctx, "R1", home, q, effort="quick")
+    m = get_motion(ctx, "R1", home, q)          # full effort: planned
+    assert np.allclose(np.asarray(m.waypoints)[-1], q)

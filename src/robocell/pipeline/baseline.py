@@ -115,7 +115,7 @@ def run_baseline(ctx: Context, graphs) -> dict:
     from robocell.pipeline.budget import Budget
     from robocell.sync import simulate
     ctx = dataclasses.replace(ctx, motion_cache={}, pair_cache={}, blocked=set(), budget=Budget(),
-                              no_path={}, isolated=set(), restarted=set())
+                              no_path={}, isolated=set(), restarted=set(), no_path_quick={})
     req = ctx.station.requirements
     routes = baseline_routes(ctx, graphs)
     # a cell programmer interlocks whole motions (no waiting at the via-points of a motion)

@@ -37,6 +37,7 @@ class Context:
     restarted: set = field(default_factory=set)   # motion cache keys planned with restarts > 1
     no_path: dict = field(default_factory=dict)   # motion cache key -> why no motion was found
     isolated: set = field(default_factory=set)    # (robot, config bytes) not connected to home
+    no_path_quick: dict = field(default_factory=dict)   # ... not found by a trial's quick effort
 
 
 class ArcNotFound(NoPathError):
@@ -129,7 +130,8 @@ def cached_motion(ctx: Context, robot: str, q0, q1):
     return ctx.motion_cache.get(fwd) or ctx.motion_cache.get(back)
 
 
-def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restarts: int = 1):
+def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restarts: int = 1,
+               effort: str = "full"):
     """The certified motion q0 -> q1 (cached; the reverse of a cached q1 -> q0 when there is
     one). restarts: OMPL plans for a detour, the fastest kept (plan_motion); a motion planned
     with restarts > 1 is marked in ctx.restarted. A motion no planner found raises NoPathError
@@ -142,10 +144,12 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restart
         back = ctx.motion_cache.get(rkey)
         if key in ctx.no_path or rkey in ctx.no_path:
             raise NoPathError(ctx.no_path.get(key) or ctx.no_path.get(rkey))
+        if effort == "quick" and (key in ctx.no_path_quick or rkey in ctx.no_path_quick):
+            raise NoPathError(ctx.no_path_quick.get(key) or ctx.no_path_quick.get(rkey))
         if back is not None:   # the same certified path backwards (keeps segment keys symmetric)
             m = reverse_motion(ctx.models[robot], back)
         else:
-            m = _plan_with_effort(ctx, robot, q0, q1, restarts, key)
+            m = _plan_with_effort(ctx, robot, q0, q1, restarts, key, effort)
             w = np.asarray(m.waypoints)
             pieces = [(w[k], w[k + 1]) for k in range(len(w) - 1)]
             if any(blocked_at_home(ctx, robot, pieces, o.name)
@@ -165,7 +169,7 @@ def get_motion(ctx: Context, robot: str, q0: np.ndarray, q1: np.ndarray, restart
     return m
 
 
-def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
+def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key, effort: str = "full"):
     """plan_motion with escalating effort (MOTION_EFFORTS: planner, seconds, seed offset; and
     HOME_EFFORT for a motion to or from home) until one finds a path; then the motion via home
     (_via_home); when none does, the arc is remembered in ctx.no_path and NoPathError raised
@@ -175,6 +179,8 @@ def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
     home = np.asarray(ctx.station.robot(robot).q_home, float)
     at_home = np.allclose(q0, home) or np.allclose(q1, home)
     efforts = MOTION_EFFORTS + ((HOME_EFFORT,) if at_home else ())
+    if effort == "quick":       # a trial (rebalancing, route variants): the first effort only
+        efforts = MOTION_EFFORTS[:1]
     for planner, seconds, offset in efforts:
         try:
             return plan_motion(ctx.world, robot, np.asarray(q0), np.asarray(q1),
@@ -187,6 +193,9 @@ def _plan_with_effort(ctx: Context, robot: str, q0, q1, restarts: int, key):
                 ctx.no_path[key] = why.split(": ", 1)[-1]
                 raise NoPathError(ctx.no_path[key]) from None
     tried = ", ".join(f"{p} {s:g} s" for p, s, _ in efforts)
+    if effort == "quick":       # remembered for trials only: a full effort may still find it
+        ctx.no_path_quick[key] = f"no path found by OMPL {tried}"
+        raise NoPathError(ctx.no_path_quick[key])
     via = _via_home(ctx, robot, q0, q1)
     if via is not None:
         return via
@@ -277,11 +286,13 @@ def motion_segments(m, split: bool = True) -> list[Segment]:
 
 
 def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]], *,
-                  split: bool = True, restarts: int = 1) -> RobotProgram:
+                  split: bool = True, restarts: int = 1, effort: str = "full") -> RobotProgram:
     """The robot's program as segments: a short hold at home (HOLD_TIME), then motion / process pairs
     for the route (a planned motion is one segment per piece between its via-points, see
     motion_segments; split=False keeps a motion one segment), the motion back home and a hold at
-    home again. restarts: for the motions not cached yet (get_motion).
+    home again. restarts: for the motions not cached yet (get_motion). effort: "full" (the
+    planner's escalating efforts and the motion via home, for the candidates' programs) or
+    "quick" (the first effort only, for trials whose motion may not be needed).
 
     The holds make the robot standing at home (before it starts, after it is done) a segment of
     its own, so that the coordination checks "standing at home while the other robot moves"
@@ -294,7 +305,7 @@ def build_program(ctx: Context, robot: str, route: list[tuple[str, np.ndarray]],
 
     def motion(q0, q1, a, b):
         try:
-            return motion_segments(get_motion(ctx, robot, q0, q1, restarts), split)
+            return motion_segments(get_motion(ctx, robot, q0, q1, restarts, effort), split)
         except NoPathError as exc:
             raise ArcNotFound(robot, a, b, str(exc)) from None
 

@@ -363,7 +363,7 @@ def repair_routes(ctx: Context, routes: dict, programs: dict, failed: Coordinati
             if not _precedences_hold(ctx, variant):
                 continue
             try:
-                prog = build_program(ctx, r, variant)
+                prog = build_program(ctx, r, variant, effort="quick")
             except ArcNotFound:
                 continue
             trials += 1
@@ -406,7 +406,7 @@ def improve_directions(ctx: Context, routes: dict, programs: dict, current: Coor
                 trial_routes[r] = variant
                 trial = dict(programs)
                 try:
-                    trial[r] = build_program(ctx, r, variant)
+                    trial[r] = build_program(ctx, r, variant, effort="quick")
                 except ArcNotFound:
                     continue
                 if blocked_motions(ctx, trial[r]):

@@ -373,7 +373,7 @@ def _polished(ctx, graphs, best: Coordinated, coord_budget: float):
         if not dropped:
             continue
         try:
-            prog = build_program(ctx, r, route, restarts=MOTION_RESTARTS)
+            prog = build_program(ctx, r, route, restarts=MOTION_RESTARTS, effort="quick")
         except ArcNotFound:      # (restarts plan with other seeds: one may miss a path)
             put_back_motions(ctx, dropped)
             continue

@@ -107,7 +107,7 @@ def rebalance(ctx: Context, graphs, current, *, max_trials: int, deadline: float
                 continue
             trials += 1
             try:
-                planned = plan_programs(ctx, graphs, new, robots=list(new))
+                planned = plan_programs(ctx, graphs, new, robots=list(new), effort="quick")
             except ArcNotFound:
                 continue
             trial = {**programs, **planned}

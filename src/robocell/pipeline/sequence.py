@@ -12,7 +12,8 @@ from robocell.pipeline.context import (HOLD_TIME, ArcNotFound, Context, blocked_
 # ----------------------------------------------------------------------------------------------
 # sequencing on planned motion times (lazy sequencing, thesis 2.5)
 
-def resequence(ctx: Context, graphs, robot: str, route, *, time_limit: float):
+def resequence(ctx: Context, graphs, robot: str, route, *, time_limit: float,
+               effort: str = "full"):
     """Re-solve one robot's GTSP (home fixed, closed tour, precedences on its tasks) with the PTP
     lower bounds replaced by planned times for the arcs already planned; returns the new route."""
     from robocell.sequencing import GTSPProblem, solve_gtsp
@@ -30,7 +31,9 @@ def resequence(ctx: Context, graphs, robot: str, route, *, time_limit: float):
                 C[a_i, b_i] = m.duration
             if (robot, key[1], key[2]) in ctx.blocked:
                 C[a_i, b_i] += BLOCKED_PENALTY
-            if key in ctx.no_path or (robot, key[2], key[1]) in ctx.no_path or \
+            quick = effort == "quick" and (key in ctx.no_path_quick or
+                                           (robot, key[2], key[1]) in ctx.no_path_quick)
+            if quick or key in ctx.no_path or (robot, key[2], key[1]) in ctx.no_path or \
                     (robot, key[1]) in ctx.isolated or (robot, key[2]) in ctx.isolated:
                 C[a_i, b_i] = NO_PATH_COST
     tindex = {t: k + 1 for k, t in enumerate(tasks)}
@@ -75,7 +78,7 @@ def blocked_motions(ctx: Context, prog: RobotProgram) -> list:
 
 
 def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0, max_rounds: int = 4,
-                  robots=None):
+                  robots=None, effort: str = "full"):
     """Plan motions along each route; where planned times exceed the lower bounds, or a motion is
     blocked by another robot standing at home, re-sequence with what was learned and plan again,
     until the route is stable (lazy sequencing, thesis 2.5). Programs for every robot of the
@@ -83,19 +86,20 @@ def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0,
     programs = {}
     for r in (ctx.station.robot_names if robots is None else robots):
         route, prog = program_around_missing_arcs(ctx, graphs, r, routes.get(r, []),
-                                                  resequence_time=resequence_time)
+                                                  resequence_time=resequence_time, effort=effort)
         for _ in range(max_rounds):
             if len(route) < 2:
                 break
             for seg in blocked_motions(ctx, prog):
                 ctx.blocked.add((r, np.round(seg.q_start, 9).tobytes(), np.round(seg.q_end, 9).tobytes()))
                 ctx.blocked.add((r, np.round(seg.q_end, 9).tobytes(), np.round(seg.q_start, 9).tobytes()))
-            new_route, _res = resequence(ctx, graphs, r, route, time_limit=resequence_time)
+            new_route, _res = resequence(ctx, graphs, r, route, time_limit=resequence_time,
+                                         effort=effort)
             if [t for t, _ in new_route] == [t for t, _ in route] and all(
                     np.allclose(a, b) for (_, a), (_, b) in zip(new_route, route)):
                 break
             try:
-                new_prog = build_program(ctx, r, new_route)
+                new_prog = build_program(ctx, r, new_route, effort=effort)
             except ArcNotFound:
                 continue            # remembered (ctx.no_path): the next round plans around it
             if _program_cost(ctx, new_prog) < _program_cost(ctx, prog) - 1e-9:
@@ -107,19 +111,20 @@ def plan_programs(ctx: Context, graphs, routes, *, resequence_time: float = 1.0,
 
 
 def program_around_missing_arcs(ctx: Context, graphs, robot: str, route, *,
-                                resequence_time: float = 1.0):
+                                resequence_time: float = 1.0, effort: str = "full"):
     """(route, program) of `robot`: its program on `route`; when a motion between two stops is
     not found (ArcNotFound), that arc gets infinite cost and the route is re-sequenced (other
     order, other configurations of the same tasks) and planned again, up to MAX_ARC_ROUNDS times.
     Raises the last ArcNotFound when no order of the route's tasks avoids the missing arcs."""
     for _ in range(MAX_ARC_ROUNDS):
         try:
-            return route, build_program(ctx, robot, route)
+            return route, build_program(ctx, robot, route, effort=effort)
         except ArcNotFound as exc:
             last = exc
         if not route:
             raise last
-        new_route, res = resequence(ctx, graphs, robot, route, time_limit=resequence_time)
+        new_route, res = resequence(ctx, graphs, robot, route, time_limit=resequence_time,
+                                    effort=effort)
         if res.objective is None or res.objective >= NO_PATH_COST:
             raise last          # every order of these tasks needs an arc without a motion
         route = new_route
