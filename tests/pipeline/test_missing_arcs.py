@@ -202,3 +202,8 @@ def test_a_quick_trial_failure_does_not_block_a_full_effort(cell):
         get_motion(ctx, "R1", home, q, effort="quick")
     m = get_motion(ctx, "R1", home, q)          # full effort: planned
     assert np.allclose(np.asarray(m.waypoints)[-1], q)
+
+
+def test_no_candidate_at_all_is_explained():
+    msg = no_plan_message([], [])
+    assert "0 candidate" in msg and "same_robot" in msg

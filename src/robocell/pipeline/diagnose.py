@@ -110,6 +110,11 @@ def no_plan_message(tried: list[dict], blocks: list[HomeBlock], *, max_items: in
     entries of optimize: {"candidate", "error", and for a missing motion "arc": {"robot",
     "from_task", "to_task", "detail"}}) and the home-blocking findings."""
     causes = []
+    if not tried:
+        causes.append("no candidate assignment was found: the routing's assignment breaks a "
+                      "same_robot precedence and could not be repaired, and balancing with the "
+                      "precedences and the partitioning conflicts found none within its limits "
+                      "(check the same_robot flags against which robots reach the tasks)")
     arcs = {}
     for t in tried:
         arc = t.get("arc")
