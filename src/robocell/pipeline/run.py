@@ -164,12 +164,11 @@ def terminate_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
-def _write_diagnosis(exc, tmp: Path, out_dir: Path, force: bool) -> None:
-    """DIR/diagnosis.json (and nothing else) for a station without a plan, moved into place like
-    a plan would be."""
+def _move_into_place(tmp: Path, out_dir: Path, force: bool) -> None:
+    """The finished temporary folder `tmp` becomes `out_dir`: its manifest written, `out_dir`
+    checked again (a file may have been put there during the run) and replaced."""
     from robocell.export.plan import atomic_write_text
-    atomic_write_text(tmp / "diagnosis.json", json.dumps(exc.to_json(), indent=1) + "\n")
-    atomic_write_text(tmp / MANIFEST, "diagnosis.json\n" + MANIFEST + "\n")
+    atomic_write_text(tmp / MANIFEST, "\n".join(_written_files(tmp) + [MANIFEST]) + "\n")
     _check_out_dir(out_dir, force)
     if out_dir.exists():
         old = out_dir.with_name(f".{out_dir.name}-old")
@@ -179,6 +178,14 @@ def _write_diagnosis(exc, tmp: Path, out_dir: Path, force: bool) -> None:
         shutil.rmtree(old, ignore_errors=True)
     else:
         tmp.rename(out_dir)
+
+
+def _write_diagnosis(exc, tmp: Path, out_dir: Path, force: bool) -> None:
+    """DIR/diagnosis.json (and nothing else) for a station without a plan, moved into place like
+    a plan would be."""
+    from robocell.export.plan import atomic_write_text
+    atomic_write_text(tmp / "diagnosis.json", json.dumps(exc.to_json(), indent=1) + "\n")
+    _move_into_place(tmp, out_dir, force)
 
 
 def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int = 0,
@@ -202,18 +209,9 @@ def run_optimize(station, out_dir: Path, *, time_limit: float = 120.0, seed: int
         write_outputs(plan, tmp, station=station)
         plan["stages"].append({"name": "export", "seconds": round(time.perf_counter() - t0 - plan["seconds"], 3),
                                "status": "ok"})
-        from robocell.export.plan import atomic_write_text, write_plan
+        from robocell.export.plan import write_plan
         write_plan(plan, tmp / "plan.json")
-        atomic_write_text(tmp / MANIFEST, "\n".join(_written_files(tmp) + [MANIFEST]) + "\n")
-        _check_out_dir(out_dir, force)      # (a file may have been put there during the run)
-        if out_dir.exists():
-            old = out_dir.with_name(f".{out_dir.name}-old")
-            shutil.rmtree(old, ignore_errors=True)
-            out_dir.rename(old)
-            tmp.rename(out_dir)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            tmp.rename(out_dir)
+        _move_into_place(tmp, out_dir, force)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         for d in reversed(created):
